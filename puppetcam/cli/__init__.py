@@ -1,0 +1,47 @@
+"""The ``puppetcam`` console command: one subcommand module per job, each adding its own parser.
+
+A subcommand module defines ``register(subparsers)``, which adds its parser and sets ``func`` to a
+function taking the parsed arguments and returning an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from .. import __version__
+from . import bench
+
+# each module adds its subcommand; keep this list in the order --help shows them
+COMMANDS = [bench]
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="puppetcam",
+        description="Keyframe 3D characters by posing a physical puppet in front of webcams.",
+        epilog="Run 'puppetcam COMMAND --help' for the options of each command.",
+    )
+    parser.add_argument("--version", action="version", version=f"puppetcam {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv for debug output)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in COMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        # bad input: one clear line naming the file, field or device, no traceback
+        print(f"puppetcam {args.command}: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,11 @@
+"""The puppet model: definition file, rotations, poses, forward kinematics and cameras."""
+
+from .camera import Intrinsics, default_intrinsics
+from .kinematics import Pose, Skeleton, angles_from_pose, joint_positions, marker_positions, pose_from_angles, rest_pose
+from .puppet import Joint, Puppet, default_puppet, default_puppet_path, load_puppet, puppet_from_dict
+
+__all__ = [
+    "Intrinsics", "default_intrinsics",
+    "Pose", "Skeleton", "angles_from_pose", "joint_positions", "marker_positions", "pose_from_angles", "rest_pose",
+    "Joint", "Puppet", "default_puppet", "default_puppet_path", "load_puppet", "puppet_from_dict",
+]

@@ -1,0 +1,152 @@
+"""Poses of a puppet and their forward kinematics, with the tree-structured Jacobian.
+
+A :class:`Pose` holds one local rotation per joint (identity for fixed joints). Ball joints store a
+rotation matrix, never Euler angles, so nothing here has gimbal lock; hinges also keep their raw angle so
+that the solver can correct it by multiples of 2*pi. Everything is in the root (pelvis) frame: the root's
+own placement in a camera or the world is a *view*, handled by :mod:`puppetcam.solve`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .puppet import Puppet
+from .rotations import axis_angle_matrix, euler_from_matrix, matrix_from_euler
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Internal pose of a puppet.
+
+    R_local : ndarray, shape (N, 3, 3)   rotation of each joint relative to its rest orientation
+    hinge_angle : ndarray, shape (N,)    the angle of each hinge joint, radians (0 elsewhere)
+    """
+
+    R_local: np.ndarray
+    hinge_angle: np.ndarray
+
+    def __post_init__(self):
+        for arr in (self.R_local, self.hinge_angle):
+            arr.setflags(write=False)
+
+
+def rest_pose(puppet: Puppet) -> Pose:
+    n = len(puppet.joints)
+    return Pose(np.tile(np.eye(3), (n, 1, 1)), np.zeros(n))
+
+
+def pose_from_angles(puppet: Puppet, angles) -> Pose:
+    """Pose from the DOF vector in joint order: Euler angles (the joint's sequence) for balls, the angle for hinges.
+
+    angles : ndarray, shape (puppet.n_internal,), radians
+    """
+    angles = np.asarray(angles, dtype=float)
+    if angles.shape != (puppet.n_internal,):
+        raise ValueError(f"angles must have shape ({puppet.n_internal},) for puppet {puppet.name!r}, "
+                         f"got {angles.shape}")
+    R = np.tile(np.eye(3), (len(puppet.joints), 1, 1))
+    hinge = np.zeros(len(puppet.joints))
+    k = 0
+    for i, j in enumerate(puppet.joints):
+        if j.dof == "ball":
+            R[i] = matrix_from_euler(j.euler, angles[k:k + 3])
+        elif j.dof == "hinge":
+            hinge[i] = angles[k]
+            R[i] = axis_angle_matrix(j.axis, angles[k])
+        k += j.n_dof
+    return Pose(R, hinge)
+
+
+def angles_from_pose(puppet: Puppet, pose: Pose):
+    """The DOF vector of a pose (inverse of :func:`pose_from_angles`; Euler branch with the middle angle in
+    [-pi/2, pi/2]). Returns ndarray, shape (puppet.n_internal,), radians."""
+    out = []
+    for i, j in enumerate(puppet.joints):
+        if j.dof == "ball":
+            out.extend(euler_from_matrix(j.euler, pose.R_local[i])[0])
+        elif j.dof == "hinge":
+            out.append(pose.hinge_angle[i])
+    return np.array(out)
+
+
+class Skeleton:
+    """A puppet compiled for fast kinematics: parent indices, offsets and the DOF columns.
+
+    DOF columns follow joint order: three per ball joint (incremental rotations about the joint's own
+    x, y, z axes, applied on the right of its stored rotation), one per hinge (its axis).
+    """
+
+    def __init__(self, puppet: Puppet):
+        self.puppet = puppet
+        self.parent = np.array([j.parent for j in puppet.joints])
+        self.offset = np.array([j.offset_m for j in puppet.joints])
+        self.fixed = np.array([j.dof == "fixed" for j in puppet.joints])
+        self.marker_joints = np.array(puppet.marker_joints)
+        n = len(puppet.joints)
+        dof_joint, dof_axis, sigma, lo, hi = [], [], [], [], []
+        for i, j in enumerate(puppet.joints):
+            if j.dof == "ball":
+                dof_joint += [i, i, i]
+                dof_axis += list(np.eye(3))
+            elif j.dof == "hinge":
+                dof_joint.append(i)
+                dof_axis.append(j.axis)
+            sigma.extend(j.sigma)
+        self.dof_joint = np.array(dof_joint, dtype=int)
+        self.dof_axis = np.array(dof_axis, dtype=float).reshape(-1, 3)
+        self.dof_sigma = np.array(sigma, dtype=float)
+        self.hinge_joints = np.array([i for i, j in enumerate(puppet.joints) if j.dof == "hinge"], dtype=int)
+        # descendant[i, k]: joint k lies in the subtree of joint i (itself included)
+        desc = np.eye(n, dtype=bool)
+        for k in range(n - 1, 0, -1):  # parents first, so walk children before their parents
+            desc[self.parent[k]] |= desc[k]
+        self.descendant = desc
+        # affects[m, d]: DOF column d moves marker m
+        self.affects = desc[self.dof_joint][:, self.marker_joints].T.copy()
+        self.n_internal = len(self.dof_joint)
+
+    def forward(self, R_local):
+        """Joint frames in the root frame.
+
+        R_local : ndarray, shape (N, 3, 3)
+        Returns (R_world, origin): shapes (N, 3, 3) and (N, 3).
+        """
+        n = len(self.parent)
+        R_world = np.empty((n, 3, 3))
+        origin = np.empty((n, 3))
+        R_world[0] = R_local[0]
+        origin[0] = 0.0
+        parent, offset, fixed = self.parent, self.offset, self.fixed
+        for i in range(1, n):
+            p = parent[i]
+            Rp = R_world[p]
+            origin[i] = origin[p] + Rp @ offset[i]
+            R_world[i] = Rp if fixed[i] else Rp @ R_local[i]
+        return R_world, origin
+
+    def marker_positions(self, R_local):
+        """Marker centres in the root frame: ndarray, shape (M, 3)."""
+        return self.forward(R_local)[1][self.marker_joints]
+
+    def marker_jacobian(self, R_world, origin):
+        """Derivatives of marker positions with respect to the DOF columns.
+
+        For a rotation about world axis a at joint origin o, dp/dtheta = a x (p - o) for every marker p in the
+        joint's subtree and zero elsewhere. Returns ndarray, shape (M, D, 3).
+        """
+        axes = np.einsum("dij,dj->di", R_world[self.dof_joint], self.dof_axis)
+        points = origin[self.marker_joints]
+        lever = points[:, None, :] - origin[self.dof_joint][None, :, :]
+        return np.cross(axes[None, :, :], lever) * self.affects[:, :, None]
+
+
+def marker_positions(puppet: Puppet, pose: Pose):
+    """Marker centres of ``pose`` in the root frame, rows in ``puppet.marker_names`` order: shape (M, 3)."""
+    return Skeleton(puppet).marker_positions(pose.R_local)
+
+
+def joint_positions(puppet: Puppet, pose: Pose):
+    """Every joint's origin in the root frame: shape (N, 3)."""
+    return Skeleton(puppet).forward(pose.R_local)[1]

@@ -1,0 +1,168 @@
+"""Rotation helpers: exponential map, axis-angle, Euler angles and quaternions.
+
+Conventions, stated once: rotation matrices act on column vectors (``p_parent = R @ p_child``);
+quaternions are ``q_wxyz`` (scalar first, unit norm); Euler sequences are *intrinsic* and written
+in upper case, e.g. ``"ZXY"`` means ``R = Rz(a) @ Rx(b) @ Ry(c)``. Angles are radians.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_AXES = {"X": 0, "Y": 1, "Z": 2}
+
+
+def skew(v):
+    """Cross-product matrix: ``skew(v) @ w == np.cross(v, w)``.
+
+    v : ndarray, shape (3,)  ->  ndarray, shape (3, 3)
+    """
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def exp_so3(omega):
+    """Rotation matrix of the rotation vector ``omega`` (axis times angle), by Rodrigues' formula.
+
+    omega : ndarray, shape (3,)  ->  ndarray, shape (3, 3)
+    """
+    x, y, z = float(omega[0]), float(omega[1]), float(omega[2])
+    theta2 = x * x + y * y + z * z
+    if theta2 < 1e-12:
+        # second-order Taylor expansion keeps small increments exact enough and avoids 0/0
+        return np.array([[1.0 - 0.5 * (y * y + z * z), -z + 0.5 * x * y, y + 0.5 * x * z],
+                         [z + 0.5 * x * y, 1.0 - 0.5 * (x * x + z * z), -x + 0.5 * y * z],
+                         [-y + 0.5 * x * z, x + 0.5 * y * z, 1.0 - 0.5 * (x * x + y * y)]])
+    theta = math.sqrt(theta2)
+    s = math.sin(theta) / theta
+    c = (1.0 - math.cos(theta)) / theta2
+    return np.array([[1.0 - c * (y * y + z * z), -s * z + c * x * y, s * y + c * x * z],
+                     [s * z + c * x * y, 1.0 - c * (x * x + z * z), -s * x + c * y * z],
+                     [-s * y + c * x * z, s * x + c * y * z, 1.0 - c * (x * x + y * y)]])
+
+
+def axis_angle_matrix(axis, angle):
+    """Rotation by ``angle`` about the unit vector ``axis``: shape (3,), float -> shape (3, 3)."""
+    return exp_so3(np.asarray(axis, dtype=float) * angle)
+
+
+def log_so3(R):
+    """Rotation vector of a rotation matrix (inverse of :func:`exp_so3`), angle in [0, pi].
+
+    R : ndarray, shape (3, 3)  ->  ndarray, shape (3,)
+    """
+    R = np.asarray(R, dtype=float)
+    cos_theta = min(1.0, max(-1.0, 0.5 * (np.trace(R) - 1.0)))
+    theta = math.acos(cos_theta)
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-6:
+        return 0.5 * w
+    if math.pi - theta < 1e-4:
+        # near pi the antisymmetric part vanishes: take the axis from the symmetric part
+        B = 0.5 * (R + np.eye(3))
+        i = int(np.argmax(np.diag(B)))
+        axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
+        if w @ axis < 0:
+            axis = -axis
+        return axis * theta
+    return w * (theta / (2.0 * math.sin(theta)))
+
+
+def rotation_between(a, b):
+    """Smallest rotation taking direction ``a`` onto direction ``b``: shape (3,), (3,) -> (3, 3)."""
+    a = np.asarray(a, dtype=float) / np.linalg.norm(a)
+    b = np.asarray(b, dtype=float) / np.linalg.norm(b)
+    v = np.cross(a, b)
+    s = np.linalg.norm(v)
+    c = float(a @ b)
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # opposite: half a turn about any axis perpendicular to a
+        perp = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        return axis_angle_matrix(perp / np.linalg.norm(perp), math.pi)
+    return axis_angle_matrix(v / s, math.atan2(s, c))
+
+
+def _basic(axis_index, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    if axis_index == 0:
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    if axis_index == 1:
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _check_sequence(seq):
+    if not (isinstance(seq, str) and len(seq) == 3 and all(ch in _AXES for ch in seq)
+            and seq[0] != seq[1] and seq[1] != seq[2] and len(set(seq)) == 3):
+        raise ValueError(f"euler sequence must be three distinct axes such as 'ZXY', got {seq!r}")
+
+
+def matrix_from_euler(seq, angles):
+    """``R = R_seq[0](a0) @ R_seq[1](a1) @ R_seq[2](a2)`` (intrinsic): str, shape (3,) -> (3, 3)."""
+    _check_sequence(seq)
+    R = np.eye(3)
+    for ch, a in zip(seq, angles):
+        R = R @ _basic(_AXES[ch], float(a))
+    return R
+
+
+def euler_from_matrix(seq, R):
+    """Both intrinsic Euler angle solutions of ``R`` for a sequence of three distinct axes.
+
+    Returns ndarray, shape (2, 3): the solution with the middle angle in [-pi/2, pi/2] first, then its
+    twin (a0 + pi, pi - a1, a2 + pi), angles wrapped to (-pi, pi]. At gimbal lock both rows are equal
+    splits of the locked angle.
+    """
+    _check_sequence(seq)
+    i, j, k = (_AXES[ch] for ch in seq)
+    # sign of the permutation (i, j, k): +1 for cyclic orders XYZ, YZX, ZXY
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0
+    R = np.asarray(R, dtype=float)
+    sb = max(-1.0, min(1.0, sign * R[i, k]))
+    b = math.asin(sb)
+    if abs(sb) < 1.0 - 1e-12:
+        a = math.atan2(-sign * R[j, k], R[k, k])
+        c = math.atan2(-sign * R[i, j], R[i, i])
+    else:
+        a = 0.0
+        c = math.atan2(sign * R[k, j], R[j, j])
+    first = np.array([a, b, c])
+    twin = np.array([a + math.pi, math.pi - b, c + math.pi])
+    return wrap_angle(np.stack([first, twin]))
+
+
+def wrap_angle(angle):
+    """Angles wrapped to (-pi, pi]; works on scalars and arrays."""
+    return -((-np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+def quaternion_wxyz_from_matrix(R):
+    """Unit quaternion (w, x, y, z) with w >= 0 of a rotation matrix: shape (3, 3) -> (4,)."""
+    R = np.asarray(R, dtype=float)
+    tr = np.trace(R)
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + R[i, i] - R[j, j] - R[k, k], 1e-300))
+        q = np.empty(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def matrix_from_quaternion_wxyz(q):
+    """Rotation matrix of a (not necessarily unit) quaternion (w, x, y, z): shape (4,) -> (3, 3)."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
