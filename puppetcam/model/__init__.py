@@ -2,9 +2,11 @@
 
 from .camera import Intrinsics, default_intrinsics
 from .kinematics import Pose, Skeleton, angles_from_pose, joint_positions, marker_positions, pose_from_angles, rest_pose
+from .views import Rig, View
 from .puppet import Joint, Puppet, default_puppet, default_puppet_path, load_puppet, puppet_from_dict
 
 __all__ = [
+    "Rig", "View",
     "Intrinsics", "default_intrinsics",
     "Pose", "Skeleton", "angles_from_pose", "joint_positions", "marker_positions", "pose_from_angles", "rest_pose",
     "Joint", "Puppet", "default_puppet", "default_puppet_path", "load_puppet", "puppet_from_dict",

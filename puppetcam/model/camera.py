@@ -56,18 +56,18 @@ class Intrinsics:
         points_px : ndarray, shape (..., 2)  ->  ndarray, same shape
         """
         pts = np.asarray(points_px, dtype=float)
+        K = self.K
+        if not self.distorted:
+            # NaN rows stay NaN through the affine map
+            y = (pts[..., 1] - K[1, 2]) / K[1, 1]
+            x = (pts[..., 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+            return np.stack([x, y], axis=-1)
         flat = pts.reshape(-1, 2)
         out = np.full_like(flat, np.nan)
         ok = np.all(np.isfinite(flat), axis=1)
         if ok.any():
-            if self.distorted:
-                und = cv2.undistortPoints(flat[ok].reshape(-1, 1, 2), self.K, self.dist)
-                out[ok] = und.reshape(-1, 2)
-            else:
-                K = self.K
-                y = (flat[ok, 1] - K[1, 2]) / K[1, 1]
-                x = (flat[ok, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
-                out[ok] = np.stack([x, y], axis=1)
+            und = cv2.undistortPoints(flat[ok].reshape(-1, 1, 2), K, self.dist)
+            out[ok] = und.reshape(-1, 2)
         return out.reshape(pts.shape)
 
     def project(self, X_cam):

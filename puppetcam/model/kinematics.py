@@ -11,9 +11,39 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .puppet import Puppet
-from .rotations import axis_angle_matrix, euler_from_matrix, matrix_from_euler
+from .rotations import axis_angle_matrix, cross, euler_from_matrix, matrix_from_euler
+
+
+@njit(cache=True)
+def _matmul3(A, B, out):
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@njit(cache=True)
+def _matvec3(A, x, out):
+    for i in range(3):
+        out[i] = A[i, 0] * x[0] + A[i, 1] * x[1] + A[i, 2] * x[2]
+
+
+@njit(cache=True)
+def forward(parent, offset, R_local):
+    """Joint frames in the root frame: R_world (N, 3, 3), origin (N, 3). Joints are ordered parents first."""
+    n = parent.shape[0]
+    R_world = np.empty((n, 3, 3))
+    origin = np.zeros((n, 3))
+    R_world[0] = R_local[0]
+    for i in range(1, n):
+        p = parent[i]
+        for a in range(3):
+            origin[i, a] = origin[p, a] + R_world[p, a, 0] * offset[i, 0] + R_world[p, a, 1] * offset[i, 1] \
+                + R_world[p, a, 2] * offset[i, 2]
+        _matmul3(R_world[p], R_local[i], R_world[i])
+    return R_world, origin
 
 
 @dataclass(frozen=True)
@@ -97,14 +127,23 @@ class Skeleton:
         self.dof_joint = np.array(dof_joint, dtype=int)
         self.dof_axis = np.array(dof_axis, dtype=float).reshape(-1, 3)
         self.dof_sigma = np.array(sigma, dtype=float)
+        self.dof_count = np.bincount(np.array(dof_joint, dtype=int), minlength=n) if dof_joint else np.zeros(n, int)
         self.hinge_joints = np.array([i for i, j in enumerate(puppet.joints) if j.dof == "hinge"], dtype=int)
+        self.hinge_cols = np.array([d for d, i in enumerate(dof_joint) if puppet.joints[i].dof == "hinge"], dtype=int)
+        self.hinge_limits = np.array([puppet.joints[i].limits[0] for i in self.hinge_joints]).reshape(-1, 2)
+        self.hinge_axes = np.array([puppet.joints[i].axis for i in self.hinge_joints], dtype=float).reshape(-1, 3)
+        self.ball_joints = np.array([i for i, j in enumerate(puppet.joints) if j.dof == "ball"], dtype=int)
+        self.ball_cols = np.array([dof_joint.index(i) for i in self.ball_joints], dtype=int)
         # descendant[i, k]: joint k lies in the subtree of joint i (itself included)
         desc = np.eye(n, dtype=bool)
         for k in range(n - 1, 0, -1):  # parents first, so walk children before their parents
             desc[self.parent[k]] |= desc[k]
         self.descendant = desc
-        # affects[m, d]: DOF column d moves marker m
+        # affects[m, d]: DOF column d moves marker m; the Jacobian is computed only for these pairs
         self.affects = desc[self.dof_joint][:, self.marker_joints].T.copy()
+        self.pair_marker, self.pair_dof = np.nonzero(self.affects)
+        self._pair_joint = self.dof_joint[self.pair_dof]
+        self._pair_point = self.marker_joints[self.pair_marker]
         self.n_internal = len(self.dof_joint)
 
     def forward(self, R_local):
@@ -113,18 +152,7 @@ class Skeleton:
         R_local : ndarray, shape (N, 3, 3)
         Returns (R_world, origin): shapes (N, 3, 3) and (N, 3).
         """
-        n = len(self.parent)
-        R_world = np.empty((n, 3, 3))
-        origin = np.empty((n, 3))
-        R_world[0] = R_local[0]
-        origin[0] = 0.0
-        parent, offset, fixed = self.parent, self.offset, self.fixed
-        for i in range(1, n):
-            p = parent[i]
-            Rp = R_world[p]
-            origin[i] = origin[p] + Rp @ offset[i]
-            R_world[i] = Rp if fixed[i] else Rp @ R_local[i]
-        return R_world, origin
+        return forward(self.parent, self.offset, np.ascontiguousarray(R_local, dtype=float))
 
     def marker_positions(self, R_local):
         """Marker centres in the root frame: ndarray, shape (M, 3)."""
@@ -136,10 +164,11 @@ class Skeleton:
         For a rotation about world axis a at joint origin o, dp/dtheta = a x (p - o) for every marker p in the
         joint's subtree and zero elsewhere. Returns ndarray, shape (M, D, 3).
         """
-        axes = np.einsum("dij,dj->di", R_world[self.dof_joint], self.dof_axis)
-        points = origin[self.marker_joints]
-        lever = points[:, None, :] - origin[self.dof_joint][None, :, :]
-        return np.cross(axes[None, :, :], lever) * self.affects[:, :, None]
+        axes = np.matmul(R_world[self._pair_joint], self.dof_axis[self.pair_dof][:, :, None])[:, :, 0]
+        lever = origin[self._pair_point] - origin[self._pair_joint]
+        out = np.zeros((len(self.marker_joints), self.n_internal, 3))
+        out[self.pair_marker, self.pair_dof] = cross(axes, lever)
+        return out
 
 
 def marker_positions(puppet: Puppet, pose: Pose):

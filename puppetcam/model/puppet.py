@@ -93,14 +93,20 @@ class Puppet:
         return tuple(k for k, j in enumerate(self.joints) if j.parent == i)
 
     def rigid_root_markers(self):
-        """Marker rows (indices into ``marker_joints``) fixed to the root body: no DOF between them and it."""
-        rigid = [True] * len(self.joints)
+        """Marker rows (indices into ``marker_joints``) fixed to the root body.
+
+        A marker sits at its joint's centre, which only the DOFs of the joint's ancestors move: a shoulder
+        marker is rigid with the torso even though the shoulder joint turns.
+        """
+        frame_rigid = [False] * len(self.joints)  # the joint's frame moves with the root
+        position_rigid = [True] * len(self.joints)
         for i, j in enumerate(self.joints):
             if j.parent >= 0:
-                rigid[i] = rigid[j.parent] and j.dof == "fixed"
-            elif j.dof != "fixed":
-                raise ValueError("the root joint must be fixed (its pose is the view)")
-        return tuple(m for m, i in enumerate(self.marker_joints) if rigid[i])
+                position_rigid[i] = frame_rigid[j.parent]
+                frame_rigid[i] = frame_rigid[j.parent] and j.dof == "fixed"
+            else:
+                frame_rigid[i] = j.dof == "fixed"
+        return tuple(m for m, i in enumerate(self.marker_joints) if position_rigid[i])
 
 
 def load_puppet(path):

@@ -23,6 +23,15 @@ def skew(v):
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+_I1 = [1, 2, 0]
+_I2 = [2, 0, 1]
+
+
+def cross(a, b):
+    """Cross product over the last axis, broadcasting; faster than ``np.cross`` on small arrays."""
+    return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
+
+
 def exp_so3(omega):
     """Rotation matrix of the rotation vector ``omega`` (axis times angle), by Rodrigues' formula.
 
@@ -74,14 +83,14 @@ def rotation_between(a, b):
     """Smallest rotation taking direction ``a`` onto direction ``b``: shape (3,), (3,) -> (3, 3)."""
     a = np.asarray(a, dtype=float) / np.linalg.norm(a)
     b = np.asarray(b, dtype=float) / np.linalg.norm(b)
-    v = np.cross(a, b)
+    v = cross(a, b)
     s = np.linalg.norm(v)
     c = float(a @ b)
     if s < 1e-12:
         if c > 0:
             return np.eye(3)
         # opposite: half a turn about any axis perpendicular to a
-        perp = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        perp = cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
         return axis_angle_matrix(perp / np.linalg.norm(perp), math.pi)
     return axis_angle_matrix(v / s, math.atan2(s, c))
 

@@ -1,0 +1,212 @@
+"""Compiled inner loops of the solver: forward kinematics, residuals with their Jacobian, and the retraction.
+
+These run once or twice per LM iteration; written as plain loops over joints and markers and compiled with
+numba, they take microseconds where the same work as small NumPy array operations takes a tenth of a
+millisecond (the call overhead of ~40 tiny array operations). The maths is documented in
+:mod:`puppetcam.solve.residuals` and :mod:`puppetcam.solve.state`; tests check this code against
+finite differences.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..model.kinematics import _matmul3, _matvec3, forward
+
+MIN_DEPTH = 1e-6  # a marker at or behind the camera makes a candidate state invalid
+
+
+@njit(cache=True)
+def _exp_so3(x, y, z, out):
+    theta2 = x * x + y * y + z * z
+    if theta2 < 1e-12:
+        s = 1.0 - theta2 / 6.0
+        c = 0.5 - theta2 / 24.0
+    else:
+        theta = math.sqrt(theta2)
+        s = math.sin(theta) / theta
+        c = (1.0 - math.cos(theta)) / theta2
+    out[0, 0] = 1.0 - c * (y * y + z * z)
+    out[0, 1] = -s * z + c * x * y
+    out[0, 2] = s * y + c * x * z
+    out[1, 0] = s * z + c * x * y
+    out[1, 1] = 1.0 - c * (x * x + z * z)
+    out[1, 2] = -s * x + c * y * z
+    out[2, 0] = -s * y + c * x * z
+    out[2, 1] = s * x + c * y * z
+    out[2, 2] = 1.0 - c * (x * x + y * y)
+
+
+@njit(cache=True)
+def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
+              R_local, R_block, t_block, cam_block, R_c0, t_c0,
+              obs_camera, obs_marker, obs_uv, obs_focal, n_blocks, want_jacobian):
+    """Pixel residuals (m, 2) of the observed markers and, if asked, the Jacobian (m, 2, n) of the projection.
+
+    Returns (res, J, valid); valid is False when an observed marker lies at or behind its camera.
+    """
+    R_world, origin = forward(parent, offset, R_local)
+    M = marker_joints.shape[0]
+    D = dof_joint.shape[0]
+    n = D + 6 * n_blocks
+    C = cam_block.shape[0]
+    m = obs_camera.shape[0]
+    P = np.empty((M, 3))
+    for k in range(M):
+        P[k] = origin[marker_joints[k]]
+    # tree Jacobian of marker positions: dp/dtheta = a x (p - o) for the (marker, DOF) pairs that move
+    dP = np.zeros((M, D, 3))
+    ax = np.empty(3)
+    X = np.empty(3)
+    Q = np.empty(3)
+    if want_jacobian:
+        for q in range(pair_marker.shape[0]):
+            mk, d = pair_marker[q], pair_dof[q]
+            jt = dof_joint[d]
+            _matvec3(R_world[jt], dof_axis[d], ax)
+            lx = P[mk, 0] - origin[jt, 0]
+            ly = P[mk, 1] - origin[jt, 1]
+            lz = P[mk, 2] - origin[jt, 2]
+            dP[mk, d, 0] = ax[1] * lz - ax[2] * ly
+            dP[mk, d, 1] = ax[2] * lx - ax[0] * lz
+            dP[mk, d, 2] = ax[0] * ly - ax[1] * lx
+    # camera-from-root of each camera
+    R_cam = np.empty((C, 3, 3))
+    t_cam = np.empty((C, 3))
+    for c in range(C):
+        b = cam_block[c]
+        _matmul3(R_c0[c], R_block[b], R_cam[c])
+        _matvec3(R_c0[c], t_block[b], t_cam[c])
+        for a in range(3):
+            t_cam[c, a] += t_c0[c, a]
+    res = np.empty((m, 2))
+    J = np.zeros((m, 2, n)) if want_jacobian else np.zeros((0, 2, n))
+    Jp = np.empty((2, 3))
+    A = np.empty((2, 3))
+    B = np.empty((2, 3))
+    for r in range(m):
+        c = obs_camera[r]
+        mk = obs_marker[r]
+        _matvec3(R_cam[c], P[mk], X)
+        for a in range(3):
+            X[a] += t_cam[c, a]
+        if X[2] < MIN_DEPTH:
+            return res, J, False
+        iz = 1.0 / X[2]
+        u = X[0] * iz
+        v = X[1] * iz
+        f = obs_focal[r]
+        res[r, 0] = (obs_uv[r, 0] - u) * f
+        res[r, 1] = (obs_uv[r, 1] - v) * f
+        if not want_jacobian:
+            continue
+        fz = f * iz
+        Jp[0, 0] = fz
+        Jp[0, 1] = 0.0
+        Jp[0, 2] = -u * fz
+        Jp[1, 0] = 0.0
+        Jp[1, 1] = fz
+        Jp[1, 2] = -v * fz
+        _matmul_23(Jp, R_cam[c], A)
+        for d in range(D):
+            for k in range(2):
+                J[r, k, d] = A[k, 0] * dP[mk, d, 0] + A[k, 1] * dP[mk, d, 1] + A[k, 2] * dP[mk, d, 2]
+        # pose block: rotation about the figure's root (d/domega of R q is -[R q]x) and translation
+        _matmul_23(Jp, R_c0[c], B)
+        b = cam_block[c]
+        _matvec3(R_block[b], P[mk], Q)
+        col = D + 6 * b
+        for k in range(2):
+            J[r, k, col + 0] = Q[1] * B[k, 2] - Q[2] * B[k, 1]
+            J[r, k, col + 1] = Q[2] * B[k, 0] - Q[0] * B[k, 2]
+            J[r, k, col + 2] = Q[0] * B[k, 1] - Q[1] * B[k, 0]
+            J[r, k, col + 3] = B[k, 0]
+            J[r, k, col + 4] = B[k, 1]
+            J[r, k, col + 5] = B[k, 2]
+    return res, J, True
+
+
+@njit(cache=True)
+def _matmul_23(A, B, out):
+    for i in range(2):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@njit(cache=True)
+def retract(ball_joint, ball_col, hinge_joint, hinge_col, hinge_axis, R_local, hinge, R_block, t_block, x):
+    """Apply the correction x in place to copies of the state arrays; see :func:`puppetcam.solve.state.retract`."""
+    R_local = R_local.copy()
+    hinge = hinge.copy()
+    R_block = R_block.copy()
+    t_block = t_block.copy()
+    E = np.empty((3, 3))
+    T = np.empty((3, 3))
+    for k in range(ball_joint.shape[0]):
+        i, d = ball_joint[k], ball_col[k]
+        _exp_so3(x[d], x[d + 1], x[d + 2], E)
+        _matmul3(R_local[i], E, T)
+        R_local[i] = T
+    for k in range(hinge_joint.shape[0]):
+        i, d = hinge_joint[k], hinge_col[k]
+        hinge[i] += x[d]
+        a = hinge_axis[k]
+        th = hinge[i]
+        _exp_so3(a[0] * th, a[1] * th, a[2] * th, R_local[i])
+    base = x.shape[0] - 6 * R_block.shape[0]
+    for b in range(R_block.shape[0]):
+        k = base + 6 * b
+        _exp_so3(x[k], x[k + 1], x[k + 2], E)
+        _matmul3(E, R_block[b], T)
+        R_block[b] = T
+        for a in range(3):
+            t_block[b, a] += x[k + 3 + a]
+    return R_local, hinge, R_block, t_block
+
+
+@njit(cache=True)
+def damped_step(J, e, damping):
+    """Solve (J^T J + diag(damping)) x = J^T e by Cholesky; returns (x, ok). ok is False if not positive definite."""
+    m, n = J.shape
+    A = np.zeros((n, n))
+    g = np.zeros(n)
+    for r in range(m):
+        er = e[r]
+        for i in range(n):
+            Ji = J[r, i]
+            if Ji == 0.0:
+                continue
+            g[i] += Ji * er
+            for j in range(i + 1):
+                A[i, j] += Ji * J[r, j]
+    for i in range(n):
+        A[i, i] += damping[i]
+    # in-place Cholesky of the lower triangle: A = L L^T
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if s <= 0.0:
+            return g, False
+        d = math.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    x = g.copy()
+    for i in range(n):  # forward: L y = g
+        s = x[i]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):  # back: L^T x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * x[k]
+        x[i] = s / A[i, i]
+    return x, True

@@ -1,0 +1,66 @@
+"""Values the solver hands out: views, rigs, options and the solve result."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model.kinematics import Pose
+from ..model.views import Rig, View  # noqa: F401  (re-exported: solve results carry them)
+from .lm import LMSettings
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Options of :func:`puppetcam.solve.solve`.
+
+    huber_px : robust loss threshold in pixels (None: plain least squares)
+    max_rms_px : a fit whose RMS reprojection error exceeds this is reported as failed
+    sigma_view_rot_deg, sigma_view_t_height : prior sigmas of the view rotation and translation (the
+        latter in figure heights); with the joints' sigmas only their relative sizes matter
+    cold_fallback : when a warm start fails, run the full cold start
+    n_hypotheses : how many distinct poses a one-camera solve returns
+    """
+
+    huber_px: float | None = None
+    max_rms_px: float = 3.0
+    sigma_view_rot_deg: float = 60.0
+    sigma_view_t_height: float = 1.0
+    cold_fallback: bool = True
+    n_hypotheses: int = 4
+    lm: LMSettings = field(default_factory=LMSettings)
+    warm_max_iterations: int = 30
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """The outcome of one solve; falsy when it failed (``message`` says why).
+
+    pose : internal pose; views : per camera (None for a camera left out for too few markers)
+    root_in_rig : the root's pose in the rig frame (locked-rig mode only)
+    residuals_px : (C, M) reprojection error per marker, NaN where unobserved
+    param_std : (n,) standard deviations of the parameters (tangent layout of puppetcam.solve.state)
+    joint_std_deg : (N,) per joint, the RMS standard deviation of its DOFs in degrees (0 for fixed joints)
+    hypotheses : for one camera, the distinct candidate poses ranked best first (this result is the first)
+    """
+
+    success: bool
+    message: str
+    pose: Pose | None
+    views: tuple
+    rms_px: float
+    residuals_px: np.ndarray
+    iterations: int
+    converged: bool
+    lambda_trace: tuple
+    param_std: np.ndarray
+    joint_std_deg: np.ndarray
+    n_observations: int
+    root_in_rig: View | None = None
+    flipped_joints: tuple = ()
+    hypotheses: tuple = ()
+    method: str = ""
+
+    def __bool__(self):
+        return bool(self.success)

@@ -1,0 +1,3 @@
+"""placeholder"""
+def solve_single_view(fitter):
+    raise NotImplementedError
