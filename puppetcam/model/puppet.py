@@ -92,11 +92,11 @@ class Puppet:
     def children(self, i):
         return tuple(k for k, j in enumerate(self.joints) if j.parent == i)
 
-    def rigid_root_markers(self):
-        """Marker rows (indices into ``marker_joints``) fixed to the root body.
+    def rigid_joints(self):
+        """Per joint, whether its centre is fixed to the root body: bool tuple, shape (N,).
 
-        A marker sits at its joint's centre, which only the DOFs of the joint's ancestors move: a shoulder
-        marker is rigid with the torso even though the shoulder joint turns.
+        A joint's centre moves only with the DOFs of its ancestors: a shoulder is rigid with the torso even
+        though the shoulder joint itself turns.
         """
         frame_rigid = [False] * len(self.joints)  # the joint's frame moves with the root
         position_rigid = [True] * len(self.joints)
@@ -106,7 +106,12 @@ class Puppet:
                 frame_rigid[i] = frame_rigid[j.parent] and j.dof == "fixed"
             else:
                 frame_rigid[i] = j.dof == "fixed"
-        return tuple(m for m, i in enumerate(self.marker_joints) if position_rigid[i])
+        return tuple(position_rigid)
+
+    def rigid_root_markers(self):
+        """Marker rows (indices into ``marker_joints``) fixed to the root body (see :meth:`rigid_joints`)."""
+        rigid = self.rigid_joints()
+        return tuple(m for m, i in enumerate(self.marker_joints) if rigid[i])
 
 
 def load_puppet(path):

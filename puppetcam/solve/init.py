@@ -224,3 +224,25 @@ def torso_hypotheses(skel: Skeleton, uv, observed, rigid_rows, model_rigid, *, R
         combos.append((score, R, t))
     combos.sort(key=lambda c: c[0])
     return [c for c in combos if np.isfinite(c[0])]
+
+
+def neutral_views(uv, observed, model_points):
+    """The paper's plain start for each camera: the figure at rest facing the camera, centred on its markers.
+
+    uv : (C, M, 2) normalised; observed : (C, M); model_points : (M, 3) rest-pose markers in the root frame.
+    Depth comes from the ratio of the rest figure's extent to the markers' extent in the image.
+    Returns R (C, 3, 3), t (C, 3).
+    """
+    C = uv.shape[0]
+    R_facing = np.diag([1.0, -1.0, -1.0])  # figure's left to image right, up to image up, facing the camera
+    extent = np.linalg.norm(model_points.max(axis=0) - model_points.min(axis=0))
+    centre = model_points.mean(axis=0)
+    R = np.tile(R_facing, (C, 1, 1))
+    t = np.zeros((C, 3))
+    for c in range(C):
+        pts = uv[c, observed[c]]
+        size = np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)) if len(pts) >= 2 else 0.0
+        depth = extent / size if size > 1e-9 else 10.0 * extent
+        mid = pts.mean(axis=0) if len(pts) else np.zeros(2)
+        t[c] = depth * np.r_[mid, 1.0] - R_facing @ centre
+    return R, t

@@ -28,7 +28,7 @@ class SolverOptions:
     sigma_view_rot_deg: float = 60.0
     sigma_view_t_height: float = 1.0
     cold_fallback: bool = True
-    n_hypotheses: int = 4
+    n_hypotheses: int = 8
     lm: LMSettings = field(default_factory=LMSettings)
     warm_max_iterations: int = 30
 

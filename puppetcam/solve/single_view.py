@@ -1,3 +1,153 @@
-"""placeholder"""
+"""One camera: the depth of each limb is ambiguous, so return the few best distinct poses, ranked.
+
+From one view a limb marker lies on its image ray at a known distance from its parent joint: the ray
+meets that sphere twice (limb pointing toward or away from the camera). For each torso candidate we
+enumerate both choices for every limb marker, score each limb by how far its joints fall outside their
+limits, polish the best combinations with the LM solver and keep the distinct results, ranked by
+reprojection error plus a limit penalty. Mirror twins fit the image equally well: the ranking is only a
+suggestion, which is why the app shows them side by side.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from ..model.kinematics import rest_pose
+from ..model.rotations import log_so3
+from . import init as cold
+from .limits import violations
+from .state import State
+
+LIMB_OPTIONS_MAX = 16
+TORSO_CANDIDATES = 2
+LIMIT_PENALTY_PX_PER_RAD = 20.0
+PRIOR_WEIGHT = 0.05  # radians of limit violation that one prior sigma from rest is worth
+DISTINCT_FRACTION = 0.02  # poses whose markers all lie closer than this share of the height are the same
+
+
+def _ray_sphere(ray, centre, radius):
+    """Points at ``radius`` from ``centre`` on the ray s * ray (s > 0); the closest point when it misses."""
+    b = float(ray @ centre)
+    disc = b * b - (float(centre @ centre) - radius * radius)
+    if disc <= 0.0:
+        return [ray * max(b, 1e-6)]
+    root = math.sqrt(disc)
+    return [ray * s for s in (b - root, b + root) if s > 1e-6] or [ray * max(b, 1e-6)]
+
+
+def _implausibility(skel, R_local, hinge):
+    """Limit violation (radians) plus a weak pull toward the rest pose in prior sigmas, to break ties."""
+    angle = np.array([np.linalg.norm(log_so3(R)) for R in R_local])
+    spread = np.bincount(skel.dof_joint, weights=skel.dof_sigma, minlength=len(angle)) / np.maximum(skel.dof_count, 1)
+    prior = np.sum(np.divide(angle, spread, out=np.zeros_like(angle), where=skel.dof_count > 0) ** 2)
+    return float(violations(skel, R_local, hinge).sum()) + PRIOR_WEIGHT * prior
+
+
+def _limbs(puppet, rigid_position):
+    """Groups of joints hanging off the rigid torso, each in tree order."""
+    top = {}
+    for i, j in enumerate(puppet.joints):
+        if rigid_position[i]:
+            continue
+        top[i] = top.get(j.parent, i) if not rigid_position[j.parent] else i
+    groups = {}
+    for i, root in top.items():
+        groups.setdefault(root, []).append(i)
+    return list(groups.values())
+
+
+def _limb_options(puppet, limb, known, rays):
+    """Every combination of near/far depths for the limb's markers: list of {joint: camera-frame point}."""
+    options = [{}]
+    for i in limb:
+        j = puppet.joints[i]
+        grown = []
+        for opt in options:
+            parent = opt.get(j.parent, known.get(j.parent))
+            if parent is None or rays.get(i) is None:
+                grown.append(opt)
+                continue
+            grown += [{**opt, i: X} for X in _ray_sphere(rays[i], parent, float(np.linalg.norm(j.offset_m)))]
+        options = grown[:LIMB_OPTIONS_MAX]
+    return options
+
+
+def _start_states(fitter, R, t, n_starts):
+    """Start states for one torso candidate (camera-from-root R, t), best-scored combinations first."""
+    skel, problem, puppet = fitter.skel, fitter.problem, fitter.puppet
+    _, origin = skel.forward(rest_pose(puppet).R_local)
+    rigid_position = np.array(puppet.rigid_joints())
+    known = {i: R @ origin[i] + t for i in range(len(puppet.joints)) if rigid_position[i]}
+    rays = {}
+    for m, i in enumerate(puppet.marker_joints):
+        if problem.observed[0, m] and not rigid_position[i]:
+            ray = np.r_[problem.uv[0, m], 1.0]
+            rays[i] = ray / np.linalg.norm(ray)
+    row_of = {i: m for m, i in enumerate(puppet.marker_joints)}
+    base = np.full((len(puppet.marker_joints), 3), np.nan)
+
+    def points_of(assignments):
+        pts = base.copy()
+        for i, X in assignments.items():
+            if i in row_of:
+                pts[row_of[i]] = R.T @ (X - t)
+        return pts
+
+    per_limb = []
+    for limb in _limbs(puppet, rigid_position):
+        scored = []
+        for opt in _limb_options(puppet, limb, known, rays):
+            R_local, hinge = cold.pose_from_points(skel, points_of(opt))
+            scored.append((_implausibility(skel, R_local, hinge), opt))
+        scored.sort(key=lambda s: s[0])
+        per_limb.append(scored)
+    combos = sorted(itertools.product(*per_limb), key=lambda c: sum(s for s, _ in c))[:n_starts]
+    for combo in combos:
+        merged = {}
+        for _, opt in combo:
+            merged.update(opt)
+        R_local, hinge = cold.pose_from_points(skel, points_of(merged))
+        yield State(R_local, hinge, R[None].copy(), t[None].copy())
+
+
 def solve_single_view(fitter):
-    raise NotImplementedError
+    """Ranked distinct hypotheses for a one-camera problem; the best is returned with all in ``hypotheses``."""
+    skel, problem, puppet = fitter.skel, fitter.problem, fitter.puppet
+    rigid = list(puppet.rigid_root_markers())
+    rows = [m for m in rigid if problem.observed[0, m]]
+    from .solver import _failed
+
+    n_obs = int(problem.observed.sum())
+    if len(rows) < cold.MIN_PNP_POINTS:
+        return _failed(problem, f"one camera needs at least {cold.MIN_PNP_POINTS} torso markers to place the "
+                                f"figure; it sees {len(rows)}", n_obs, "single-view")
+    P_rest = skel.marker_positions(rest_pose(puppet).R_local)
+    candidates = cold.view_candidates(P_rest[rows], problem.uv[0, rows])
+    results = []
+    for R, t, _ in candidates[:TORSO_CANDIDATES]:
+        for state in _start_states(fitter, R, t, fitter.options.n_hypotheses):
+            out = fitter.fit(state)
+            if np.isfinite(out.cost):
+                results.append(fitter.result(out, method="single-view"))
+    if not results:
+        return _failed(problem, "no single-view hypothesis could be fitted", n_obs, "single-view")
+
+    def key(r):
+        return r.rms_px + LIMIT_PENALTY_PX_PER_RAD * _implausibility(skel, r.pose.R_local, r.pose.hinge_angle)
+
+    results.sort(key=key)
+    distinct = []
+    for r in results:
+        P = skel.marker_positions(r.pose.R_local)
+        if all(np.linalg.norm(P - skel.marker_positions(d.pose.R_local), axis=1).max()
+               > DISTINCT_FRACTION * puppet.height_m for d in distinct):
+            distinct.append(r)
+        if len(distinct) == fitter.options.n_hypotheses:
+            break
+    best = distinct[0]
+    note = f"one camera: {len(distinct)} distinct hypotheses, ranked; limbs may be mirrored in depth"
+    first = type(best)(**{**best.__dict__, "message": best.message + "; " + note, "hypotheses": tuple(distinct)})
+    return first

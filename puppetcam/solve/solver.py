@@ -194,7 +194,8 @@ def solve(puppet: Puppet, points_px, cameras, *, rig: Rig | None = None, start=N
     points_px : (C, M, 2) pixels, rows in ``puppet.marker_names`` order, NaN where a marker is missing
     cameras : C :class:`~puppetcam.model.camera.Intrinsics` (``default_intrinsics`` when uncalibrated)
     rig : known relative camera poses (locked-rig mode: 6 root unknowns instead of 6 per camera)
-    start : a previous :class:`SolveResult` (or ``(pose, views)``) to warm-start from
+    start : a previous :class:`SolveResult` (or ``(pose, views)``) to warm-start from; ``"neutral"`` runs the
+        paper's plain method from the rest pose facing each camera (for comparison); None: the cold start
     Returns a :class:`SolveResult`; bad input raises ValueError, a failed fit returns a falsy result.
     """
     options = options or SolverOptions()
@@ -210,6 +211,15 @@ def solve(puppet: Puppet, points_px, cameras, *, rig: Rig | None = None, start=N
         if few:
             return _failed(problem, f"camera(s) {few} see fewer than 3 markers: their views are undetermined; "
                                     "leave them out of this solve", n_obs, "none")
+
+    if isinstance(start, str):
+        if start != "neutral":
+            raise ValueError(f"start must be None, a SolveResult, (pose, views) or 'neutral', got {start!r}")
+        # the paper's plain method: rest pose facing each camera, nothing else
+        P_rest = fitter.skel.marker_positions(rest_pose(puppet).R_local)
+        R, t = cold.neutral_views(problem.uv, problem.observed, P_rest)
+        Rb, tb = fitter.blocks_from_cameras(R, t)
+        return fitter.result(fitter.fit(State.from_pose(rest_pose(puppet), Rb, tb)), method="neutral")
 
     if start is not None:
         state = _warm_state(fitter, start)

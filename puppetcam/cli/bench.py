@@ -1,0 +1,54 @@
+"""``puppetcam bench ...``: benchmarks that print a table and write JSON."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..model.puppet import default_puppet_path, load_puppet
+
+
+def register(sub):
+    parser = sub.add_parser(
+        "bench", help="measure speed and accuracy (prints a table, writes JSON)",
+        description="Benchmarks. Quote their figures as medians and ratios from one run: the machines are "
+                    "shared and absolute times vary from run to run.")
+    kinds = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
+
+    p = kinds.add_parser(
+        "solver", help="pose solver on seeded synthetic problems",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Runs puppetcam's cold and warm solves, the paper's plain method from a neutral pose, "
+                    "scipy's least_squares(method='lm') with finite differences, and a fit started at the "
+                    "truth (the noise floor), all on the same seeded problems: random poses within the joint "
+                    "limits seen by cameras at random azimuths and elevations. Success means a mean 3D joint "
+                    "error under 1%% of the figure's height.")
+    p.add_argument("--json", metavar="FILE", help="write the full report as JSON here")
+    p.add_argument("--problems", "-n", type=int, default=500, help="number of problems")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the problem set")
+    p.add_argument("--cameras", type=int, default=2, help="cameras per problem (1 gives ranked hypotheses)")
+    p.add_argument("--noise-px", type=float, default=0.5, help="Gaussian pixel noise (standard deviation)")
+    p.add_argument("--missing", type=float, default=0.0, help="fraction of markers dropped at random")
+    p.add_argument("--no-scipy", action="store_true", help="skip the (slow) scipy baselines")
+    p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_solver)
+
+
+def _solver(args):
+    from ..bench import solver as bench
+
+    if args.problems < 1:
+        raise ValueError(f"--problems must be at least 1, got {args.problems}")
+    if args.cameras < 1:
+        raise ValueError(f"--cameras must be at least 1, got {args.cameras}")
+    if not 0.0 <= args.missing < 1.0:
+        raise ValueError(f"--missing must be in [0, 1), got {args.missing}")
+    puppet = load_puppet(args.puppet or default_puppet_path())
+    config = bench.BenchConfig(problems=args.problems, seed=args.seed, cameras=args.cameras,
+                               noise_px=args.noise_px, missing=args.missing, scipy=not args.no_scipy)
+    report = bench.run(puppet, config, progress=not args.quiet)
+    print(bench.format_table(report))
+    if args.json:
+        bench.write_json(report, args.json)
+        print(f"wrote {args.json}")
+    return 0
