@@ -132,6 +132,11 @@ class Skeleton:
         self.hinge_cols = np.array([d for d, i in enumerate(dof_joint) if puppet.joints[i].dof == "hinge"], dtype=int)
         self.hinge_limits = np.array([puppet.joints[i].limits[0] for i in self.hinge_joints]).reshape(-1, 2)
         self.hinge_axes = np.array([puppet.joints[i].axis for i in self.hinge_joints], dtype=float).reshape(-1, 3)
+        self.dof_code = np.array([{"fixed": 0, "hinge": 1, "ball": 2}[j.dof] for j in puppet.joints])
+        self.hinge_axis_all = np.array([j.axis for j in puppet.joints], dtype=float)
+        kids = [[k for k in range(n) if self.parent[k] == i] for i in range(n)]
+        self.child_ptr = np.cumsum([0] + [len(c) for c in kids])
+        self.child_idx = np.array([k for c in kids for k in c], dtype=int)
         self.ball_joints = np.array([i for i, j in enumerate(puppet.joints) if j.dof == "ball"], dtype=int)
         self.ball_cols = np.array([dof_joint.index(i) for i in self.ball_joints], dtype=int)
         # descendant[i, k]: joint k lies in the subtree of joint i (itself included)
@@ -145,6 +150,8 @@ class Skeleton:
         self._pair_joint = self.dof_joint[self.pair_dof]
         self._pair_point = self.marker_joints[self.pair_marker]
         self.n_internal = len(self.dof_joint)
+        self.rest_markers = self.marker_positions(np.tile(np.eye(3), (n, 1, 1)))
+        self.rest_markers.setflags(write=False)
 
     def forward(self, R_local):
         """Joint frames in the root frame.

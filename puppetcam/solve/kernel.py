@@ -168,8 +168,8 @@ def retract(ball_joint, ball_col, hinge_joint, hinge_col, hinge_axis, R_local, h
 
 
 @njit(cache=True)
-def damped_step(J, e, damping):
-    """Solve (J^T J + diag(damping)) x = J^T e by Cholesky; returns (x, ok). ok is False if not positive definite."""
+def _normal_cholesky(J, e, damping):
+    """Lower Cholesky factor L of J^T J + diag(damping) (in place in the returned array) and g = J^T e."""
     m, n = J.shape
     A = np.zeros((n, n))
     g = np.zeros(n)
@@ -184,13 +184,12 @@ def damped_step(J, e, damping):
                 A[i, j] += Ji * J[r, j]
     for i in range(n):
         A[i, i] += damping[i]
-    # in-place Cholesky of the lower triangle: A = L L^T
     for j in range(n):
         s = A[j, j]
         for k in range(j):
             s -= A[j, k] * A[j, k]
         if s <= 0.0:
-            return g, False
+            return A, g, False
         d = math.sqrt(s)
         A[j, j] = d
         for i in range(j + 1, n):
@@ -198,6 +197,16 @@ def damped_step(J, e, damping):
             for k in range(j):
                 s -= A[i, k] * A[j, k]
             A[i, j] = s / d
+    return A, g, True
+
+
+@njit(cache=True)
+def damped_step(J, e, damping):
+    """Solve (J^T J + diag(damping)) x = J^T e by Cholesky; returns (x, ok). ok is False if not positive definite."""
+    A, g, ok = _normal_cholesky(J, e, damping)
+    if not ok:
+        return g, False
+    n = g.shape[0]
     x = g.copy()
     for i in range(n):  # forward: L y = g
         s = x[i]
@@ -210,3 +219,28 @@ def damped_step(J, e, damping):
             s -= A[k, i] * x[k]
         x[i] = s / A[i, i]
     return x, True
+
+
+@njit(cache=True)
+def inverse_diagonal(J, damping):
+    """Diagonal of (J^T J + diag(damping))^-1, NaN when that matrix is not positive definite."""
+    n = J.shape[1]
+    L, _, ok = _normal_cholesky(J, np.zeros(J.shape[0]), damping)
+    out = np.full(n, np.nan)
+    if not ok:
+        return out
+    # column i of L^-1 solves L y = e_i; diag(A^-1)_j = sum_i (L^-1)_{ij}^2
+    Linv = np.zeros((n, n))
+    for i in range(n):
+        Linv[i, i] = 1.0 / L[i, i]
+        for r in range(i + 1, n):
+            s = 0.0
+            for k in range(i, r):
+                s -= L[r, k] * Linv[k, i]
+            Linv[r, i] = s / L[r, r]
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += Linv[i, j] * Linv[i, j]
+        out[j] = s
+    return out

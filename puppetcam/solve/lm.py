@@ -3,20 +3,33 @@
 Each step solves (J^T J + lambda^2 W^T W) x = J^T e, i.e. minimises ||J x - e||^2 + lambda^2 ||W x||^2,
 where W = diag(1 / sigma) holds the prior standard deviations. lambda shrinks by a constant factor when the
 residual falls; with Lowe's "risk factor" a step that raises the residual by less than that factor is still
-taken (lambda unchanged), and only a larger rise is refused and makes lambda grow.
+taken (lambda unchanged), and only a larger rise is refused and makes lambda grow. After every step, hinge
+angles far outside their range are brought back by multiples of 2*pi. The best state seen is returned.
+
+The loop is compiled (numba) like the kernels it calls: a solve is a handful of iterations of microseconds
+each, and Python's per-iteration overhead would otherwise dominate it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..model.kinematics import Skeleton
 from . import kernel
-from .limits import wrap_hinges
-from .residuals import Problem, linearise
-from .state import State, retract
+from .residuals import Problem
+from .state import State
+
+_MESSAGES = {
+    0: "converged",
+    1: "converged (no further gain)",
+    2: "stopped at the iteration limit without converging",
+    3: "lambda reached its maximum: no step lowers the residual",
+    4: "a marker lies behind its camera at the start",
+}
 
 
 @dataclass(frozen=True)
@@ -44,70 +57,148 @@ class LMOutcome:
     converged: bool
     message: str
     lambda_trace: list
-    normal_matrix: np.ndarray | None  # J^T J + lambda^2 W^T W at the final state
-    n_rows: int
+    jacobian: np.ndarray | None  # J at the returned state (IRLS-weighted when robust)
+    damping: np.ndarray | None  # lambda^2 W^T W diagonal at the end
+    residual_px: np.ndarray | None  # (m, 2) unweighted residuals at the returned state
+
+
+@njit(cache=True)
+def _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, R_local, hinge):
+    for k in range(hinge_joints.shape[0]):
+        i = hinge_joints[k]
+        lo, hi = hinge_limits[k, 0], hinge_limits[k, 1]
+        th = hinge[i]
+        if lo <= th <= hi:
+            continue
+        centre = 0.5 * (lo + hi)
+        wrapped = centre + ((th - centre + math.pi) % (2.0 * math.pi) - math.pi)
+        dist_old = max(lo - th, 0.0) + max(th - hi, 0.0)
+        dist_new = max(lo - wrapped, 0.0) + max(wrapped - hi, 0.0)
+        if dist_new < dist_old - 1e-12:
+            hinge[i] = wrapped
+            a = hinge_axes[k]
+            kernel._exp_so3(a[0] * wrapped, a[1] * wrapped, a[2] * wrapped, R_local[i])
+
+
+@njit(cache=True)
+def _linearise(sk, pb, R_local, R_block, t_block, huber):
+    """Weighted (e, J), robust cost and raw residuals; cost is inf for an invalid state."""
+    (parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof) = sk[:7]
+    (cam_block, R_c0, t_c0, obs_camera, obs_marker, obs_uv, obs_focal, n_blocks) = pb
+    res, J, valid = kernel.linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
+                                     R_local, R_block, t_block, cam_block, R_c0, t_c0, obs_camera, obs_marker,
+                                     obs_uv, obs_focal, n_blocks, True)
+    m = res.shape[0]
+    n = J.shape[2]
+    if not valid:
+        return np.zeros(2 * m), np.zeros((2 * m, n)), np.inf, res
+    cost = 0.0
+    e = np.empty(2 * m)
+    Jf = J.reshape(2 * m, n).copy()
+    for r in range(m):
+        r2 = res[r, 0] ** 2 + res[r, 1] ** 2
+        w = 1.0
+        if huber > 0.0:
+            rn = math.sqrt(r2)
+            if rn > huber:
+                cost += 2.0 * huber * rn - huber * huber
+                w = math.sqrt(huber / rn)
+            else:
+                cost += r2
+        else:
+            cost += r2
+        e[2 * r] = res[r, 0] * w
+        e[2 * r + 1] = res[r, 1] * w
+        if w != 1.0:
+            for c in range(n):
+                Jf[2 * r, c] *= w
+                Jf[2 * r + 1, c] *= w
+    return e, Jf, cost, res
+
+
+@njit(cache=True)
+def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambda_init, lambda_down, lambda_up,
+             lambda_min, lambda_max, risk, ftol, xtol, stall, huber):
+    ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes, hinge_limits = sk[7:]
+    lam = lambda_init
+    trace = np.empty(max_iterations)
+    e, J, cost, raw = _linearise(sk, pb, R_local, R_block, t_block, huber)
+    best = (cost, R_local, hinge, R_block, t_block, J, raw)
+    if not math.isfinite(cost):
+        return best, 0, 4, trace[:0], lam
+    code = 2
+    it = 0
+    since_best = 0
+    n_trace = 0
+    while it < max_iterations:
+        it += 1
+        since_best += 1
+        if since_best > stall:
+            code = 1  # risky steps can circle the optimum: no real gain for a while means we are there
+            break
+        x, ok = kernel.damped_step(J, e, lam * lam * w2)
+        if not ok:
+            lam = min(lam * lambda_up, lambda_max)
+            trace[n_trace] = lam
+            n_trace += 1
+            continue
+        cR, ch, cRb, ctb = kernel.retract(ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes,
+                                          R_local, hinge, R_block, t_block, x)
+        _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, cR, ch)
+        e_new, J_new, cost_new, raw_new = _linearise(sk, pb, cR, cRb, ctb, huber)
+        step = np.max(np.abs(x))
+        if cost_new < cost:
+            small = (cost - cost_new) <= ftol * cost or step <= xtol
+            R_local, hinge, R_block, t_block, e, J, cost = cR, ch, cRb, ctb, e_new, J_new, cost_new
+            lam = max(lam * lambda_down, lambda_min)
+            trace[n_trace] = lam
+            n_trace += 1
+            if cost < best[0] * (1.0 - ftol):
+                since_best = 0
+            if cost < best[0]:
+                best = (cost, R_local, hinge, R_block, t_block, J, raw_new)
+            if small:
+                code = 0
+                break
+        elif cost_new <= risk * cost and math.isfinite(cost_new):
+            # Lowe's risk factor: take a slight rise, keep lambda; the best state is kept apart
+            R_local, hinge, R_block, t_block, e, J, cost = cR, ch, cRb, ctb, e_new, J_new, cost_new
+            trace[n_trace] = lam
+            n_trace += 1
+            if step <= xtol:
+                code = 0
+                break
+        else:
+            Jx = J @ x
+            if 2.0 * (e @ Jx) - Jx @ Jx <= ftol * cost:
+                code = 0  # not even the linear model promises a gain
+                break
+            if lam >= lambda_max:
+                code = 0 if step <= 1e3 * xtol else 3
+                break
+            lam = min(lam * lambda_up, lambda_max)
+            trace[n_trace] = lam
+            n_trace += 1
+    return best, it, code, trace[:n_trace], lam
 
 
 def levenberg_marquardt(skel: Skeleton, problem: Problem, state: State, w_prior, settings: LMSettings):
     """Iterate from ``state`` (not modified); returns an :class:`LMOutcome` with the best state seen."""
-    lam = settings.lambda_init
+    sk = (skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis, skel.pair_marker,
+          skel.pair_dof, skel.ball_joints, skel.ball_cols, skel.hinge_joints, skel.hinge_cols, skel.hinge_axes,
+          skel.hinge_limits)
+    pb = (problem.cam_block, problem.R_cam_from_rig, problem.t_cam_from_rig, problem.obs_camera,
+          problem.obs_marker, problem.obs_uv, problem.obs_focal, problem.n_blocks)
     w2 = w_prior * w_prior
-    e, J, cost = linearise(skel, problem, state, huber_px=settings.huber_px)
-    if e is None:
-        return LMOutcome(state, np.inf, 0, False, "a marker lies behind its camera at the start", [], None, 0)
-    best = (cost, state, e, J)
-    trace = []
-    converged = False
-    message = f"stopped after {settings.max_iterations} iterations without converging"
-    it = 0
-    since_best = 0
-    while it < settings.max_iterations:
-        it += 1
-        since_best += 1
-        if since_best > settings.stall:
-            # risky steps can circle the optimum: no real gain for a while means we are there
-            converged, message = True, "converged (no further gain)"
-            break
-        x, ok = kernel.damped_step(J, e, lam * lam * w2)
-        if not ok:
-            lam = min(lam * settings.lambda_up, settings.lambda_max)
-            trace.append(lam)
-            continue
-        cand = retract(skel, state, x)
-        wrap_hinges(skel, cand)
-        e_new, J_new, cost_new = linearise(skel, problem, cand, huber_px=settings.huber_px)
-        step = float(np.max(np.abs(x)))
-        if cost_new < cost:
-            small = (cost - cost_new) <= settings.ftol * cost or step <= settings.xtol
-            state, e, J, cost = cand, e_new, J_new, cost_new
-            lam = max(lam * settings.lambda_down, settings.lambda_min)
-            trace.append(lam)
-            if cost < best[0] * (1.0 - settings.ftol):
-                since_best = 0
-            if cost < best[0]:
-                best = (cost, state, e, J)
-            if small:
-                converged, message = True, "converged"
-                break
-        elif cost_new <= settings.risk * cost and np.isfinite(cost_new):
-            # Lowe's risk factor: accept a slight rise, keep lambda; the best state is kept apart
-            state, e, J, cost = cand, e_new, J_new, cost_new
-            trace.append(lam)
-            if step <= settings.xtol:
-                converged, message = True, "converged"
-                break
-        else:
-            Jx = J @ x
-            predicted = float(2.0 * e @ Jx - Jx @ Jx)
-            if predicted <= settings.ftol * cost:
-                converged, message = True, "converged"
-                break
-            if lam >= settings.lambda_max:
-                converged = step <= 1e3 * settings.xtol
-                message = "converged" if converged else "lambda reached its maximum: no step lowers the residual"
-                break
-            lam = min(lam * settings.lambda_up, settings.lambda_max)
-            trace.append(lam)
-    cost, state, e, J = best
-    A = J.T @ J + np.diag(lam * lam * w2)
-    return LMOutcome(state, cost, it, converged, message, trace, A, e.size)
+    huber = -1.0 if settings.huber_px is None else float(settings.huber_px)
+    best, it, code, trace, lam = _iterate(
+        sk, pb, state.R_local.copy(), state.hinge.copy(), state.R_block.copy(), state.t_block.copy(), w2, int(settings.max_iterations),
+        float(settings.lambda_init), float(settings.lambda_down), float(settings.lambda_up),
+        float(settings.lambda_min), float(settings.lambda_max), float(settings.risk), float(settings.ftol),
+        float(settings.xtol), int(settings.stall), huber)
+    cost, R_local, hinge, R_block, t_block, J, raw = best
+    if code == 4:
+        return LMOutcome(state, math.inf, 0, False, _MESSAGES[4], [], None, None, None)
+    out_state = State(R_local.copy(), hinge.copy(), R_block.copy(), t_block.copy())
+    return LMOutcome(out_state, float(cost), int(it), code in (0, 1), _MESSAGES[code], list(trace), J,
+                     lam * lam * w2, raw)

@@ -43,19 +43,12 @@ class Problem:
         object.__setattr__(self, "obs_marker", marker)
         object.__setattr__(self, "obs_uv", self.uv[cam, marker])
         object.__setattr__(self, "obs_focal", self.focal_px[cam])
-        object.__setattr__(self, "obs_col", 6 * self.cam_block[cam])
+        object.__setattr__(self, "n_blocks", int(self.cam_block.max()) + 1)
 
     @property
     def n_cameras(self):
         return self.uv.shape[0]
 
-    @property
-    def n_blocks(self):
-        return int(self.cam_block.max()) + 1
-
-    def subset(self, observed):
-        """The same problem with a different observation mask, shape (C, M)."""
-        return Problem(self.uv, observed, self.focal_px, self.cam_block, self.R_cam_from_rig, self.t_cam_from_rig)
 
 
 def camera_transforms(problem: Problem, state: State):
@@ -119,11 +112,13 @@ def linearise(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
     """Residual vector e and Jacobian J of the projection (so that J x ~ e for the correction x).
 
     Rows are the observed markers' (u, v) in camera-major order, IRLS-weighted when ``huber_px`` is set.
-    Returns (e (m,), J (m, n), cost float); e and J are None and cost inf for an invalid state.
+    Returns (e (2m,), J (2m, n), cost float, res (m, 2) unweighted pixel residuals); all but the cost are
+    None, and the cost inf, for an invalid state.
     """
     res, J, valid = _kernel(skel, problem, state, True)
     if not valid:
-        return None, None, np.inf
+        return None, None, np.inf, None
+    raw = res
     r2 = np.einsum("mk,mk->m", res, res)
     cost = robust_cost(r2, huber_px)
     w = huber_weights(r2, huber_px)
@@ -131,4 +126,4 @@ def linearise(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
         sw = np.sqrt(w)
         res = res * sw[:, None]
         J = J * sw[:, None, None]
-    return res.reshape(-1), J.reshape(res.size, -1), cost
+    return res.reshape(-1), J.reshape(res.size, -1), cost, raw

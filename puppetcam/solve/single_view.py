@@ -124,8 +124,7 @@ def solve_single_view(fitter):
     if len(rows) < cold.MIN_PNP_POINTS:
         return _failed(problem, f"one camera needs at least {cold.MIN_PNP_POINTS} torso markers to place the "
                                 f"figure; it sees {len(rows)}", n_obs, "single-view")
-    P_rest = skel.marker_positions(rest_pose(puppet).R_local)
-    candidates = cold.view_candidates(P_rest[rows], problem.uv[0, rows])
+    candidates = cold.view_candidates(skel.rest_markers[rows], problem.uv[0, rows])
     results = []
     for R, t, _ in candidates[:TORSO_CANDIDATES]:
         for state in _start_states(fitter, R, t, fitter.options.n_hypotheses):

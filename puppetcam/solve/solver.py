@@ -20,7 +20,8 @@ from ..model.puppet import Puppet
 from . import init as cold
 from .limits import canonicalise, violations
 from .lm import LMSettings, levenberg_marquardt
-from .residuals import Problem, residuals
+from . import kernel
+from .residuals import Problem
 from .result import Rig, SolveResult, SolverOptions, View
 from .state import State, n_params, prior_weights
 
@@ -115,30 +116,29 @@ class _Fitter:
         return out
 
     def rms(self, outcome):
-        if not np.isfinite(outcome.cost) or outcome.n_rows == 0:
+        if not np.isfinite(outcome.cost) or outcome.residual_px is None or not len(outcome.residual_px):
             return math.inf
-        return math.sqrt(outcome.cost / (outcome.n_rows / 2))
+        return math.sqrt(outcome.cost / len(outcome.residual_px))
 
     def result(self, outcome, *, method, extra_message="", hypotheses=()):
         skel, problem = self.skel, self.problem
         state = outcome.state.copy()
+        # canonicalisation leaves every joint position, so the residuals too, where they are
         flipped = tuple(canonicalise(skel, state))
-        res, cost = residuals(skel, problem, state)
         C, M = problem.observed.shape
         per_marker = np.full((C, M), np.nan)
-        if res is not None:
-            per_marker[problem.observed] = np.linalg.norm(res[problem.observed], axis=1)
-        n_obs = int(problem.observed.sum())
-        rms = float(np.sqrt(np.nanmean(per_marker ** 2))) if n_obs else math.nan
+        n_obs = int(problem.obs_camera.size)
+        rms = math.nan
         n = n_params(skel, problem.n_blocks)
-        m = 2 * n_obs
         std = np.full(n, np.nan)
-        if outcome.normal_matrix is not None and m > n:
-            s2 = cost / (m - n)
-            try:
-                std = np.sqrt(np.clip(np.diag(np.linalg.inv(outcome.normal_matrix)), 0, None) * s2)
-            except np.linalg.LinAlgError:
-                pass
+        if outcome.residual_px is not None:
+            r2 = np.einsum("mk,mk->m", outcome.residual_px, outcome.residual_px)
+            per_marker[problem.obs_camera, problem.obs_marker] = np.sqrt(r2)
+            rms = math.sqrt(r2.mean()) if n_obs else math.nan
+            if 2 * n_obs > n:
+                # parameter covariance s^2 (J^T J + lambda^2 W^T W)^-1, s^2 the residual variance
+                s2 = float(r2.sum()) / (2 * n_obs - n)
+                std = np.sqrt(np.clip(kernel.inverse_diagonal(outcome.jacobian, outcome.damping), 0, None) * s2)
         counts = skel.dof_count
         var = np.bincount(skel.dof_joint, weights=std[:skel.n_internal] ** 2, minlength=len(counts))
         joint_std = np.degrees(np.sqrt(np.divide(var, counts, out=np.zeros(len(counts)), where=counts > 0)))
@@ -168,12 +168,10 @@ class _Fitter:
         """Candidate start states from the torso and triangulated limbs, best first."""
         skel, problem = self.skel, self.problem
         rigid = list(self.puppet.rigid_root_markers())
-        P_rest = skel.marker_positions(rest_pose(self.puppet).R_local)
-        combos = cold.torso_hypotheses(skel, problem.uv, problem.observed, rigid, P_rest[rigid],
+        combos = cold.torso_hypotheses(skel, problem.uv, problem.observed, rigid, skel.rest_markers[rigid],
                                        R_cam_from_rig=problem.R_cam_from_rig, t_cam_from_rig=problem.t_cam_from_rig,
                                        locked=problem.n_blocks == 1 and problem.n_cameras > 1)
-        for _, R, t in combos:  # lazily: most solves need only the first
-            points, _ = cold.triangulate(problem.uv, problem.observed, R, t)
+        for _, R, t, points in combos:  # lazily: most solves need only the first
             R_local, hinge = cold.pose_from_points(skel, points)
             Rb, tb = self.blocks_from_cameras(R, t)
             yield State(R_local, hinge, Rb, tb)
@@ -216,8 +214,7 @@ def solve(puppet: Puppet, points_px, cameras, *, rig: Rig | None = None, start=N
         if start != "neutral":
             raise ValueError(f"start must be None, a SolveResult, (pose, views) or 'neutral', got {start!r}")
         # the paper's plain method: rest pose facing each camera, nothing else
-        P_rest = fitter.skel.marker_positions(rest_pose(puppet).R_local)
-        R, t = cold.neutral_views(problem.uv, problem.observed, P_rest)
+        R, t = cold.neutral_views(problem.uv, problem.observed, fitter.skel.rest_markers)
         Rb, tb = fitter.blocks_from_cameras(R, t)
         return fitter.result(fitter.fit(State.from_pose(rest_pose(puppet), Rb, tb)), method="neutral")
 

@@ -1,0 +1,129 @@
+"""Compiled analytic limb angles for the cold start (see :func:`puppetcam.solve.init.pose_from_points`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kernel import _exp_so3
+
+
+@njit(cache=True)
+def _normalised(v):
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return v / max(n, 1e-300), n
+
+
+@njit(cache=True)
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def _frame(a, b):
+    """Orthonormal frame (columns) with first axis a and second axis b made perpendicular to a."""
+    b = b - (b @ a) * a
+    b, _ = _normalised(b)
+    F = np.empty((3, 3))
+    F[:, 0] = a
+    F[:, 1] = b
+    F[:, 2] = _cross(a, b)
+    return F
+
+
+@njit(cache=True)
+def _rotation_between(a, b):
+    """Smallest rotation taking unit a onto unit b."""
+    v = _cross(a, b)
+    s = math.sqrt(v @ v)
+    c = a @ b
+    out = np.empty((3, 3))
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        k = 0 if abs(a[0]) <= min(abs(a[1]), abs(a[2])) else (1 if abs(a[1]) <= abs(a[2]) else 2)
+        e = np.zeros(3)
+        e[k] = 1.0
+        perp, _ = _normalised(_cross(a, e))
+        _exp_so3(perp[0] * math.pi, perp[1] * math.pi, perp[2] * math.pi, out)
+        return out
+    ang = math.atan2(s, c) / s
+    _exp_so3(v[0] * ang, v[1] * ang, v[2] * ang, out)
+    return out
+
+
+@njit(cache=True)
+def pose_from_points(parent, offset, dof_code, axis, child_ptr, child_idx, target, known, min_bend_sin):
+    """Joint rotations from joint positions (root frame), tree order. dof_code: 0 fixed, 1 hinge, 2 ball.
+
+    Returns R_local (N, 3, 3), hinge (N,). Joints whose children's positions are unknown stay at rest.
+    """
+    n = parent.shape[0]
+    R_local = np.zeros((n, 3, 3))
+    hinge = np.zeros(n)
+    R_world = np.zeros((n, 3, 3))
+    origin = np.zeros((n, 3))
+    for i in range(n):
+        R_local[i] = np.eye(3)
+    for i in range(n):
+        if i > 0:
+            p = parent[i]
+            for a in range(3):
+                origin[i, a] = origin[p, a] + R_world[p, a] @ offset[i]
+            R_rest = R_world[p].copy()
+        else:
+            R_rest = np.eye(3)
+        code = dof_code[i]
+        if code == 2:
+            n_seen = 0
+            first = -1
+            for q in range(child_ptr[i], child_ptr[i + 1]):
+                c = child_idx[q]
+                if known[c] and math.sqrt(offset[c] @ offset[c]) > 1e-9:
+                    n_seen += 1
+                    if first < 0:
+                        first = c
+            if n_seen >= 2:
+                H = np.zeros((3, 3))  # Kabsch: sum of observed (rest frame) x model offsets
+                for q in range(child_ptr[i], child_ptr[i + 1]):
+                    c = child_idx[q]
+                    if known[c] and math.sqrt(offset[c] @ offset[c]) > 1e-9:
+                        obs = R_rest.T @ (target[c] - origin[i])
+                        H += np.outer(obs, offset[c])
+                U, _, Vt = np.linalg.svd(H)
+                S = np.eye(3)
+                if np.linalg.det(U @ Vt) < 0:
+                    S[2, 2] = -1.0
+                R_local[i] = U @ S @ Vt
+            elif n_seen == 1:
+                c = first
+                r1, _ = _normalised(offset[c].copy())
+                d1, _ = _normalised(R_rest.T @ (target[c] - origin[i]))
+                R = _rotation_between(r1, d1)
+                if dof_code[c] == 1:
+                    for q in range(child_ptr[c], child_ptr[c + 1]):
+                        g = child_idx[q]
+                        if known[g]:
+                            d2, _ = _normalised(R_rest.T @ (target[g] - target[c]))
+                            nrm, s = _normalised(_cross(d1, d2))
+                            if s > min_bend_sin:
+                                # twist so that the hinge axis lies along the limb plane's normal
+                                R = _frame(d1, nrm) @ _frame(r1, axis[c].copy()).T
+                            break
+                R_local[i] = R
+        elif code == 1:
+            for q in range(child_ptr[i], child_ptr[i + 1]):
+                c = child_idx[q]
+                if known[c]:
+                    ax = axis[i]
+                    r = offset[c] - (offset[c] @ ax) * ax
+                    d = R_rest.T @ (target[c] - origin[i])
+                    d = d - (d @ ax) * ax
+                    th = math.atan2(ax @ _cross(r, d), r @ d)
+                    hinge[i] = th
+                    _exp_so3(ax[0] * th, ax[1] * th, ax[2] * th, R_local[i])
+                    break
+        R_world[i] = R_rest @ R_local[i]
+    return R_local, hinge
