@@ -70,9 +70,9 @@ def log_so3(R):
         return 0.5 * w
     if math.pi - theta < 1e-4:
         # near pi the antisymmetric part vanishes: take the axis from the symmetric part
-        B = 0.5 * (R + np.eye(3))
-        i = int(np.argmax(np.diag(B)))
-        axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
+        S = 0.5 * (R + R.T) - cos_theta * np.eye(3)  # = (1 - cos theta) a a^T
+        i = int(np.argmax(np.diag(S)))
+        axis = S[:, i] / np.linalg.norm(S[:, i])
         if w @ axis < 0:
             axis = -axis
         return axis * theta

@@ -16,9 +16,12 @@ import cv2
 import numpy as np
 
 from ..model.kinematics import Skeleton
+from ..model.rotations import log_so3
 from . import kernel_init
+from .limits import violations
 
 MIN_PNP_POINTS = 4
+PRIOR_WEIGHT = 0.05  # radians of limit violation that one prior sigma from rest is worth
 _EYE = np.eye(3)
 
 
@@ -189,3 +192,61 @@ def neutral_views(uv, observed, model_points):
         mid = pts.mean(axis=0) if len(pts) else np.zeros(2)
         t[c] = depth * np.r_[mid, 1.0] - R_facing @ centre
     return R, t
+
+
+def ray_sphere(ray, centre, radius):
+    """Points at ``radius`` from ``centre`` on the ray s * ray (s > 0); the closest point when it misses."""
+    b = float(ray @ centre)
+    disc = b * b - (float(centre @ centre) - radius * radius)
+    if disc <= 0.0:
+        return [ray * max(b, 1e-6)]
+    root = math.sqrt(disc)
+    return [ray * s for s in (b - root, b + root) if s > 1e-6] or [ray * max(b, 1e-6)]
+
+
+def implausibility(skel, R_local, hinge):
+    """Limit violation (radians) plus a weak pull toward the rest pose in prior sigmas, to break ties."""
+    angle = np.array([np.linalg.norm(log_so3(R)) for R in R_local])
+    spread = np.bincount(skel.dof_joint, weights=skel.dof_sigma, minlength=len(angle)) / np.maximum(skel.dof_count, 1)
+    prior = np.sum(np.divide(angle, spread, out=np.zeros_like(angle), where=skel.dof_count > 0) ** 2)
+    return float(violations(skel, R_local, hinge).sum()) + PRIOR_WEIGHT * prior
+
+
+def complete_from_single_views(skel: Skeleton, points, uv, observed, R, t):
+    """Fill in, in place, limb markers that only one camera sees: on that camera's ray, at the bone's length
+    from the parent joint, on whichever side (toward or away from the camera) gives the more plausible pose.
+
+    points : (M, 3) root frame, NaN where unknown; the other arguments as for :func:`triangulate`.
+    Returns the marker rows filled in (their depth is a guess: the image cannot tell the two sides apart).
+    """
+    puppet = skel.puppet
+    rigid = puppet.rigid_joints()
+    row_of = {int(j): m for m, j in enumerate(skel.marker_joints)}
+    filled = []
+    for m, i in enumerate(skel.marker_joints):
+        i = int(i)
+        if np.isfinite(points[m, 0]) or rigid[i] or observed[:, m].sum() != 1:
+            continue
+        parent = puppet.joints[i].parent
+        if parent in row_of and np.isfinite(points[row_of[parent], 0]):
+            centre = points[row_of[parent]]
+        elif rigid[parent]:
+            centre = skel.forward(np.tile(np.eye(3), (len(puppet.joints), 1, 1)))[1][parent]
+        else:
+            continue
+        c = int(np.flatnonzero(observed[:, m])[0])
+        cam = -R[c].T @ t[c]
+        d = R[c].T @ np.r_[uv[c, m], 1.0]
+        d /= np.linalg.norm(d)
+        length = float(np.linalg.norm(puppet.joints[i].offset_m))
+        options = [cam + s for s in ray_sphere(d, centre - cam, length)]
+        best = None
+        for X in options:
+            trial = points.copy()
+            trial[m] = X
+            score = implausibility(skel, *pose_from_points(skel, trial))
+            if best is None or score < best[0]:
+                best = (score, X)
+        points[m] = best[1]
+        filled.append(m)
+    return filled

@@ -49,6 +49,24 @@ class Problem:
     def n_cameras(self):
         return self.uv.shape[0]
 
+    @property
+    def free_views(self):
+        return self.n_blocks == self.n_cameras
+
+    def with_observed(self, observed):
+        """The same measurements with only the entries of ``observed`` (C, M) counted."""
+        return Problem(self.uv, self.observed & observed, self.focal_px, self.cam_block, self.R_cam_from_rig,
+                       self.t_cam_from_rig)
+
+    def for_cameras(self, cameras):
+        """The measurements of a subset of the cameras, as a free-view problem of its own."""
+        cameras = list(cameras)
+        if not self.free_views:
+            raise ValueError("a locked-rig problem cannot be split by camera")
+        k = len(cameras)
+        return Problem(self.uv[cameras], self.observed[cameras], self.focal_px[cameras], np.arange(k),
+                       np.tile(np.eye(3), (k, 1, 1)), np.zeros((k, 3)))
+
 
 
 def camera_transforms(problem: Problem, state: State):

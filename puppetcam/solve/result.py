@@ -43,6 +43,7 @@ class SolveResult:
     param_std : (n,) standard deviations of the parameters (tangent layout of puppetcam.solve.state)
     joint_std_deg : (N,) per joint, the RMS standard deviation of its DOFs in degrees (0 for fixed joints)
     hypotheses : for one camera, the distinct candidate poses ranked best first (this result is the first)
+    ambiguous_markers : limb markers only one of several cameras saw: their depth is a guess (mirror twin)
     """
 
     success: bool
@@ -61,6 +62,7 @@ class SolveResult:
     flipped_joints: tuple = ()
     hypotheses: tuple = ()
     method: str = ""
+    ambiguous_markers: tuple = ()
 
     def __bool__(self):
         return bool(self.success)

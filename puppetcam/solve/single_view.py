@@ -16,34 +16,15 @@ import math
 import numpy as np
 
 from ..model.kinematics import rest_pose
-from ..model.rotations import log_so3
-from . import init as cold
+from . import init
+from .fitter import failed_result
 from .limits import violations
 from .state import State
 
 LIMB_OPTIONS_MAX = 16
 TORSO_CANDIDATES = 2
 LIMIT_PENALTY_PX_PER_RAD = 20.0
-PRIOR_WEIGHT = 0.05  # radians of limit violation that one prior sigma from rest is worth
 DISTINCT_FRACTION = 0.02  # poses whose markers all lie closer than this share of the height are the same
-
-
-def _ray_sphere(ray, centre, radius):
-    """Points at ``radius`` from ``centre`` on the ray s * ray (s > 0); the closest point when it misses."""
-    b = float(ray @ centre)
-    disc = b * b - (float(centre @ centre) - radius * radius)
-    if disc <= 0.0:
-        return [ray * max(b, 1e-6)]
-    root = math.sqrt(disc)
-    return [ray * s for s in (b - root, b + root) if s > 1e-6] or [ray * max(b, 1e-6)]
-
-
-def _implausibility(skel, R_local, hinge):
-    """Limit violation (radians) plus a weak pull toward the rest pose in prior sigmas, to break ties."""
-    angle = np.array([np.linalg.norm(log_so3(R)) for R in R_local])
-    spread = np.bincount(skel.dof_joint, weights=skel.dof_sigma, minlength=len(angle)) / np.maximum(skel.dof_count, 1)
-    prior = np.sum(np.divide(angle, spread, out=np.zeros_like(angle), where=skel.dof_count > 0) ** 2)
-    return float(violations(skel, R_local, hinge).sum()) + PRIOR_WEIGHT * prior
 
 
 def _limbs(puppet, rigid_position):
@@ -70,7 +51,7 @@ def _limb_options(puppet, limb, known, rays):
             if parent is None or rays.get(i) is None:
                 grown.append(opt)
                 continue
-            grown += [{**opt, i: X} for X in _ray_sphere(rays[i], parent, float(np.linalg.norm(j.offset_m)))]
+            grown += [{**opt, i: X} for X in init.ray_sphere(rays[i], parent, float(np.linalg.norm(j.offset_m)))]
         options = grown[:LIMB_OPTIONS_MAX]
     return options
 
@@ -100,8 +81,8 @@ def _start_states(fitter, R, t, n_starts):
     for limb in _limbs(puppet, rigid_position):
         scored = []
         for opt in _limb_options(puppet, limb, known, rays):
-            R_local, hinge = cold.pose_from_points(skel, points_of(opt))
-            scored.append((_implausibility(skel, R_local, hinge), opt))
+            R_local, hinge = init.pose_from_points(skel, points_of(opt))
+            scored.append((init.implausibility(skel, R_local, hinge), opt))
         scored.sort(key=lambda s: s[0])
         per_limb.append(scored)
     combos = sorted(itertools.product(*per_limb), key=lambda c: sum(s for s, _ in c))[:n_starts]
@@ -109,7 +90,7 @@ def _start_states(fitter, R, t, n_starts):
         merged = {}
         for _, opt in combo:
             merged.update(opt)
-        R_local, hinge = cold.pose_from_points(skel, points_of(merged))
+        R_local, hinge = init.pose_from_points(skel, points_of(merged))
         yield State(R_local, hinge, R[None].copy(), t[None].copy())
 
 
@@ -118,13 +99,11 @@ def solve_single_view(fitter):
     skel, problem, puppet = fitter.skel, fitter.problem, fitter.puppet
     rigid = list(puppet.rigid_root_markers())
     rows = [m for m in rigid if problem.observed[0, m]]
-    from .solver import _failed
-
     n_obs = int(problem.observed.sum())
-    if len(rows) < cold.MIN_PNP_POINTS:
-        return _failed(problem, f"one camera needs at least {cold.MIN_PNP_POINTS} torso markers to place the "
+    if len(rows) < init.MIN_PNP_POINTS:
+        return failed_result(problem, f"one camera needs at least {init.MIN_PNP_POINTS} torso markers to place the "
                                 f"figure; it sees {len(rows)}", n_obs, "single-view")
-    candidates = cold.view_candidates(skel.rest_markers[rows], problem.uv[0, rows])
+    candidates = init.view_candidates(skel.rest_markers[rows], problem.uv[0, rows])
     results = []
     for R, t, _ in candidates[:TORSO_CANDIDATES]:
         for state in _start_states(fitter, R, t, fitter.options.n_hypotheses):
@@ -132,12 +111,14 @@ def solve_single_view(fitter):
             if np.isfinite(out.cost):
                 results.append(fitter.result(out, method="single-view"))
     if not results:
-        return _failed(problem, "no single-view hypothesis could be fitted", n_obs, "single-view")
+        return failed_result(problem, "no single-view hypothesis could be fitted", n_obs, "single-view")
 
     def key(r):
-        return r.rms_px + LIMIT_PENALTY_PX_PER_RAD * _implausibility(skel, r.pose.R_local, r.pose.hinge_angle)
+        return r.rms_px + LIMIT_PENALTY_PX_PER_RAD * init.implausibility(skel, r.pose.R_local, r.pose.hinge_angle)
 
     results.sort(key=key)
+    # a hypothesis that does not fit the image is no alternative; keep the best one only if none fits
+    results = [r for r in results if r] or results[:1]
     distinct = []
     for r in results:
         P = skel.marker_positions(r.pose.R_local)

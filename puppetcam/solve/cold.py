@@ -1,0 +1,135 @@
+"""The cold start's orchestration: which cameras anchor the figure, in which order things are estimated.
+
+1. The *core*: the markers nearest the root in degrees of freedom (for the mannequin the seven rigid torso
+   markers). Every camera that sees at least four of them gets its view by PnP (:mod:`.init`); a core that is
+   not rigid (a puppet with a spine joint) is first fitted on its own from there.
+2. All markers are triangulated under each ranked combination of views, limb angles follow analytically and
+   the LM solver polishes; the first good fit wins.
+3. Cameras that see too little of the core join afterwards: the figure found by the others gives them a PnP
+   model of all their markers. With one anchoring camera, its ranked one-camera hypotheses are tried in turn.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+
+import numpy as np
+
+from . import init
+from .fitter import Fitter, failed_result
+from .state import State
+
+log = logging.getLogger(__name__)
+MAX_STARTS = 3
+
+
+def core_rows(puppet, *, minimum=init.MIN_PNP_POINTS):
+    """Marker rows whose positions depend on the fewest DOFs, taking whole levels until ``minimum`` are in.
+
+    Returns (rows, rigid): rigid is True when no DOF at all lies between them and the root.
+    """
+    dofs_above = np.zeros(len(puppet.joints), dtype=int)
+    for i, j in enumerate(puppet.joints):
+        if j.parent >= 0:
+            dofs_above[i] = dofs_above[j.parent] + puppet.joints[j.parent].n_dof
+    depth = dofs_above[list(puppet.marker_joints)]
+    for level in sorted(set(depth)):
+        rows = [int(m) for m in np.flatnonzero(depth <= level)]
+        if len(rows) >= minimum:
+            return rows, level == 0
+    return [int(m) for m in range(len(depth))], False
+
+
+def _anchored_states(fitter: Fitter, core, rigid):
+    """Start states from the core's views, best combination first (lazily: most solves need one)."""
+    skel, problem = fitter.skel, fitter.problem
+    P_rest = skel.rest_markers
+    combos = init.torso_hypotheses(skel, problem.uv, problem.observed, core, P_rest[core],
+                                   R_cam_from_rig=problem.R_cam_from_rig, t_cam_from_rig=problem.t_cam_from_rig,
+                                   locked=not problem.free_views and problem.n_cameras > 1)
+    core_mask = np.zeros(problem.observed.shape, dtype=bool)
+    core_mask[:, core] = True
+    for _, R, t, points in combos:
+        if not rigid:
+            # fit the core's own DOFs (a spine, say) before trusting its views for triangulation
+            core_fit = Fitter(fitter.puppet, problem.with_observed(core_mask), fitter.options)
+            out = core_fit.fit(fitter.state(_rest(fitter), R, t))
+            R, t = core_fit.camera_transforms(out.state)
+            points, _ = init.triangulate(problem.uv, problem.observed, R, t)
+        points = points.copy()
+        init.complete_from_single_views(skel, points, problem.uv, problem.observed, R, t)
+        R_local, hinge = init.pose_from_points(skel, points)
+        Rb, tb = fitter.blocks_from_cameras(R, t)
+        yield State(R_local, hinge, Rb, tb)
+
+
+def _rest(fitter):
+    from ..model.kinematics import rest_pose
+
+    return rest_pose(fitter.puppet)
+
+
+def _best_fit(fitter: Fitter, states):
+    best = None
+    for state in itertools.islice(states, MAX_STARTS):
+        out = fitter.fit(state)
+        if best is None or out.cost < best.cost:
+            best = out
+        if fitter.rms(out) <= fitter.options.max_rms_px:
+            break
+    return best
+
+
+def _join_cameras(fitter: Fitter, anchors, sub_result):
+    """Full start state: the anchors' views from ``sub_result``, the others by PnP on the figure it found."""
+    problem, skel = fitter.problem, fitter.skel
+    P = skel.marker_positions(sub_result.pose.R_local)
+    R = np.empty((problem.n_cameras, 3, 3))
+    t = np.empty((problem.n_cameras, 3))
+    for k, c in enumerate(anchors):
+        R[c], t[c] = sub_result.views[k].R_cam_from_root, sub_result.views[k].t_cam_from_root
+    for c in range(problem.n_cameras):
+        if c in anchors:
+            continue
+        rows = np.flatnonzero(problem.observed[c])
+        cands = init.view_candidates(P[rows], problem.uv[c, rows]) if len(rows) >= 3 else []
+        if not cands:
+            return None
+        R[c], t[c] = cands[0][0], cands[0][1]
+    return fitter.state(sub_result.pose, R, t)
+
+
+def cold_solve(fitter: Fitter):
+    """The full cold start for two or more cameras (free views or locked rig)."""
+    from .single_view import solve_single_view
+
+    problem = fitter.problem
+    core, rigid = core_rows(fitter.puppet)
+    seen = problem.observed[:, core].sum(axis=1)
+    anchors = [int(c) for c in np.flatnonzero(seen >= init.MIN_PNP_POINTS)]
+    n_obs = int(problem.observed.sum())
+    if not anchors:
+        return failed_result(problem, f"cold start found no view: no camera sees {init.MIN_PNP_POINTS} of the "
+                                      f"torso markers ({', '.join(fitter.puppet.marker_names[m] for m in core)})",
+                             n_obs, "cold")
+    if not problem.free_views or len(anchors) == problem.n_cameras:
+        best = _best_fit(fitter, _anchored_states(fitter, core, rigid))
+        if best is None:
+            return failed_result(problem, "cold start found no consistent views", n_obs, "cold")
+        return fitter.result(best, method="cold")
+
+    # some cameras see too little of the torso: solve with the others first, then bring them in
+    sub = fitter.for_cameras(anchors)
+    if len(anchors) == 1:
+        candidates = solve_single_view(sub).hypotheses
+    else:
+        candidates = [cold_solve(sub)]
+    log.debug("cold start anchored on camera(s) %s, %d candidate(s)", anchors, len(candidates))
+    states = (s for s in (_join_cameras(fitter, anchors, c) for c in candidates if c.pose is not None)
+              if s is not None)
+    best = _best_fit(fitter, states)
+    if best is None:
+        return failed_result(problem, "cold start could not place the cameras that see too few torso markers",
+                             n_obs, "cold")
+    return fitter.result(best, method="cold", extra_message=f"anchored on camera(s) {anchors}")

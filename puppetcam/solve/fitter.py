@@ -1,0 +1,136 @@
+"""What one solve shares: skeleton, problem, prior weights, settings, and turning an LM outcome into a result."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.kinematics import Pose, Skeleton
+from ..model.puppet import Puppet
+from ..model.views import View
+from . import kernel
+from .limits import canonicalise
+from .lm import LMSettings, levenberg_marquardt
+from .residuals import Problem
+from .result import SolveResult, SolverOptions
+from .state import State, n_params, prior_weights
+
+_SKELETONS = {}
+
+
+def skeleton(puppet: Puppet) -> Skeleton:
+    """The compiled skeleton of a puppet, cached by identity (puppets are immutable)."""
+    key = id(puppet)
+    hit = _SKELETONS.get(key)
+    if hit is None or hit.puppet is not puppet:
+        hit = _SKELETONS[key] = Skeleton(puppet)
+        if len(_SKELETONS) > 32:
+            _SKELETONS.pop(next(iter(_SKELETONS)))
+    return hit
+
+
+def failed_result(problem, message, n_obs, method):
+    C, M = problem.observed.shape
+    return SolveResult(False, message, None, (None,) * C, math.nan, np.full((C, M), np.nan), 0, False, (),
+                       np.zeros(0), np.zeros(0), n_obs, method=method)
+
+
+class Fitter:
+    """Everything one solve shares: skeleton, problem, prior weights and settings."""
+
+    def __init__(self, puppet, problem, options: SolverOptions):
+        self.puppet = puppet
+        self.skel = skeleton(puppet)
+        self.problem = problem
+        self.options = options
+        self.w = prior_weights(self.skel, problem.n_blocks,
+                               sigma_view_rot=math.radians(options.sigma_view_rot_deg),
+                               sigma_view_t=options.sigma_view_t_height * puppet.height_m)
+        lm = options.lm
+        self.settings = LMSettings(**{**lm.__dict__, "huber_px": options.huber_px})
+
+    def fit(self, state, *, max_iterations=None):
+        settings = self.settings
+        if max_iterations is not None:
+            settings = LMSettings(**{**settings.__dict__, "max_iterations": max_iterations})
+        out = levenberg_marquardt(self.skel, self.problem, state, self.w, settings)
+        return out
+
+    def rms(self, outcome):
+        if not np.isfinite(outcome.cost) or outcome.residual_px is None or not len(outcome.residual_px):
+            return math.inf
+        return math.sqrt(outcome.cost / len(outcome.residual_px))
+
+    def result(self, outcome, *, method, extra_message="", hypotheses=()):
+        skel, problem = self.skel, self.problem
+        state = outcome.state.copy()
+        # canonicalisation leaves every joint position, so the residuals too, where they are
+        flipped = tuple(canonicalise(skel, state))
+        C, M = problem.observed.shape
+        per_marker = np.full((C, M), np.nan)
+        n_obs = int(problem.obs_camera.size)
+        rms = math.nan
+        n = n_params(skel, problem.n_blocks)
+        std = np.full(n, np.nan)
+        if outcome.residual_px is not None:
+            r2 = np.einsum("mk,mk->m", outcome.residual_px, outcome.residual_px)
+            per_marker[problem.obs_camera, problem.obs_marker] = np.sqrt(r2)
+            rms = math.sqrt(r2.mean()) if n_obs else math.nan
+            if 2 * n_obs > n:
+                # parameter covariance s^2 (J^T J + lambda^2 W^T W)^-1, s^2 the residual variance
+                s2 = float(r2.sum()) / (2 * n_obs - n)
+                std = np.sqrt(np.clip(kernel.inverse_diagonal(outcome.jacobian, outcome.damping), 0, None) * s2)
+        counts = skel.dof_count
+        var = np.bincount(skel.dof_joint, weights=std[:skel.n_internal] ** 2, minlength=len(counts))
+        joint_std = np.degrees(np.sqrt(np.divide(var, counts, out=np.zeros(len(counts)), where=counts > 0)))
+        ok = bool(np.isfinite(rms) and rms <= self.options.max_rms_px)
+        if ok:
+            message = "converged" if outcome.converged else outcome.message
+        else:
+            message = (f"poor fit: RMS {rms:.2f} px exceeds {self.options.max_rms_px:.2f} px"
+                       if np.isfinite(rms) else "no valid fit: " + outcome.message)
+        ambiguous = ()
+        if C > 1:
+            rigid = self.puppet.rigid_joints()
+            once = problem.observed.sum(axis=0) == 1
+            ambiguous = tuple(self.puppet.marker_names[m] for m in np.flatnonzero(once)
+                              if not rigid[self.puppet.marker_joints[m]])
+            if ambiguous:
+                message += f"; seen by one camera only, so their depth is a guess: {', '.join(ambiguous)}"
+        if extra_message:
+            message += "; " + extra_message
+        R, t = self.camera_transforms(state)
+        views = tuple(View(R[c], t[c]) for c in range(C))
+        root = View(state.R_block[0], state.t_block[0]) if problem.cam_block.max() == 0 and C > 1 and \
+            not np.allclose(problem.R_cam_from_rig, np.eye(3)) else None
+        return SolveResult(ok, message, Pose(state.R_local, state.hinge), views, rms, per_marker,
+                           outcome.iterations, outcome.converged, tuple(outcome.lambda_trace), std, joint_std,
+                           n_obs, root_in_rig=root, flipped_joints=flipped, hypotheses=hypotheses, method=method,
+                           ambiguous_markers=ambiguous)
+
+    def camera_transforms(self, state):
+        """Per-camera camera-from-root (C, 3, 3), (C, 3) of a state."""
+        problem = self.problem
+        R = problem.R_cam_from_rig @ state.R_block[problem.cam_block]
+        t = np.einsum("cij,cj->ci", problem.R_cam_from_rig, state.t_block[problem.cam_block]) + problem.t_cam_from_rig
+        return R, t
+
+    def blocks_from_cameras(self, R, t):
+        """Pose blocks from per-camera camera-from-root transforms (locked rig: the first camera's)."""
+        problem = self.problem
+        if problem.n_blocks == problem.n_cameras:
+            return R.copy(), t.copy()
+        Rc0, tc0 = problem.R_cam_from_rig[0], problem.t_cam_from_rig[0]
+        return (Rc0.T @ R[0])[None], (Rc0.T @ (t[0] - tc0))[None]
+
+
+
+    def for_cameras(self, cameras):
+        """A fitter for the same frame-set seen by a subset of the cameras (free views only)."""
+        return Fitter(self.puppet, self.problem.for_cameras(cameras), self.options)
+
+    def state(self, pose: Pose, R_cam, t_cam):
+        """Start state from an internal pose and per-camera camera-from-root transforms (C, 3, 3), (C, 3)."""
+        Rb, tb = self.blocks_from_cameras(np.asarray(R_cam, float), np.asarray(t_cam, float))
+        return State.from_pose(pose, Rb, tb)

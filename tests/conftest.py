@@ -1,0 +1,18 @@
+"""Shared fixtures: the bundled puppet and seeded random generators."""
+
+import numpy as np
+import pytest
+
+from puppetcam.model import default_puppet
+
+
+@pytest.fixture(scope="session")
+def puppet():
+    return default_puppet()
+
+
+@pytest.fixture
+def rng(request):
+    # one seed per test, stable across runs and independent of test order
+    seed = sum(map(ord, request.node.nodeid)) % (2**32)
+    return np.random.default_rng(seed)

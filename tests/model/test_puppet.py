@@ -1,0 +1,59 @@
+from pathlib import Path
+
+import pytest
+
+from puppetcam import FileFormatError
+from puppetcam.model import load_puppet
+
+MANNEQUIN = Path(__file__).resolve().parents[2] / "calib" / "puppets" / "mannequin.toml"
+
+
+def test_default_mannequin_is_the_papers_figure(puppet):
+    assert puppet.n_internal == 16
+    assert len(puppet.marker_names) == 15
+    assert {j.dof for j in puppet.joints} == {"fixed", "ball", "hinge"}
+    assert sum(j.dof == "ball" for j in puppet.joints) == 4
+    assert sum(j.dof == "hinge" for j in puppet.joints) == 4
+    rigid = {puppet.marker_names[m] for m in puppet.rigid_root_markers()}
+    assert rigid == {"pelvis", "chest", "head", "l_shoulder", "r_shoulder", "l_hip", "r_hip"}
+    assert 0.25 < puppet.height_m < 0.35
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path
+
+
+GOOD = MANNEQUIN.read_text()
+
+BAD = {
+    "format": (GOOD.replace('format = "puppetcam.puppet"', 'format = "something"'), "format"),
+    "newer version": (GOOD.replace("version = 1", "version = 7"), "newer puppetcam"),
+    "dof": (GOOD.replace('dof = "hinge"', 'dof = "slider"', 1), "dof"),
+    "parent": (GOOD.replace('parent = "l_shoulder"', 'parent = "nobody"'), "parent"),
+    "duplicate": (GOOD.replace('name = "r_wrist"', 'name = "l_wrist"'), "duplicate"),
+    "axis": (GOOD.replace("axis = [-1.0, 0.0, 0.0]", "axis = [0.0, 0.0, 0.0]", 1), "axis"),
+    "limits": (GOOD.replace("limits_deg = [0.0, 150.0]", "limits_deg = [150.0, 0.0]", 1), "limits_deg"),
+    "offset": (GOOD.replace("offset_m = [0.0, -0.056, 0.0]", 'offset_m = [0.0, "x", 0.0]', 1), "offset_m"),
+    "unknown field": (GOOD.replace('name = "pelvis"', 'name = "pelvis"\ncolour = "red"'), "unknown field"),
+    "not toml": ("joints = [[[", "not valid TOML"),
+    "height": (GOOD.replace("height_m = 0.30", "height_m = -1"), "height_m"),
+    "colour": (GOOD.replace('colour_hex = "#ff0000"', 'colour_hex = "red"'), "colour_hex"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_puppet_file_names_file_and_field(case, tmp_path):
+    text, expected = BAD[case]
+    path = _write(tmp_path, text)
+    with pytest.raises(FileFormatError) as info:
+        load_puppet(path)
+    message = str(info.value)
+    assert str(path) in message
+    assert expected in message
+
+
+def test_missing_file_is_a_clear_error(tmp_path):
+    with pytest.raises(FileFormatError, match="no such puppet file"):
+        load_puppet(tmp_path / "absent.toml")
