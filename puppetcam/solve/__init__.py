@@ -2,7 +2,8 @@
 
 from .lm import LMSettings
 from .result import Rig, SolveResult, SolverOptions, View
+from .rig import estimate_rig
 from .solver import build_problem, limit_violation_deg, points_from_mapping, skeleton, solve
 
-__all__ = ["LMSettings", "Rig", "SolveResult", "SolverOptions", "View", "build_problem", "limit_violation_deg",
+__all__ = ["LMSettings", "Rig", "SolveResult", "SolverOptions", "View", "build_problem", "estimate_rig", "limit_violation_deg",
            "points_from_mapping", "skeleton", "solve"]

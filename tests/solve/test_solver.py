@@ -266,3 +266,45 @@ def test_angles_file_pose_is_recovered(puppet, rng, tmp_path):
     assert joint_error_pct(puppet, result.pose, back.pose) < 1.0
     angles = np.zeros(puppet.n_internal)
     assert pose_from_angles(puppet, angles).R_local.shape == (len(puppet.joints), 3, 3)
+
+
+def test_rig_estimated_from_free_view_solves_then_locked(puppet, rng):
+    from puppetcam.solve import estimate_rig
+    from puppetcam.synth.problems import project_points, random_pose
+
+    base = make_problem(puppet, rng, n_cameras=3)
+    R0, t0 = base.views[0].R_cam_from_root, base.views[0].t_cam_from_root
+    true_R = np.stack([v.R_cam_from_root @ R0.T for v in base.views])
+    true_t = np.stack([v.t_cam_from_root - v.R_cam_from_root @ R0.T @ t0 for v in base.views])
+    frames = []
+    for _ in range(6):
+        # the same cameras, the figure posed and moved anew each time
+        pose = random_pose(puppet, rng)
+        shift = rng.normal(0, 0.02, 3)
+        views = [type(v)(v.R_cam_from_root, v.t_cam_from_root + v.R_cam_from_root @ shift) for v in base.views]
+        pts = project_points(puppet, pose, views, base.cameras) + rng.normal(0, 0.5, (3, 15, 2))
+        frames.append((pose, pts))
+    rig = estimate_rig([solve(puppet, pts, base.cameras) for _, pts in frames])
+    for c in range(3):
+        angle = np.degrees(np.arccos(np.clip((np.trace(rig.R_cam_from_rig[c] @ true_R[c].T) - 1) / 2, -1, 1)))
+        assert angle < 0.5
+        assert np.linalg.norm(rig.t_cam_from_rig[c] - true_t[c]) < 0.01  # cameras stand 0.6-0.9 m away
+    pose, pts = frames[0]
+    locked = solve(puppet, pts, base.cameras, rig=rig)
+    assert locked and joint_error_pct(puppet, locked.pose, pose) < 1.0
+
+
+def test_gimbal_configuration_is_no_special_case(puppet, rng):
+    """Ball joints are stored as rotations, so an Euler middle angle of -90 degrees is an ordinary pose."""
+    from puppetcam.model import angles_from_pose
+
+    angles = angles_from_pose(puppet, make_problem(puppet, rng).pose)
+    sk_cols = {j.name: k for k, j in zip(np.cumsum([0] + [j.n_dof for j in puppet.joints])[:-1], puppet.joints)}
+    for name in ("l_shoulder", "r_shoulder", "l_hip"):
+        angles[sk_cols[name] + 1] = -math.pi / 2  # the ZXY sequence's middle (x) angle: gimbal lock for Euler
+    pose = pose_from_angles(puppet, angles)
+    pr = make_problem(puppet, rng, noise_px=0.0, pose=pose)
+    for start in (None, perturb(puppet, pr, rng)):
+        result = solve(puppet, pr.points_px, pr.cameras, start=start)
+        assert result.rms_px < 1e-6
+        assert joint_error_pct(puppet, result.pose, pose) < 1e-5
