@@ -89,13 +89,26 @@ def pose_from_angles(puppet: Puppet, angles) -> Pose:
     return Pose(R, hinge)
 
 
+def _limit_excess(angles, limits):
+    lo, hi = limits[:, 0], limits[:, 1]
+    return float(np.sum(np.maximum(lo - angles, 0.0) + np.maximum(angles - hi, 0.0)))
+
+
 def angles_from_pose(puppet: Puppet, pose: Pose):
-    """The DOF vector of a pose (inverse of :func:`pose_from_angles`; Euler branch with the middle angle in
-    [-pi/2, pi/2]). Returns ndarray, shape (puppet.n_internal,), radians."""
+    """The DOF vector of a pose (inverse of :func:`pose_from_angles`). Of the two Euler solutions of a ball
+    joint (each angle taken within a whole turn of its range) the one nearer the joint's limits is returned.
+    Returns ndarray, shape (puppet.n_internal,), radians."""
     out = []
     for i, j in enumerate(puppet.joints):
         if j.dof == "ball":
-            out.extend(euler_from_matrix(j.euler, pose.R_local[i])[0])
+            candidates = []
+            for branch in euler_from_matrix(j.euler, pose.R_local[i]):
+                # shift each angle by a turn when that brings it inside its range
+                shifted = np.array([min((a + s for s in (0.0, 2 * np.pi, -2 * np.pi)),
+                                        key=lambda v, k=k: _limit_excess(np.array([v]), j.limits[k:k + 1]))
+                                    for k, a in enumerate(branch)])
+                candidates.append(shifted)
+            out.extend(min(candidates, key=lambda a: _limit_excess(a, j.limits)))
         elif j.dof == "hinge":
             out.append(pose.hinge_angle[i])
     return np.array(out)

@@ -1,0 +1,1 @@
+"""Output of the pipeline: pictures of the fit (and, later, animation files)."""

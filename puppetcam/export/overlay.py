@@ -1,0 +1,71 @@
+"""Pictures of a fit: measured markers drawn solid, the fitted model's projection as a wireframe over them.
+
+The look of the paper's Figure 1: each bone a line between projected joint centres, each measured marker a
+filled disc in its colour, each fitted joint a ring coloured by its residual (green under 1 px, yellow under
+3 px, red beyond). Works on any BGR uint8 image, a camera frame or a blank canvas.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..model.camera import Intrinsics
+from ..model.kinematics import Skeleton
+from ..model.puppet import Puppet
+
+_WIRE = (255, 255, 255)
+
+
+def _bgr(hex_colour):
+    h = hex_colour.lstrip("#")
+    return int(h[4:6], 16), int(h[2:4], 16), int(h[0:2], 16)
+
+
+def residual_colour(px):
+    """BGR colour of a residual in pixels: green, yellow or red; grey when unknown."""
+    if not np.isfinite(px):
+        return (128, 128, 128)
+    return (0, 200, 0) if px < 1.0 else (0, 220, 255) if px < 3.0 else (0, 0, 255)
+
+
+def draw_fit(image, puppet: Puppet, camera: Intrinsics, view, pose, *, measured_px=None, residuals_px=None,
+             label=None, scale=1):
+    """Draw the fitted model (and the measured markers) of one camera onto a copy of ``image``.
+
+    image : (H, W, 3) uint8 BGR; view : the camera's View; pose : the fitted Pose
+    measured_px : (M, 2) measured marker pixels, NaN where missing; residuals_px : (M,) per-marker residuals
+    scale : drawing supersampling for smooth lines (1 = none)
+    Returns the annotated image (same size).
+    """
+    img = np.ascontiguousarray(image, dtype=np.uint8).copy()
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise ValueError(f"image must be (H, W, 3) uint8 BGR, got shape {img.shape}")
+    sk = Skeleton(puppet)
+    _, origin = sk.forward(pose.R_local)
+    X = origin @ view.R_cam_from_root.T + view.t_cam_from_root
+    joints_px = camera.project(X)
+    shift = 4  # fixed-point bits for sub-pixel drawing
+    f = float(1 << shift)
+
+    def pt(p):
+        return int(round(p[0] * f)), int(round(p[1] * f))
+
+    r = max(3, round(min(img.shape[:2]) / 90))
+    for i, j in enumerate(puppet.joints):
+        if j.parent >= 0 and np.all(np.isfinite(joints_px[[i, j.parent]])):
+            cv2.line(img, pt(joints_px[j.parent]), pt(joints_px[i]), _WIRE, max(1, r // 3), cv2.LINE_AA, shift)
+    if measured_px is not None:
+        for m, i in enumerate(puppet.marker_joints):
+            if np.all(np.isfinite(measured_px[m])):
+                cv2.circle(img, pt(measured_px[m]), int(r * f), _bgr(puppet.joints[i].colour_hex), -1,
+                           cv2.LINE_AA, shift)
+                cv2.circle(img, pt(measured_px[m]), int(r * f), (40, 40, 40), 1, cv2.LINE_AA, shift)
+    for m, i in enumerate(puppet.marker_joints):
+        if np.all(np.isfinite(joints_px[i])):
+            res = np.nan if residuals_px is None else residuals_px[m]
+            cv2.circle(img, pt(joints_px[i]), int((r + 3) * f), residual_colour(res), max(1, r // 3), cv2.LINE_AA,
+                       shift)
+    if label:
+        cv2.putText(img, label, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+    return img
