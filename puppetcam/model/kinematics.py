@@ -163,6 +163,9 @@ class Skeleton:
         self._pair_joint = self.dof_joint[self.pair_dof]
         self._pair_point = self.marker_joints[self.pair_marker]
         self.n_internal = len(self.dof_joint)
+        self.core_rows, self.core_rigid = puppet.core_markers()
+        self.rigid_markers = np.zeros(len(self.marker_joints), dtype=bool)
+        self.rigid_markers[list(puppet.rigid_root_markers())] = True
         self.rest_markers = self.marker_positions(np.tile(np.eye(3), (n, 1, 1)))
         self.rest_markers.setflags(write=False)
 

@@ -114,6 +114,22 @@ class Puppet:
         return tuple(m for m, i in enumerate(self.marker_joints) if rigid[i])
 
 
+    def core_markers(self, minimum=4):
+        """Marker rows whose positions depend on the fewest DOFs, whole levels at a time until ``minimum``
+        are in: the part of the figure a camera's view is estimated from. Returns (rows, rigid); rigid is True
+        when no DOF lies between those markers and the root (the mannequin's seven torso markers)."""
+        dofs_above = [0] * len(self.joints)
+        for i, j in enumerate(self.joints):
+            if j.parent >= 0:
+                dofs_above[i] = dofs_above[j.parent] + self.joints[j.parent].n_dof
+        depth = [dofs_above[i] for i in self.marker_joints]
+        for level in sorted(set(depth)):
+            rows = tuple(m for m, d in enumerate(depth) if d <= level)
+            if len(rows) >= minimum:
+                return rows, level == 0
+        return tuple(range(len(depth))), False
+
+
 def load_puppet(path):
     """Read a puppet TOML file; :class:`puppetcam.FileFormatError` names the file and field when it is bad."""
     path = Path(path)

@@ -1,6 +1,6 @@
 """The cold start's orchestration: which cameras anchor the figure, in which order things are estimated.
 
-1. The *core*: the markers nearest the root in degrees of freedom (for the mannequin the seven rigid torso
+1. The *core* (:meth:`~puppetcam.model.puppet.Puppet.core_markers`): the markers nearest the root in DOFs (for the mannequin the seven rigid torso
    markers). Every camera that sees at least four of them gets its view by PnP (:mod:`.init`); a core that is
    not rigid (a puppet with a spine joint) is first fitted on its own from there.
 2. All markers are triangulated under each ranked combination of views, limb angles follow analytically and
@@ -22,23 +22,6 @@ from .state import State
 
 log = logging.getLogger(__name__)
 MAX_STARTS = 3
-
-
-def core_rows(puppet, *, minimum=init.MIN_PNP_POINTS):
-    """Marker rows whose positions depend on the fewest DOFs, taking whole levels until ``minimum`` are in.
-
-    Returns (rows, rigid): rigid is True when no DOF at all lies between them and the root.
-    """
-    dofs_above = np.zeros(len(puppet.joints), dtype=int)
-    for i, j in enumerate(puppet.joints):
-        if j.parent >= 0:
-            dofs_above[i] = dofs_above[j.parent] + puppet.joints[j.parent].n_dof
-    depth = dofs_above[list(puppet.marker_joints)]
-    for level in sorted(set(depth)):
-        rows = [int(m) for m in np.flatnonzero(depth <= level)]
-        if len(rows) >= minimum:
-            return rows, level == 0
-    return [int(m) for m in range(len(depth))], False
 
 
 def _anchored_states(fitter: Fitter, core, rigid):
@@ -105,7 +88,7 @@ def cold_solve(fitter: Fitter):
     from .single_view import solve_single_view
 
     problem = fitter.problem
-    core, rigid = core_rows(fitter.puppet)
+    core, rigid = list(fitter.skel.core_rows), fitter.skel.core_rigid
     seen = problem.observed[:, core].sum(axis=1)
     anchors = [int(c) for c in np.flatnonzero(seen >= init.MIN_PNP_POINTS)]
     n_obs = int(problem.observed.sum())

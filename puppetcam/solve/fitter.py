@@ -51,11 +51,8 @@ class Fitter:
         self.settings = LMSettings(**{**lm.__dict__, "huber_px": options.huber_px})
 
     def fit(self, state, *, max_iterations=None):
-        settings = self.settings
-        if max_iterations is not None:
-            settings = LMSettings(**{**settings.__dict__, "max_iterations": max_iterations})
-        out = levenberg_marquardt(self.skel, self.problem, state, self.w, settings)
-        return out
+        return levenberg_marquardt(self.skel, self.problem, state, self.w, self.settings,
+                                   max_iterations=max_iterations)
 
     def rms(self, outcome):
         if not np.isfinite(outcome.cost) or outcome.residual_px is None or not len(outcome.residual_px):
@@ -92,10 +89,8 @@ class Fitter:
                        if np.isfinite(rms) else "no valid fit: " + outcome.message)
         ambiguous = ()
         if C > 1:
-            rigid = self.puppet.rigid_joints()
-            once = problem.observed.sum(axis=0) == 1
-            ambiguous = tuple(self.puppet.marker_names[m] for m in np.flatnonzero(once)
-                              if not rigid[self.puppet.marker_joints[m]])
+            once = (problem.observed.sum(axis=0) == 1) & ~skel.rigid_markers
+            ambiguous = tuple(self.puppet.marker_names[m] for m in np.flatnonzero(once))
             if ambiguous:
                 message += f"; seen by one camera only, so their depth is a guess: {', '.join(ambiguous)}"
         if extra_message:

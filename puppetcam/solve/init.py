@@ -75,27 +75,14 @@ def triangulate(uv, observed, R, t):
     Returns (points (..., M, 3), rms (..., M) reprojection error in normalised units), NaN for markers seen
     by fewer than two cameras or with near-parallel rays.
     """
-    C, M = observed.shape
-    centre = -np.einsum("...cji,...cj->...ci", R, t)  # camera centres in the root frame
-    ray = np.concatenate([np.nan_to_num(uv), np.ones((C, M, 1))], axis=2)
-    d = np.einsum("...cji,cmj->...cmi", R, ray)
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    proj = np.eye(3) - d[..., :, None] * d[..., None, :]  # (..., C, M, 3, 3): removes the along-ray part
-    proj *= observed[..., None, None]
-    A = proj.sum(axis=-4)
-    b = np.einsum("...cmij,...cj->...mi", proj, centre)
-    good = (observed.sum(axis=0) >= 2) & (np.linalg.det(A) > 1e-8)
-    A = np.where(good[..., None, None], A, np.eye(3))
-    points = np.linalg.solve(A, b[..., None])[..., 0]
-    points[~good] = np.nan
-    X = np.einsum("...cij,...mj->...cmi", R, points) + t[..., None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        err = np.sum((X[..., :2] / X[..., 2:3] - uv) ** 2, axis=-1)
-    err = np.where(observed & (X[..., 2] > 0), err, np.where(observed, 1e6, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rms = np.sqrt(err.sum(axis=-2) / observed.sum(axis=0))
-    rms[~good] = np.nan
-    return points, rms
+    R = np.asarray(R, dtype=float)
+    t = np.asarray(t, dtype=float)
+    batch = R.shape[:-3]
+    C = R.shape[-3]
+    points, rms = kernel_init.triangulate(np.ascontiguousarray(uv, dtype=float), np.ascontiguousarray(observed),
+                                          np.ascontiguousarray(R.reshape(-1, C, 3, 3)),
+                                          np.ascontiguousarray(t.reshape(-1, C, 3)))
+    return points.reshape(batch + points.shape[1:]), rms.reshape(batch + rms.shape[1:])
 
 
 def pose_from_points(skel: Skeleton, points, *, min_bend=math.radians(8.0)):

@@ -127,3 +127,60 @@ def pose_from_points(parent, offset, dof_code, axis, child_ptr, child_idx, targe
                     break
         R_world[i] = R_rest @ R_local[i]
     return R_local, hinge
+
+
+@njit(cache=True)
+def triangulate(uv, observed, R, t):
+    """Least-squares ray intersection for K hypotheses at once; see :func:`puppetcam.solve.init.triangulate`.
+
+    uv (C, M, 2), observed (C, M), R (K, C, 3, 3), t (K, C, 3) -> points (K, M, 3), rms (K, M), NaN where a
+    marker has fewer than two rays or near-parallel ones.
+    """
+    K, C = R.shape[0], R.shape[1]
+    M = uv.shape[1]
+    points = np.full((K, M, 3), np.nan)
+    rms = np.full((K, M), np.nan)
+    d = np.empty(3)
+    for k in range(K):
+        centre = np.empty((C, 3))
+        for c in range(C):
+            for a in range(3):
+                centre[c, a] = -(R[k, c, 0, a] * t[k, c, 0] + R[k, c, 1, a] * t[k, c, 1] + R[k, c, 2, a] * t[k, c, 2])
+        for m in range(M):
+            A = np.zeros((3, 3))
+            b = np.zeros(3)
+            n = 0
+            for c in range(C):
+                if not observed[c, m]:
+                    continue
+                n += 1
+                u, v = uv[c, m, 0], uv[c, m, 1]
+                for a in range(3):  # ray direction in the root frame: R^T (u, v, 1)
+                    d[a] = R[k, c, 0, a] * u + R[k, c, 1, a] * v + R[k, c, 2, a]
+                dn = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+                for a in range(3):
+                    d[a] /= dn
+                for i in range(3):
+                    for j in range(3):
+                        p = (1.0 if i == j else 0.0) - d[i] * d[j]
+                        A[i, j] += p
+                        b[i] += p * centre[c, j]
+            if n < 2:
+                continue
+            det = (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+                   + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+            if det <= 1e-8:
+                continue
+            X = np.linalg.solve(A, b)
+            err = 0.0
+            for c in range(C):
+                if not observed[c, m]:
+                    continue
+                xc = R[k, c] @ X + t[k, c]
+                if xc[2] <= 0:
+                    err += 1e6
+                else:
+                    err += (xc[0] / xc[2] - uv[c, m, 0]) ** 2 + (xc[1] / xc[2] - uv[c, m, 1]) ** 2
+            points[k, m] = X
+            rms[k, m] = math.sqrt(err / n)
+    return points, rms

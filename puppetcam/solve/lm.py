@@ -182,17 +182,27 @@ def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambd
     return best, it, code, trace[:n_trace], lam
 
 
-def levenberg_marquardt(skel: Skeleton, problem: Problem, state: State, w_prior, settings: LMSettings):
-    """Iterate from ``state`` (not modified); returns an :class:`LMOutcome` with the best state seen."""
-    sk = (skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis, skel.pair_marker,
-          skel.pair_dof, skel.ball_joints, skel.ball_cols, skel.hinge_joints, skel.hinge_cols, skel.hinge_axes,
-          skel.hinge_limits)
+def _kernel_args(skel: Skeleton, problem: Problem):
+    sk = skel.__dict__.get("_lm_args")
+    if sk is None:
+        sk = skel._lm_args = (skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis,
+                              skel.pair_marker, skel.pair_dof, skel.ball_joints, skel.ball_cols, skel.hinge_joints,
+                              skel.hinge_cols, skel.hinge_axes, skel.hinge_limits)
     pb = (problem.cam_block, problem.R_cam_from_rig, problem.t_cam_from_rig, problem.obs_camera,
           problem.obs_marker, problem.obs_uv, problem.obs_focal, problem.n_blocks)
+    return sk, pb
+
+
+def levenberg_marquardt(skel: Skeleton, problem: Problem, state: State, w_prior, settings: LMSettings, *,
+                        max_iterations=None):
+    """Iterate from ``state`` (not modified); returns an :class:`LMOutcome` with the best state seen.
+    ``max_iterations`` overrides the settings' limit."""
+    sk, pb = _kernel_args(skel, problem)
     w2 = w_prior * w_prior
     huber = -1.0 if settings.huber_px is None else float(settings.huber_px)
     best, it, code, trace, lam = _iterate(
-        sk, pb, state.R_local.copy(), state.hinge.copy(), state.R_block.copy(), state.t_block.copy(), w2, int(settings.max_iterations),
+        sk, pb, state.R_local.copy(), state.hinge.copy(), state.R_block.copy(), state.t_block.copy(), w2,
+        int(settings.max_iterations if max_iterations is None else max_iterations),
         float(settings.lambda_init), float(settings.lambda_down), float(settings.lambda_up),
         float(settings.lambda_min), float(settings.lambda_max), float(settings.risk), float(settings.ftol),
         float(settings.xtol), int(settings.stall), huber)

@@ -53,11 +53,19 @@ def build_problem(puppet: Puppet, points_px, cameras, rig: Rig | None = None) ->
                          "mark a missing marker with NaN")
     if rig is not None and rig.n_cameras != C:
         raise ValueError(f"the rig describes {rig.n_cameras} camera(s) but points_px holds {C}")
-    uv = np.stack([cam.normalise(pts[c]) for c, cam in enumerate(cameras)])
-    observed = np.all(np.isfinite(uv), axis=2)
+    if any(cam.distorted for cam in cameras):
+        uv = np.stack([cam.normalise(pts[c]) for c, cam in enumerate(cameras)])
+    else:
+        # all pinhole: one affine map for every camera (NaN stays NaN)
+        K = np.stack([cam.K for cam in cameras])
+        y = (pts[..., 1] - K[:, 1, 2, None]) / K[:, 1, 1, None]
+        x = (pts[..., 0] - K[:, 0, 2, None] - K[:, 0, 1, None] * y) / K[:, 0, 0, None]
+        uv = np.stack([x, y], axis=-1)
+    observed = ~np.isnan(uv[..., 0]) & ~np.isnan(uv[..., 1])
     focal = np.array([cam.focal_px for cam in cameras])
     if rig is None:
-        return Problem(uv, observed, focal, np.arange(C), np.tile(np.eye(3), (C, 1, 1)), np.zeros((C, 3)))
+        return Problem(uv, observed, focal, np.arange(C), np.broadcast_to(np.eye(3), (C, 3, 3)).copy(),
+                       np.zeros((C, 3)))
     return Problem(uv, observed, focal, np.zeros(C, dtype=int), np.array(rig.R_cam_from_rig),
                    np.array(rig.t_cam_from_rig))
 
