@@ -1,0 +1,180 @@
+"""The rig file: relative camera poses (and each camera's intrinsics) for the solver's locked-rig mode.
+
+JSON, ``"format": "puppetcam.rig"``, ``"version": 1``::
+
+    {
+      "format": "puppetcam.rig", "version": 1, "units": "m", "reference": "cam0",
+      "rms_px": 0.42, "sets": 35, "board": {...},
+      "cameras": [
+        {"id": "cam0", "R_cam_from_rig": [[1,0,0],[0,1,0],[0,0,1]], "t_cam_from_rig": [0,0,0],
+         "image_width": 640, "image_height": 480, "K": [[...],[...],[...]], "dist": [k1, k2, p1, p2, k3],
+         "rms_px": 0.40, "observations": 35},
+        ...
+      ]
+    }
+
+``X_cam = R_cam_from_rig @ X_rig + t_cam_from_rig``; the rig frame is the reference camera's frame.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import FileFormatError
+from ..fileio import atomic_write_json
+from ..model.camera import Intrinsics
+from ..model.views import Rig
+from .board import BoardSpec
+
+RIG_FORMAT = "puppetcam.rig"
+RIG_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RigCamera:
+    """R_cam_from_rig : (3, 3) rotation; t_cam_from_rig : (3,) metres; intrinsics : the camera's Intrinsics;
+    rms_px : its reprojection error in the rig fit; observations : sets in which it saw the board."""
+
+    camera_id: str
+    R_cam_from_rig: np.ndarray
+    t_cam_from_rig: np.ndarray
+    intrinsics: Intrinsics
+    rms_px: float = math.nan
+    observations: int = 0
+
+    def __post_init__(self):
+        R = np.array(self.R_cam_from_rig, dtype=float)
+        t = np.array(self.t_cam_from_rig, dtype=float).ravel()
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            raise ValueError(f"{self.camera_id}: R_cam_from_rig must be a finite 3x3 matrix")
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise ValueError(f"{self.camera_id}: R_cam_from_rig is not a rotation matrix")
+        if t.shape != (3,) or not np.all(np.isfinite(t)):
+            raise ValueError(f"{self.camera_id}: t_cam_from_rig must be 3 finite numbers")
+        if not isinstance(self.intrinsics, Intrinsics):
+            raise ValueError(f"{self.camera_id}: intrinsics must be an Intrinsics")
+        R.setflags(write=False)
+        t.setflags(write=False)
+        object.__setattr__(self, "R_cam_from_rig", R)
+        object.__setattr__(self, "t_cam_from_rig", t)
+
+    @property
+    def centre_in_rig(self):
+        """ndarray, shape (3,): the camera centre in the rig frame."""
+        return -self.R_cam_from_rig.T @ self.t_cam_from_rig
+
+
+@dataclass(frozen=True)
+class RigCalibration:
+    """A calibrated camera rig as read from or written to a rig file: each camera's pose in the rig frame
+    (the reference camera's frame) and its intrinsics. :meth:`solver_rig` gives the solver's locked-rig value."""
+
+    reference: str
+    cameras: tuple
+    rms_px: float = math.nan
+    sets: int = 0
+    board: BoardSpec | None = None
+
+    @property
+    def camera_ids(self):
+        return tuple(c.camera_id for c in self.cameras)
+
+    def solver_rig(self, camera_ids=None):
+        """The :class:`puppetcam.model.views.Rig` of the cameras ``camera_ids`` (default: all, in file order),
+        in the order the solver will get their points."""
+        cams = self.cameras if camera_ids is None else [self.camera(c) for c in camera_ids]
+        return Rig(np.stack([c.R_cam_from_rig for c in cams]), np.stack([c.t_cam_from_rig for c in cams]))
+
+    def camera(self, camera_id):
+        for cam in self.cameras:
+            if cam.camera_id == camera_id:
+                return cam
+        raise KeyError(f"no camera {camera_id!r} in the rig; cameras are {self.camera_ids}")
+
+
+def _finite(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def rig_document(rig):
+    return {
+        "format": RIG_FORMAT, "version": RIG_VERSION, "units": "m", "reference": rig.reference,
+        "rms_px": _finite(rig.rms_px), "sets": int(rig.sets),
+        "board": rig.board.to_dict() if rig.board is not None else None,
+        "cameras": [{
+            "id": c.camera_id, "R_cam_from_rig": c.R_cam_from_rig.tolist(), "t_cam_from_rig": c.t_cam_from_rig.tolist(),
+            "image_width": c.intrinsics.width, "image_height": c.intrinsics.height,
+            "K": c.intrinsics.K.tolist(), "dist": c.intrinsics.dist.tolist(),
+            "calibrated": bool(c.intrinsics.calibrated), "rms_px": _finite(c.rms_px),
+            "observations": int(c.observations),
+        } for c in rig.cameras],
+    }
+
+
+def save_rig(path, rig):
+    """Write the rig JSON atomically (the folder is created if needed)."""
+    if not isinstance(rig, RigCalibration):
+        raise ValueError(f"rig must be a RigCalibration, got {type(rig).__name__}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(path, rig_document(rig))
+
+
+def _get(path, d, key, where):
+    if key not in d:
+        raise FileFormatError(path, f"{where}{key}", "missing")
+    return d[key]
+
+
+def load_rig(path):
+    """Read a rig JSON; FileFormatError names the file and the field."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(path, "", "no such file") from None
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(path, f"line {exc.lineno}", f"not valid JSON: {exc.msg}") from None
+    if not isinstance(doc, dict) or doc.get("format") != RIG_FORMAT:
+        raise FileFormatError(path, "format", f"expected {RIG_FORMAT!r}")
+    if doc.get("version") != RIG_VERSION:
+        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r} "
+                                               f"(this puppetcam reads version {RIG_VERSION})")
+    if doc.get("units", "m") != "m":
+        raise FileFormatError(path, "units", f"expected 'm', got {doc.get('units')!r}")
+    cams_doc = _get(path, doc, "cameras", "")
+    if not isinstance(cams_doc, list) or len(cams_doc) < 2:
+        raise FileFormatError(path, "cameras", "expected a list of at least two cameras")
+    cameras = []
+    for i, c in enumerate(cams_doc):
+        where = f"cameras[{i}]."
+        if not isinstance(c, dict):
+            raise FileFormatError(path, f"cameras[{i}]", "expected an object")
+        cid = _get(path, c, "id", where)
+        try:
+            intr = Intrinsics(np.array(_get(path, c, "K", where), float), np.array(c.get("dist", []), float),
+                              int(_get(path, c, "image_width", where)), int(_get(path, c, "image_height", where)),
+                              calibrated=bool(c.get("calibrated", True)))
+            rms = c.get("rms_px")
+            cameras.append(RigCamera(camera_id=str(cid),
+                                     R_cam_from_rig=np.array(_get(path, c, "R_cam_from_rig", where), float),
+                                     t_cam_from_rig=np.array(_get(path, c, "t_cam_from_rig", where), float),
+                                     intrinsics=intr, rms_px=math.nan if rms is None else float(rms),
+                                     observations=int(c.get("observations", 0))))
+        except (TypeError, ValueError) as exc:
+            raise FileFormatError(path, f"cameras[{i}]", str(exc)) from None
+    ids = [c.camera_id for c in cameras]
+    if len(set(ids)) != len(ids):
+        raise FileFormatError(path, "cameras", f"camera ids repeat: {ids}")
+    reference = _get(path, doc, "reference", "")
+    if reference not in ids:
+        raise FileFormatError(path, "reference", f"{reference!r} is not one of the cameras {ids}")
+    board = doc.get("board")
+    return RigCalibration(reference=reference, cameras=tuple(cameras),
+               rms_px=doc.get("rms_px") if doc.get("rms_px") is not None else math.nan, sets=int(doc.get("sets", 0)),
+               board=BoardSpec.from_dict(board, path=f"{path}: board") if board is not None else None)
