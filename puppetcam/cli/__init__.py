@@ -11,10 +11,10 @@ import logging
 import sys
 
 from .. import __version__
-from . import bench
+from . import bench, calibrate, record, solve
 
 # each module adds its subcommand; keep this list in the order --help shows them
-COMMANDS = [bench]
+COMMANDS = [record, calibrate, solve, bench]
 
 
 def build_parser():
@@ -38,6 +38,10 @@ def main(argv=None):
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        # output piped into `head` and closed early: not an error
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

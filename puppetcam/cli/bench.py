@@ -33,6 +33,18 @@ def register(sub):
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_solver)
 
+    p = kinds.add_parser(
+        "capture", help="decoding two videos in lockstep, capture-thread overhead, session writing",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Writes two webcam-like 640x480 test videos, then measures (best of --repeats runs) a bare "
+                    "decode loop, MultiCapture in lockstep with and without a capture thread per camera, the "
+                    "thread's own overhead per frame-set, and writing a two-camera session.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--frames", type=int, default=300, help="frames per test video")
+    p.add_argument("--codec", default="MJPG", choices=["MJPG", "FFV1"], help="codec of the test videos")
+    p.add_argument("--repeats", type=int, default=3, help="runs per measurement (the best is kept)")
+    p.set_defaults(func=_capture)
+
 
 def _solver(args):
     from ..bench import solver as bench
@@ -47,6 +59,21 @@ def _solver(args):
     config = bench.BenchConfig(problems=args.problems, seed=args.seed, cameras=args.cameras,
                                noise_px=args.noise_px, missing=args.missing, scipy=not args.no_scipy)
     report = bench.run(puppet, config, progress=not args.quiet)
+    print(bench.format_table(report))
+    if args.json:
+        bench.write_json(report, args.json)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _capture(args):
+    from ..bench import capture as bench
+
+    if args.frames < 10:
+        raise ValueError(f"--frames must be at least 10, got {args.frames}")
+    if args.repeats < 1:
+        raise ValueError(f"--repeats must be at least 1, got {args.repeats}")
+    report = bench.run(bench.CaptureBenchConfig(frames=args.frames, codec=args.codec, repeats=args.repeats))
     print(bench.format_table(report))
     if args.json:
         bench.write_json(report, args.json)

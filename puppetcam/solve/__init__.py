@@ -2,8 +2,8 @@
 
 from .lm import LMSettings
 from .result import Rig, SolveResult, SolverOptions, View
-from .rig import estimate_rig
+from .rig import rig_from_solves
 from .solver import build_problem, limit_violation_deg, points_from_mapping, skeleton, solve
 
-__all__ = ["LMSettings", "Rig", "SolveResult", "SolverOptions", "View", "build_problem", "estimate_rig", "limit_violation_deg",
+__all__ = ["LMSettings", "Rig", "SolveResult", "SolverOptions", "View", "build_problem", "rig_from_solves", "limit_violation_deg",
            "points_from_mapping", "skeleton", "solve"]

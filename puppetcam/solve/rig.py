@@ -9,18 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.rotations import mean_rotation
 from ..model.views import Rig
 from .result import SolveResult
 
 
-def _mean_rotation(Rs):
-    """Chordal L2 mean of rotation matrices (K, 3, 3): the rotation nearest their arithmetic mean."""
-    U, _, Vt = np.linalg.svd(np.sum(Rs, axis=0))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
-    return U @ D @ Vt
-
-
-def estimate_rig(results, *, reference=0) -> Rig:
+def rig_from_solves(results, *, reference=0) -> Rig:
     """The cameras' relative poses from successful free-view solves of the same cameras.
 
     results : sequence of :class:`SolveResult` with one view per camera each; failed ones are skipped
@@ -29,10 +23,10 @@ def estimate_rig(results, *, reference=0) -> Rig:
     """
     usable = [r for r in results if isinstance(r, SolveResult) and r and all(v is not None for v in r.views)]
     if not usable:
-        raise ValueError("estimate_rig needs at least one successful multi-camera solve")
+        raise ValueError("rig_from_solves needs at least one successful multi-camera solve")
     C = len(usable[0].views)
     if any(len(r.views) != C for r in usable):
-        raise ValueError("estimate_rig: the solves do not all have the same number of cameras")
+        raise ValueError("rig_from_solves: the solves do not all have the same number of cameras")
     if not 0 <= reference < C:
         raise ValueError(f"reference must be a camera index in [0, {C}), got {reference}")
     R = np.empty((C, 3, 3))
@@ -45,6 +39,6 @@ def estimate_rig(results, *, reference=0) -> Rig:
             # X_c = Rc (R0^T (X_0 - t0)) + tc
             rel_R.append(Rc @ R0.T)
             rel_t.append(tc - Rc @ R0.T @ t0)
-        R[c] = _mean_rotation(np.array(rel_R))
+        R[c] = mean_rotation(np.array(rel_R))
         t[c] = np.median(np.array(rel_t), axis=0)
     return Rig(R, t)

@@ -269,7 +269,7 @@ def test_angles_file_pose_is_recovered(puppet, rng, tmp_path):
 
 
 def test_rig_estimated_from_free_view_solves_then_locked(puppet, rng):
-    from puppetcam.solve import estimate_rig
+    from puppetcam.solve import rig_from_solves
     from puppetcam.synth.problems import project_points, random_pose
 
     base = make_problem(puppet, rng, n_cameras=3)
@@ -284,7 +284,7 @@ def test_rig_estimated_from_free_view_solves_then_locked(puppet, rng):
         views = [type(v)(v.R_cam_from_root, v.t_cam_from_root + v.R_cam_from_root @ shift) for v in base.views]
         pts = project_points(puppet, pose, views, base.cameras) + rng.normal(0, 0.5, (3, 15, 2))
         frames.append((pose, pts))
-    rig = estimate_rig([solve(puppet, pts, base.cameras) for _, pts in frames])
+    rig = rig_from_solves([solve(puppet, pts, base.cameras) for _, pts in frames])
     for c in range(3):
         angle = np.degrees(np.arccos(np.clip((np.trace(rig.R_cam_from_rig[c] @ true_R[c].T) - 1) / 2, -1, 1)))
         assert angle < 0.5
