@@ -32,6 +32,18 @@ class SolverOptions:
     lm: LMSettings = field(default_factory=LMSettings)
     warm_max_iterations: int = 30
 
+    def __post_init__(self):
+        if self.huber_px is not None and not self.huber_px > 0:
+            raise ValueError(f"huber_px must be positive or None, got {self.huber_px!r}")
+        for name in ("max_rms_px", "sigma_view_rot_deg", "sigma_view_t_height"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("n_hypotheses", "warm_max_iterations"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if not isinstance(self.lm, LMSettings):
+            raise ValueError(f"lm must be an LMSettings, got {type(self.lm).__name__}")
+
 
 @dataclass(frozen=True)
 class SolveResult:

@@ -132,8 +132,13 @@ def _warm_state(fitter, start):
         if start.pose is None:
             raise ValueError("start is a failed SolveResult with no pose; solve cold instead (start=None)")
         pose, views = start.pose, start.views
-    else:
+    elif isinstance(start, tuple) and len(start) == 2 and isinstance(start[0], Pose):
         pose, views = start
+    else:
+        raise ValueError(f"start must be None, a SolveResult, (pose, views) or 'neutral', got {type(start).__name__}")
+    if pose.R_local.shape != (len(fitter.puppet.joints), 3, 3):
+        raise ValueError(f"start pose has {pose.R_local.shape[0]} joints, puppet {fitter.puppet.name!r} has "
+                         f"{len(fitter.puppet.joints)}")
     problem = fitter.problem
     if len(views) != problem.n_cameras or any(v is None for v in views):
         raise ValueError(f"start has {len(views)} view(s) for {problem.n_cameras} camera(s)")

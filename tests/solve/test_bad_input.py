@@ -80,3 +80,16 @@ def test_bad_rig_is_rejected():
         Rig(np.full((2, 3, 3), 2.0), np.zeros((2, 3)))
     with pytest.raises(ValueError, match=r"\(C, 3, 3\)"):
         Rig(np.eye(3), np.zeros(3))
+
+
+def test_bad_options_and_starts(puppet, problem):
+    from puppetcam.solve import SolverOptions
+
+    with pytest.raises(ValueError, match="huber_px"):
+        SolverOptions(huber_px=0)
+    with pytest.raises(ValueError, match="n_hypotheses"):
+        SolverOptions(n_hypotheses=0)
+    with pytest.raises(ValueError, match="start must be"):
+        solve(puppet, problem.points_px, problem.cameras, start=[1, 2])
+    with pytest.raises(ValueError, match="view"):
+        solve(puppet, problem.points_px, problem.cameras, start=(problem.pose, problem.views[:1]))
