@@ -1,3 +1,4 @@
+import re
 from pathlib import Path
 
 import pytest
@@ -39,7 +40,7 @@ BAD = {
     "unknown field": (GOOD.replace('name = "pelvis"', 'name = "pelvis"\ncolour = "red"'), "unknown field"),
     "not toml": ("joints = [[[", "not valid TOML"),
     "height": (GOOD.replace("height_m = 0.30", "height_m = -1"), "height_m"),
-    "colour": (GOOD.replace('colour_hex = "#ff0000"', 'colour_hex = "red"'), "colour_hex"),
+    "colour": (re.sub(r'colour_hex = "#[0-9a-fA-F]{6}"', 'colour_hex = "red"', GOOD, count=1), "colour_hex"),
 }
 
 
