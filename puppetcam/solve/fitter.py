@@ -81,12 +81,12 @@ class Fitter:
         counts = skel.dof_count
         var = np.bincount(skel.dof_joint, weights=std[:skel.n_internal] ** 2, minlength=len(counts))
         joint_std = np.degrees(np.sqrt(np.divide(var, counts, out=np.zeros(len(counts)), where=counts > 0)))
-        ok = bool(np.isfinite(rms) and rms <= self.options.max_rms_px)
+        ok = bool(math.isfinite(rms) and rms <= self.options.max_rms_px)
         if ok:
             message = "converged" if outcome.converged else outcome.message
         else:
             message = (f"poor fit: RMS {rms:.2f} px exceeds {self.options.max_rms_px:.2f} px"
-                       if np.isfinite(rms) else "no valid fit: " + outcome.message)
+                       if math.isfinite(rms) else "no valid fit: " + outcome.message)
         ambiguous = ()
         if C > 1:
             once = (problem.observed.sum(axis=0) == 1) & ~skel.rigid_markers
@@ -97,8 +97,7 @@ class Fitter:
             message += "; " + extra_message
         R, t = self.camera_transforms(state)
         views = tuple(View(R[c], t[c]) for c in range(C))
-        root = View(state.R_block[0], state.t_block[0]) if problem.cam_block.max() == 0 and C > 1 and \
-            not np.allclose(problem.R_cam_from_rig, np.eye(3)) else None
+        root = None if problem.free_views else View(state.R_block[0], state.t_block[0])
         return SolveResult(ok, message, Pose(state.R_local, state.hinge), views, rms, per_marker,
                            outcome.iterations, outcome.converged, tuple(outcome.lambda_trace), std, joint_std,
                            n_obs, root_in_rig=root, flipped_joints=flipped, hypotheses=hypotheses, method=method,

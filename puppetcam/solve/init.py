@@ -49,20 +49,10 @@ def view_candidates(model_pts, uv, *, normal=None):
     ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, _EYE, None, flags=cv2.SOLVEPNP_SQPNP)
     if not ok or not len(rvecs):
         return []
-    R = _rodrigues(rvecs[0])
-    t = np.asarray(tvecs[0], float).reshape(3)
-    centroid = obj.mean(axis=0)
     if normal is None:
         normal = plane_normal(obj)
-    c_cam = R @ centroid + t
-    v = c_cam / np.linalg.norm(c_cam)
-    R_twin = (np.eye(3) - 2.0 * np.outer(v, v)) @ R @ (np.eye(3) - 2.0 * np.outer(normal, normal))
-    Rs = np.stack([R, R_twin])
-    ts = np.stack([t, c_cam - R_twin @ centroid])
-    X = np.einsum("kij,mj->kmi", Rs, obj) + ts[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rms = np.sqrt(np.mean(np.sum((X[..., :2] / X[..., 2:3] - img) ** 2, axis=-1), axis=1))
-    rms[np.any(X[..., 2] <= 0, axis=1)] = np.inf
+    Rs, ts, rms = kernel_init.mirror_twin(obj, img, _rodrigues(rvecs[0]), np.asarray(tvecs[0], float).reshape(3),
+                                          np.asarray(normal, dtype=float))
     return [(Rs[k], ts[k], float(rms[k])) for k in np.argsort(rms) if np.isfinite(rms[k])]
 
 
@@ -142,12 +132,8 @@ def torso_hypotheses(skel: Skeleton, uv, observed, rigid_rows, model_rigid, *, R
         return []
     R = np.stack([r for r, _ in transforms])  # (K, C, 3, 3)
     t = np.stack([t for _, t in transforms])
-    X = np.einsum("kcij,mj->kcmi", R, model_rigid) + t[:, :, None]
-    obs_rigid = observed[:, rigid_rows]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        err = np.sum((X[..., :2] / X[..., 2:3] - uv[:, rigid_rows]) ** 2, axis=-1)
-    behind = np.any((X[..., 2] <= 0) & obs_rigid, axis=(1, 2))
-    score = np.sqrt(np.where(obs_rigid, err, 0.0).sum(axis=(1, 2)) / max(obs_rigid.sum(), 1))
+    score = kernel_init.score_views(R, t, np.ascontiguousarray(model_rigid, dtype=float),
+                                    np.ascontiguousarray(uv[:, rigid_rows]), np.ascontiguousarray(observed[:, rigid_rows]))
     limb_rows = [m for m in range(M) if m not in set(rigid_rows)]
     points = np.full((len(R), M, 3), np.nan)
     if C >= 2 and limb_rows:
@@ -155,7 +141,6 @@ def torso_hypotheses(skel: Skeleton, uv, observed, rigid_rows, model_rigid, *, R
         points[:, limb_rows] = pts
         seen = np.isfinite(rms)
         score = score + np.where(seen, rms, 0.0).sum(axis=1) / np.maximum(seen.sum(axis=1), 1)
-    score[behind] = np.inf
     order = np.argsort(score)
     return [(float(score[k]), R[k], t[k], points[k]) for k in order if np.isfinite(score[k])]
 

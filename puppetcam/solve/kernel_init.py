@@ -184,3 +184,68 @@ def triangulate(uv, observed, R, t):
             points[k, m] = X
             rms[k, m] = math.sqrt(err / n)
     return points, rms
+
+
+@njit(cache=True)
+def _reproject_rms(R, t, points, uv, observed):
+    """RMS reprojection error (normalised units) of points (P, 3) through one camera; inf if any observed point
+    lies behind it."""
+    err = 0.0
+    n = 0
+    for p in range(points.shape[0]):
+        if not observed[p]:
+            continue
+        x = R[0, 0] * points[p, 0] + R[0, 1] * points[p, 1] + R[0, 2] * points[p, 2] + t[0]
+        y = R[1, 0] * points[p, 0] + R[1, 1] * points[p, 1] + R[1, 2] * points[p, 2] + t[1]
+        z = R[2, 0] * points[p, 0] + R[2, 1] * points[p, 1] + R[2, 2] * points[p, 2] + t[2]
+        if z <= 0.0:
+            return math.inf, n
+        err += (x / z - uv[p, 0]) ** 2 + (y / z - uv[p, 1]) ** 2
+        n += 1
+    return err, n
+
+
+@njit(cache=True)
+def mirror_twin(points, uv, R, t, normal):
+    """The PnP pose and its mirror twin (see :func:`puppetcam.solve.init.view_candidates`) with their RMS.
+
+    points (P, 3), uv (P, 2), R (3, 3), t (3,), normal (3,) -> Rs (2, 3, 3), ts (2, 3), rms (2,), inf = behind.
+    """
+    P = points.shape[0]
+    centroid = np.zeros(3)
+    for p in range(P):
+        centroid += points[p]
+    centroid /= P
+    c_cam = R @ centroid + t
+    v = c_cam / math.sqrt(c_cam @ c_cam)
+    Hv = np.eye(3) - 2.0 * np.outer(v, v)
+    Hn = np.eye(3) - 2.0 * np.outer(normal, normal)
+    Rs = np.empty((2, 3, 3))
+    ts = np.empty((2, 3))
+    Rs[0] = R
+    ts[0] = t
+    Rs[1] = Hv @ R @ Hn
+    ts[1] = c_cam - Rs[1] @ centroid
+    rms = np.empty(2)
+    seen = np.ones(P, dtype=np.bool_)
+    for k in range(2):
+        err, n = _reproject_rms(Rs[k], ts[k], points, uv, seen)
+        rms[k] = math.sqrt(err / max(n, 1))
+    return Rs, ts, rms
+
+
+@njit(cache=True)
+def score_views(R, t, points, uv, observed):
+    """Torso reprojection RMS of each hypothesis: R (K, C, 3, 3), t (K, C, 3), points (P, 3) in the root
+    frame, uv (C, P, 2), observed (C, P) -> (K,), inf where a point falls behind a camera."""
+    K, C = R.shape[0], R.shape[1]
+    out = np.empty(K)
+    for k in range(K):
+        total = 0.0
+        count = 0
+        for c in range(C):
+            err, n = _reproject_rms(R[k, c], t[k, c], points, uv[c], observed[c])
+            total += err
+            count += n
+        out[k] = math.sqrt(total / max(count, 1)) if math.isfinite(total) else math.inf
+    return out
