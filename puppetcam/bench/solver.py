@@ -25,7 +25,7 @@ from ..model.puppet import Puppet
 from ..progress import Progress
 from ..solve import SolverOptions, build_problem, skeleton, solve
 from ..solve import init as cold
-from ..solve.residuals import _kernel
+from ..solve.residuals import residual_vector
 from ..solve.state import State, retract
 from ..synth.problems import make_problem, perturb
 
@@ -57,9 +57,8 @@ def _scipy_lm(puppet, problem_px, cameras, pose, views):
     m = problem.obs_camera.size
 
     def fun(x):
-        s = retract(skel, start, x)
-        res, _, valid = _kernel(skel, problem, s, False)
-        return res.reshape(-1) if valid else np.full(2 * m, 1e3)
+        res = residual_vector(skel, problem, retract(skel, start, x))
+        return np.full(2 * m, 1e3) if res is None else res
 
     n = skel.n_internal + 6 * problem.n_blocks
     out = least_squares(fun, np.zeros(n), method="lm")

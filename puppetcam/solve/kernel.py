@@ -130,6 +130,44 @@ def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, p
 
 
 @njit(cache=True)
+def linearise_robust(sk, pb, R_local, R_block, t_block, huber):
+    """IRLS-weighted (e (2m,), J (2m, n)), the robust (Huber; plain squares when huber <= 0) cost and the raw
+    residuals (m, 2); cost is inf for an invalid state. sk, pb: see puppetcam.solve.residuals.kernel_args."""
+    (parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof) = sk[:7]
+    (cam_block, R_c0, t_c0, obs_camera, obs_marker, obs_uv, obs_focal, n_blocks) = pb
+    res, J, valid = linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
+                          R_local, R_block, t_block, cam_block, R_c0, t_c0, obs_camera, obs_marker,
+                          obs_uv, obs_focal, n_blocks, True)
+    m = res.shape[0]
+    n = J.shape[2]
+    if not valid:
+        return np.zeros(2 * m), np.zeros((2 * m, n)), np.inf, res
+    cost = 0.0
+    e = np.empty(2 * m)
+    Jf = J.reshape(2 * m, n).copy()
+    for r in range(m):
+        r2 = res[r, 0] ** 2 + res[r, 1] ** 2
+        w = 1.0
+        if huber > 0.0:
+            rn = math.sqrt(r2)
+            if rn > huber:
+                cost += 2.0 * huber * rn - huber * huber
+                w = math.sqrt(huber / rn)
+            else:
+                cost += r2
+        else:
+            cost += r2
+        e[2 * r] = res[r, 0] * w
+        e[2 * r + 1] = res[r, 1] * w
+        if w != 1.0:
+            for c in range(n):
+                Jf[2 * r, c] *= w
+                Jf[2 * r + 1, c] *= w
+    return e, Jf, cost, res
+
+
+
+@njit(cache=True)
 def _matmul_23(A, B, out):
     for i in range(2):
         for j in range(3):

@@ -20,7 +20,7 @@ from numba import njit
 
 from ..model.kinematics import Skeleton
 from . import kernel
-from .residuals import Problem
+from .residuals import Problem, kernel_args
 from .state import State
 
 _MESSAGES = {
@@ -81,48 +81,12 @@ def _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, R_local, hinge):
 
 
 @njit(cache=True)
-def _linearise(sk, pb, R_local, R_block, t_block, huber):
-    """Weighted (e, J), robust cost and raw residuals; cost is inf for an invalid state."""
-    (parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof) = sk[:7]
-    (cam_block, R_c0, t_c0, obs_camera, obs_marker, obs_uv, obs_focal, n_blocks) = pb
-    res, J, valid = kernel.linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
-                                     R_local, R_block, t_block, cam_block, R_c0, t_c0, obs_camera, obs_marker,
-                                     obs_uv, obs_focal, n_blocks, True)
-    m = res.shape[0]
-    n = J.shape[2]
-    if not valid:
-        return np.zeros(2 * m), np.zeros((2 * m, n)), np.inf, res
-    cost = 0.0
-    e = np.empty(2 * m)
-    Jf = J.reshape(2 * m, n).copy()
-    for r in range(m):
-        r2 = res[r, 0] ** 2 + res[r, 1] ** 2
-        w = 1.0
-        if huber > 0.0:
-            rn = math.sqrt(r2)
-            if rn > huber:
-                cost += 2.0 * huber * rn - huber * huber
-                w = math.sqrt(huber / rn)
-            else:
-                cost += r2
-        else:
-            cost += r2
-        e[2 * r] = res[r, 0] * w
-        e[2 * r + 1] = res[r, 1] * w
-        if w != 1.0:
-            for c in range(n):
-                Jf[2 * r, c] *= w
-                Jf[2 * r + 1, c] *= w
-    return e, Jf, cost, res
-
-
-@njit(cache=True)
 def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambda_init, lambda_down, lambda_up,
              lambda_min, lambda_max, risk, ftol, xtol, stall, huber):
     ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes, hinge_limits = sk[7:]
     lam = lambda_init
     trace = np.empty(max_iterations)
-    e, J, cost, raw = _linearise(sk, pb, R_local, R_block, t_block, huber)
+    e, J, cost, raw = kernel.linearise_robust(sk, pb, R_local, R_block, t_block, huber)
     best = (cost, R_local, hinge, R_block, t_block, J, raw)
     if not math.isfinite(cost):
         return best, 0, 4, trace[:0], lam
@@ -145,7 +109,7 @@ def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambd
         cR, ch, cRb, ctb = kernel.retract(ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes,
                                           R_local, hinge, R_block, t_block, x)
         _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, cR, ch)
-        e_new, J_new, cost_new, raw_new = _linearise(sk, pb, cR, cRb, ctb, huber)
+        e_new, J_new, cost_new, raw_new = kernel.linearise_robust(sk, pb, cR, cRb, ctb, huber)
         step = np.max(np.abs(x))
         if cost_new < cost:
             small = (cost - cost_new) <= ftol * cost or step <= xtol
@@ -182,22 +146,11 @@ def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambd
     return best, it, code, trace[:n_trace], lam
 
 
-def _kernel_args(skel: Skeleton, problem: Problem):
-    sk = skel.__dict__.get("_lm_args")
-    if sk is None:
-        sk = skel._lm_args = (skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis,
-                              skel.pair_marker, skel.pair_dof, skel.ball_joints, skel.ball_cols, skel.hinge_joints,
-                              skel.hinge_cols, skel.hinge_axes, skel.hinge_limits)
-    pb = (problem.cam_block, problem.R_cam_from_rig, problem.t_cam_from_rig, problem.obs_camera,
-          problem.obs_marker, problem.obs_uv, problem.obs_focal, problem.n_blocks)
-    return sk, pb
-
-
 def levenberg_marquardt(skel: Skeleton, problem: Problem, state: State, w_prior, settings: LMSettings, *,
                         max_iterations=None):
     """Iterate from ``state`` (not modified); returns an :class:`LMOutcome` with the best state seen.
     ``max_iterations`` overrides the settings' limit."""
-    sk, pb = _kernel_args(skel, problem)
+    sk, pb = kernel_args(skel, problem)
     w2 = w_prior * w_prior
     huber = -1.0 if settings.huber_px is None else float(settings.huber_px)
     best, it, code, trace, lam = _iterate(

@@ -69,47 +69,16 @@ class Problem:
 
 
 
-def camera_transforms(problem: Problem, state: State):
-    """Per-camera camera-from-root rotation and translation: (C, 3, 3), (C, 3)."""
-    Rb = state.R_block[problem.cam_block]
-    tb = state.t_block[problem.cam_block]
-    R = problem.R_cam_from_rig @ Rb
-    t = np.einsum("cij,cj->ci", problem.R_cam_from_rig, tb) + problem.t_cam_from_rig
-    return R, t
-
-
-def project(skel: Skeleton, problem: Problem, state: State):
-    """Camera-frame marker positions X (C, M, 3) and normalised projections (C, M, 2) of ``state``."""
-    P = skel.marker_positions(state.R_local)
-    R, t = camera_transforms(problem, state)
-    X = np.einsum("cij,mj->cmi", R, P) + t[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = X[..., :2] / X[..., 2:3]
-    return X, uv
-
-
-def huber_weights(r2, k):
-    """IRLS weights per marker from squared pixel residual norms r2 (any shape): 1 inside k, k/|r| outside."""
-    if k is None:
-        return None
-    r = np.sqrt(r2)
-    return np.where(r <= k, 1.0, k / np.maximum(r, 1e-300))
-
-
-def robust_cost(r2, k):
-    """Sum of the Huber loss (or plain squares when k is None) over squared residual norms r2."""
-    if k is None:
-        return float(r2.sum())
-    r = np.sqrt(r2)
-    return float(np.where(r <= k, r2, 2.0 * k * r - k * k).sum())
-
-
-def _kernel(skel: Skeleton, problem: Problem, state: State, want_jacobian):
-    return kernel.linearise(skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis,
-                            skel.pair_marker, skel.pair_dof, state.R_local, state.R_block, state.t_block,
-                            problem.cam_block, problem.R_cam_from_rig, problem.t_cam_from_rig,
-                            problem.obs_camera, problem.obs_marker, problem.obs_uv, problem.obs_focal,
-                            problem.n_blocks, want_jacobian)
+def kernel_args(skel: Skeleton, problem: Problem):
+    """The skeleton and problem arrays as the compiled kernels take them (the skeleton part is cached)."""
+    sk = skel.__dict__.get("_lm_args")
+    if sk is None:
+        sk = skel._lm_args = (skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis,
+                              skel.pair_marker, skel.pair_dof, skel.ball_joints, skel.ball_cols, skel.hinge_joints,
+                              skel.hinge_cols, skel.hinge_axes, skel.hinge_limits)
+    pb = (problem.cam_block, problem.R_cam_from_rig, problem.t_cam_from_rig, problem.obs_camera,
+          problem.obs_marker, problem.obs_uv, problem.obs_focal, problem.n_blocks)
+    return sk, pb
 
 
 def residuals(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
@@ -118,12 +87,19 @@ def residuals(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
     Returns (res (C, M, 2) with zeros where unobserved, cost float); res is None and cost inf when an
     observed marker lies at or behind its camera.
     """
-    res, _, valid = _kernel(skel, problem, state, False)
-    if not valid:
+    _, _, cost, raw = linearise(skel, problem, state, huber_px=huber_px)
+    if raw is None:
         return None, np.inf
     out = np.zeros(problem.uv.shape)
-    out[problem.obs_camera, problem.obs_marker] = res
-    return out, robust_cost(np.einsum("mk,mk->m", res, res), huber_px)
+    out[problem.obs_camera, problem.obs_marker] = raw
+    return out, cost
+
+
+def residual_vector(skel: Skeleton, problem: Problem, state: State):
+    """Flat pixel residuals (2m,) of the observed markers, or None for an invalid state (for outside optimisers)."""
+    sk, pb = kernel_args(skel, problem)
+    res, _, valid = kernel.linearise(*sk[:7], state.R_local, state.R_block, state.t_block, *pb, False)
+    return res.reshape(-1) if valid else None
 
 
 def linearise(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
@@ -133,15 +109,9 @@ def linearise(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
     Returns (e (2m,), J (2m, n), cost float, res (m, 2) unweighted pixel residuals); all but the cost are
     None, and the cost inf, for an invalid state.
     """
-    res, J, valid = _kernel(skel, problem, state, True)
-    if not valid:
+    sk, pb = kernel_args(skel, problem)
+    e, J, cost, raw = kernel.linearise_robust(sk, pb, state.R_local, state.R_block, state.t_block,
+                                              -1.0 if huber_px is None else float(huber_px))
+    if not np.isfinite(cost):
         return None, None, np.inf, None
-    raw = res
-    r2 = np.einsum("mk,mk->m", res, res)
-    cost = robust_cost(r2, huber_px)
-    w = huber_weights(r2, huber_px)
-    if w is not None:
-        sw = np.sqrt(w)
-        res = res * sw[:, None]
-        J = J * sw[:, None, None]
-    return res.reshape(-1), J.reshape(res.size, -1), cost, raw
+    return e, J, cost, raw
