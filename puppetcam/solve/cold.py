@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import itertools
 import logging
+from dataclasses import replace
 
 import numpy as np
 
 from . import init
 from .fitter import Fitter, failed_result
+from .single_view import rank_distinct, solve_single_view
 from .state import State
 
 log = logging.getLogger(__name__)
@@ -25,7 +27,8 @@ MAX_STARTS = 3
 
 
 def _anchored_states(fitter: Fitter, core, rigid):
-    """Start states from the core's views, best combination first (lazily: most solves need one)."""
+    """Start states from the core's views, best combination first (lazily: most solves need one), each with
+    what it takes to flip its guessed limb depths: (state, (points, R, t, {row: other side's point}))."""
     skel, problem = fitter.skel, fitter.problem
     P_rest = skel.rest_markers
     combos = init.torso_hypotheses(skel, problem.uv, problem.observed, core, P_rest[core],
@@ -41,10 +44,10 @@ def _anchored_states(fitter: Fitter, core, rigid):
             R, t = core_fit.camera_transforms(out.state)
             points, _ = init.triangulate(problem.uv, problem.observed, R, t)
         points = points.copy()
-        init.complete_from_single_views(skel, points, problem.uv, problem.observed, R, t)
+        others = init.complete_from_single_views(skel, points, problem.uv, problem.observed, R, t)
         R_local, hinge = init.pose_from_points(skel, points)
         Rb, tb = fitter.blocks_from_cameras(R, t)
-        yield State(R_local, hinge, Rb, tb)
+        yield State(R_local, hinge, Rb, tb), (points, R, t, others)
 
 
 def _rest(fitter):
@@ -53,15 +56,34 @@ def _rest(fitter):
     return rest_pose(fitter.puppet)
 
 
-def _best_fit(fitter: Fitter, states):
+def _best_fit(fitter: Fitter, starts):
+    """The best LM outcome over (state, info) starts, tried in order until one fits: (outcome, info)."""
     best = None
-    for state in itertools.islice(states, MAX_STARTS):
+    for state, info in itertools.islice(starts, MAX_STARTS):
         out = fitter.fit(state)
-        if best is None or out.cost < best.cost:
-            best = out
+        if best is None or out.cost < best[0].cost:
+            best = (out, info)
         if fitter.rms(out) <= fitter.options.max_rms_px:
             break
     return best
+
+
+def _flipped_alternatives(fitter: Fitter, result, info):
+    """The fit with each guessed limb depth flipped (single flips first, then pairs ...), ranked after it."""
+    points, R, t, others = info
+    rows = sorted(others)
+    alternatives = []
+    for k in range(1, len(rows) + 1):
+        for flip in itertools.combinations(rows, k):
+            if len(alternatives) >= fitter.options.n_hypotheses - 1:
+                break
+            trial = points.copy()
+            for m in flip:
+                trial[m] = others[m]
+            R_local, hinge = init.pose_from_points(fitter.skel, trial)
+            Rb, tb = fitter.blocks_from_cameras(R, t)
+            alternatives.append(fitter.result(fitter.fit(State(R_local, hinge, Rb, tb)), method="cold"))
+    return rank_distinct(fitter, [result] + alternatives, keep_first=True)
 
 
 def _join_cameras(fitter: Fitter, anchors, sub_result):
@@ -85,8 +107,6 @@ def _join_cameras(fitter: Fitter, anchors, sub_result):
 
 def cold_solve(fitter: Fitter):
     """The full cold start for two or more cameras (free views or locked rig)."""
-    from .single_view import solve_single_view
-
     problem = fitter.problem
     core, rigid = list(fitter.skel.core_rows), fitter.skel.core_rigid
     seen = problem.observed[:, core].sum(axis=1)
@@ -100,7 +120,11 @@ def cold_solve(fitter: Fitter):
         best = _best_fit(fitter, _anchored_states(fitter, core, rigid))
         if best is None:
             return failed_result(problem, "cold start found no consistent views", n_obs, "cold")
-        return fitter.result(best, method="cold")
+        result = fitter.result(best[0], method="cold")
+        if best[1][3] and fitter.options.n_hypotheses > 1:
+            # limbs seen by one camera: offer their mirror twins, as for a single camera
+            return replace(result, hypotheses=tuple(_flipped_alternatives(fitter, result, best[1])))
+        return result
 
     # some cameras see too little of the torso: solve with the others first, then bring them in
     sub = fitter.for_cameras(anchors)
@@ -109,10 +133,10 @@ def cold_solve(fitter: Fitter):
     else:
         candidates = [cold_solve(sub)]
     log.debug("cold start anchored on camera(s) %s, %d candidate(s)", anchors, len(candidates))
-    states = (s for s in (_join_cameras(fitter, anchors, c) for c in candidates if c.pose is not None)
+    states = ((s, None) for s in (_join_cameras(fitter, anchors, c) for c in candidates if c.pose is not None)
               if s is not None)
     best = _best_fit(fitter, states)
     if best is None:
         return failed_result(problem, "cold start could not place the cameras that see too few torso markers",
                              n_obs, "cold")
-    return fitter.result(best, method="cold", extra_message=f"anchored on camera(s) {anchors}")
+    return fitter.result(best[0], method="cold", extra_message=f"anchored on camera(s) {anchors}")

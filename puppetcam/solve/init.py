@@ -189,12 +189,13 @@ def complete_from_single_views(skel: Skeleton, points, uv, observed, R, t):
     from the parent joint, on whichever side (toward or away from the camera) gives the more plausible pose.
 
     points : (M, 3) root frame, NaN where unknown; the other arguments as for :func:`triangulate`.
-    Returns the marker rows filled in (their depth is a guess: the image cannot tell the two sides apart).
+    Returns {row: the other side's point} for the rows filled in where the ray met the sphere twice (their
+    depth is a guess: the image cannot tell the two sides apart).
     """
     puppet = skel.puppet
     rigid = puppet.rigid_joints()
     row_of = {int(j): m for m, j in enumerate(skel.marker_joints)}
-    filled = []
+    others = {}
     for m, i in enumerate(skel.marker_joints):
         i = int(i)
         if np.isfinite(points[m, 0]) or rigid[i] or observed[:, m].sum() != 1:
@@ -212,13 +213,13 @@ def complete_from_single_views(skel: Skeleton, points, uv, observed, R, t):
         d /= np.linalg.norm(d)
         length = float(np.linalg.norm(puppet.joints[i].offset_m))
         options = [cam + s for s in ray_sphere(d, centre - cam, length)]
-        best = None
+        scored = []
         for X in options:
             trial = points.copy()
             trial[m] = X
-            score = implausibility(skel, *pose_from_points(skel, trial))
-            if best is None or score < best[0]:
-                best = (score, X)
-        points[m] = best[1]
-        filled.append(m)
-    return filled
+            scored.append((implausibility(skel, *pose_from_points(skel, trial)), X))
+        scored.sort(key=lambda s: s[0])
+        points[m] = scored[0][1]
+        if len(scored) > 1:
+            others[m] = scored[1][1]
+    return others

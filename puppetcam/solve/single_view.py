@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -97,8 +98,7 @@ def _start_states(fitter, R, t, n_starts):
 def solve_single_view(fitter):
     """Ranked distinct hypotheses for a one-camera problem; the best is returned with all in ``hypotheses``."""
     skel, problem, puppet = fitter.skel, fitter.problem, fitter.puppet
-    rigid = list(puppet.rigid_root_markers())
-    rows = [m for m in rigid if problem.observed[0, m]]
+    rows = [m for m in skel.core_rows if problem.observed[0, m]]
     n_obs = int(problem.observed.sum())
     if len(rows) < init.MIN_PNP_POINTS:
         return failed_result(problem, f"one camera needs at least {init.MIN_PNP_POINTS} torso markers to place the "
@@ -113,21 +113,31 @@ def solve_single_view(fitter):
     if not results:
         return failed_result(problem, "no single-view hypothesis could be fitted", n_obs, "single-view")
 
+    distinct = rank_distinct(fitter, results)
+    best = distinct[0]
+    note = f"one camera: {len(distinct)} distinct hypotheses, ranked; limbs may be mirrored in depth"
+    return replace(best, message=best.message + "; " + note, hypotheses=tuple(distinct))
+
+
+def rank_distinct(fitter, results, *, keep_first=False):
+    """Successful results ranked by reprojection error plus a limit penalty, without near-duplicates (all
+    markers within 2 % of the height of a better one), at most ``n_hypotheses``. ``keep_first`` keeps
+    ``results[0]`` in front whatever its score."""
+    skel = fitter.skel
+
     def key(r):
         return r.rms_px + LIMIT_PENALTY_PX_PER_RAD * init.implausibility(skel, r.pose.R_local, r.pose.hinge_angle)
 
-    results.sort(key=key)
+    head = list(results[:1]) if keep_first else []
+    rest = sorted(results[len(head):], key=key)
     # a hypothesis that does not fit the image is no alternative; keep the best one only if none fits
-    results = [r for r in results if r] or results[:1]
+    ranked = [r for r in head + rest if r] or (head + rest)[:1]
     distinct = []
-    for r in results:
+    for r in ranked:
         P = skel.marker_positions(r.pose.R_local)
         if all(np.linalg.norm(P - skel.marker_positions(d.pose.R_local), axis=1).max()
-               > DISTINCT_FRACTION * puppet.height_m for d in distinct):
+               > DISTINCT_FRACTION * fitter.puppet.height_m for d in distinct):
             distinct.append(r)
         if len(distinct) == fitter.options.n_hypotheses:
             break
-    best = distinct[0]
-    note = f"one camera: {len(distinct)} distinct hypotheses, ranked; limbs may be mirrored in depth"
-    first = type(best)(**{**best.__dict__, "message": best.message + "; " + note, "hypotheses": tuple(distinct)})
-    return first
+    return distinct

@@ -132,10 +132,13 @@ def test_marker_seen_by_one_camera_counts_and_is_flagged(puppet):
     result = solve(puppet, pts, pr.cameras)
     assert np.isfinite(result.residuals_px[0, w]) and np.isnan(result.residuals_px[1, w])
     assert result.ambiguous_markers == ("l_wrist",) and "l_wrist" in result.message
-    # the wrist's ray pins the forearm to one of two mirror positions; both fit the image exactly
-    assert result.rms_px < 1e-6
-    assert max_error_pct(puppet, result.pose, pr.pose) < 0.01 or \
-        max_error_pct(puppet, result.pose, pr.pose) > 2.0
+    # the wrist's ray pins the forearm to one of two mirror positions; both fit the image exactly and both
+    # are offered, the more plausible first
+    assert len(result.hypotheses) == 2 and result.hypotheses[0].pose is result.pose
+    for h in result.hypotheses:
+        assert h.rms_px < 1e-6
+    assert min(max_error_pct(puppet, h.pose, pr.pose) for h in result.hypotheses) < 0.01
+    assert max_error_pct(puppet, result.hypotheses[0].pose, result.hypotheses[1].pose) > 2.0
 
 
 def test_locked_rig(puppet, rng):
