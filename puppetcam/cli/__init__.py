@@ -11,10 +11,10 @@ import logging
 import sys
 
 from .. import __version__
-from . import bench, calibrate, record, solve
+from . import bench, calibrate, export, record, solve
 
 # each module adds its subcommand; keep this list in the order --help shows them
-COMMANDS = [record, calibrate, solve, bench]
+COMMANDS = [record, calibrate, solve, export, bench]
 
 
 def build_parser():

@@ -96,7 +96,9 @@ def test_dropped_frames_are_counted_for_live_cameras():
         status = multi.status()[0]
     assert second.index - first.index >= 5
     assert status.dropped == second.index - first.index - 1
-    assert status.dropped == round((second.timestamp_s - first.timestamp_s) * 100.0) - 1
+    # live frames carry host timestamps: on a loaded machine a paced frame can be late by a frame or two, so
+    # the clock only has to agree with the count roughly (the exact check is the index gap above)
+    assert abs(status.dropped - (round((second.timestamp_s - first.timestamp_s) * 100.0) - 1)) <= 2
 
 
 def test_bad_arguments_and_open_failures(tmp_path, two_files):

@@ -1,0 +1,60 @@
+"""``puppetcam export``: write a project's animation as BVH, glTF, and JSON/CSV tables."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub):
+    p = sub.add_parser(
+        "export", help="write a project's animation as BVH, glTF (.gltf/.glb), JSON or CSV",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Samples the project's timeline at --fps and writes each file asked for. BVH and glTF import "
+                    "into Blender and other 3D packages; JSON and CSV hold per-frame joint angles and world joint "
+                    "positions for analysis. --height-m scales the figure to a character that tall (a 30 cm puppet "
+                    "driving a 1.75 m character). Files are written atomically: a failed export leaves any "
+                    "earlier file of that name as it was, and never touches the project.")
+    p.add_argument("project", metavar="PROJECT", help="project file (.puppetcam)")
+    p.add_argument("--bvh", metavar="OUT.bvh", help="write BVH motion capture here")
+    p.add_argument("--gltf", metavar="OUT.gltf|OUT.glb", help="write glTF 2.0 here (.gltf embeds the data)")
+    p.add_argument("--gltf-bin", action="store_true", help="with a .gltf, put the data in a .bin beside it")
+    p.add_argument("--json", metavar="OUT.json", help="write the per-frame table as JSON here")
+    p.add_argument("--csv", metavar="OUT.csv", help="write the per-frame table as CSV here")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate of the sampled animation")
+    p.add_argument("--height-m", type=float, default=None,
+                   help="scale the figure to this standing height in metres (default: the puppet's own size)")
+    p.add_argument("--gltf-sampling", choices=["auto", "sampled"], default="auto",
+                   help="auto: keys with STEP/LINEAR when every key uses that mode, else samples at --fps")
+    p.set_defaults(func=_run)
+
+
+def _run(args):
+    from ..export.bvh import write_bvh
+    from ..export.gltf import write_gltf
+    from ..export.tables import write_csv, write_json
+    from ..project import load_project
+
+    if not (args.bvh or args.gltf or args.json or args.csv):
+        raise ValueError("nothing to export: give at least one of --bvh, --gltf, --json, --csv")
+    if not args.fps > 0:
+        raise ValueError(f"--fps must be positive, got {args.fps}")
+    if args.height_m is not None and not args.height_m > 0:
+        raise ValueError(f"--height-m must be positive, got {args.height_m}")
+    project = load_project(args.project)
+    timeline = project.timeline
+    if len(timeline) == 0:
+        raise ValueError(f"{args.project}: the timeline has no keys: nothing to export")
+    options = {"fps": args.fps, "height_m": args.height_m}
+    if args.bvh:
+        n = write_bvh(args.bvh, timeline, **options)
+        print(f"wrote {args.bvh} ({n} frames at {args.fps:g} fps)")
+    if args.gltf:
+        files = write_gltf(args.gltf, timeline, sampling=args.gltf_sampling, embed=not args.gltf_bin, **options)
+        print(f"wrote {', '.join(str(f) for f in files)}")
+    if args.json:
+        n = write_json(args.json, timeline, **options)
+        print(f"wrote {args.json} ({n} frames)")
+    if args.csv:
+        n = write_csv(args.csv, timeline, **options)
+        print(f"wrote {args.csv} ({n} frames)")
+    return 0

@@ -1,0 +1,140 @@
+"""BVH export: the puppet's hierarchy and its animation sampled at a frame rate.
+
+The hierarchy follows the puppet: the root joint with six channels (``Xposition Yposition Zposition Zrotation
+Xrotation Yrotation``), every other joint with three (``Zrotation Xrotation Yrotation``), and an ``End Site`` at
+each leaf joint, a short stub (a third of the leaf's own bone, in its direction) so that importers give the
+leaf bone a length. Offsets and root positions are in metres of the puppet times the export scale
+(:func:`puppetcam.export.common.export_scale`). A BVH joint has no rest orientation of its own, exactly like a
+puppet joint, so each joint's channels are its local rotation ``R_local`` as intrinsic ZXY Euler angles in
+degrees: ``R = Rz(z) @ Rx(x) @ Ry(y)``, the channel order being the order the rotations apply in, which is how
+Blender, bvhio and MotionBuilder read BVH. The root's rotation and position are its placement in the world frame
+(y up). Euler angles are made continuous from frame to frame (no jumps of 360 degrees, the nearer of the two
+Euler solutions) so that importers that interpolate between frames turn the short way.
+
+The file is built as a :class:`BvhDocument` (hierarchy plus a motion table) and then serialised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fileio import atomic_write_text
+from ..model.puppet import Puppet
+from ..model.rotations import euler_from_matrix
+from ..timeline import Samples, Timeline
+from .common import DEFAULT_FPS, export_scale, sample_for_export
+
+ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
+JOINT_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
+EULER = "ZXY"
+END_SITE_FRACTION = 1.0 / 3.0
+
+
+@dataclass(frozen=True)
+class BvhJoint:
+    """One joint of the hierarchy: offset (3,) from its parent; end_site (3,) or None; children: BvhJoint tuple."""
+
+    name: str
+    offset: np.ndarray
+    channels: tuple
+    children: tuple
+    end_site: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class BvhDocument:
+    """A BVH file before serialisation: the hierarchy, the frame time, and motion (F, channels) in file order."""
+
+    root: BvhJoint
+    frame_time_s: float
+    motion: np.ndarray
+
+
+def depth_first(puppet: Puppet):
+    """Joint indices in the order a BVH file lists them (depth first, children in puppet order)."""
+    order, stack = [], [0]
+    while stack:
+        i = stack.pop()
+        order.append(i)
+        stack.extend(reversed(puppet.children(i)))
+    return order
+
+
+def _continuous_euler(R, previous):
+    """ZXY angles (3,) of R nearest ``previous`` (3,) among both solutions and whole turns."""
+    best, best_d = None, np.inf
+    for branch in euler_from_matrix(EULER, R):
+        shifted = branch + 2 * np.pi * np.round((previous - branch) / (2 * np.pi))
+        d = float(np.sum((shifted - previous) ** 2))
+        if d < best_d:
+            best, best_d = shifted, d
+    return best
+
+
+def euler_tracks(R):
+    """Continuous ZXY Euler angles of a rotation track: (F, 3, 3) -> (F, 3) radians."""
+    out = np.empty((R.shape[0], 3))
+    previous = np.zeros(3)
+    for f in range(R.shape[0]):
+        previous = out[f] = _continuous_euler(R[f], previous)
+    return out
+
+
+def bvh_document(puppet: Puppet, samples: Samples, *, scale=1.0) -> BvhDocument:
+    order = depth_first(puppet)
+
+    def build(i):
+        j = puppet.joints[i]
+        kids = puppet.children(i)
+        end = None
+        if not kids:
+            stub = np.asarray(j.offset_m, dtype=float) * END_SITE_FRACTION
+            end = stub * scale if np.linalg.norm(stub) > 0 else np.array([0.0, 0.1 * puppet.height_m * scale, 0.0])
+        return BvhJoint(j.name, np.asarray(j.offset_m, dtype=float) * scale,
+                        ROOT_CHANNELS if i == 0 else JOINT_CHANNELS, tuple(build(k) for k in kids), end)
+
+    R_local = samples.R_local
+    # the root joint's frame in the world: its placement times its own (fixed, identity) local rotation
+    R_root = np.einsum("fij,fjk->fik", samples.R_world_from_root, R_local[:, 0])
+    columns = [samples.root_t_m * scale, np.degrees(euler_tracks(R_root))]
+    for i in order[1:]:
+        columns.append(np.degrees(euler_tracks(R_local[:, i])))
+    motion = np.concatenate(columns, axis=1)
+    return BvhDocument(build(0), 1.0 / samples.fps, motion)
+
+
+def _fmt(v):
+    s = f"{v:.6f}"
+    return "0.000000" if s == "-0.000000" else s
+
+
+def format_bvh(doc: BvhDocument) -> str:
+    lines = ["HIERARCHY"]
+
+    def emit(joint, depth, is_root):
+        pad = "\t" * depth
+        lines.append(f"{pad}{'ROOT' if is_root else 'JOINT'} {joint.name}")
+        lines.append(f"{pad}{{")
+        lines.append(f"{pad}\tOFFSET {' '.join(_fmt(v) for v in joint.offset)}")
+        lines.append(f"{pad}\tCHANNELS {len(joint.channels)} {' '.join(joint.channels)}")
+        for child in joint.children:
+            emit(child, depth + 1, False)
+        if joint.end_site is not None:
+            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{",
+                          f"{pad}\t\tOFFSET {' '.join(_fmt(v) for v in joint.end_site)}", f"{pad}\t}}"])
+        lines.append(f"{pad}}}")
+
+    emit(doc.root, 0, True)
+    lines += ["MOTION", f"Frames: {doc.motion.shape[0]}", f"Frame Time: {doc.frame_time_s:.8f}"]
+    lines.extend(" ".join(_fmt(v) for v in row) for row in doc.motion)
+    return "\n".join(lines) + "\n"
+
+
+def write_bvh(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
+    """Sample ``timeline`` at ``fps`` and write it as BVH (atomically). Returns the number of frames."""
+    puppet = timeline.puppet
+    doc = bvh_document(puppet, sample_for_export(timeline, fps), scale=export_scale(puppet, height_m))
+    atomic_write_text(path, format_bvh(doc))
+    return doc.motion.shape[0]

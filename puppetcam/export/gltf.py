@@ -1,0 +1,198 @@
+"""glTF 2.0 export (.gltf with the buffer embedded as base64 or in a .bin beside it, or binary .glb).
+
+One node per joint, parented like the puppet, each with its rest offset as translation (times the export
+scale); the root node carries the figure's placement in the world frame (y up, as glTF wants). One animation
+with a rotation channel per joint (quaternions, stored x, y, z, w as glTF orders them: the only place puppetcam
+writes that order) and a translation channel for the root.
+
+**Interpolation.** A glTF sampler has one interpolation for all its keys, a puppetcam key one per segment:
+
+* every segment ``stepped`` -> the keys themselves with ``STEP``;
+* every segment ``linear`` -> the keys themselves with ``LINEAR`` (glTF's LINEAR rotation is slerp, as puppetcam's);
+* otherwise (any ``smooth`` segment, or a mix) -> the animation sampled at ``fps`` with ``LINEAR``, plus a sample
+  at every key and one 0.1 ms before the end of each stepped segment, so steps stay steps. glTF's
+  ``CUBICSPLINE`` is not used: it interpolates quaternion components and renormalises, a different curve from
+  puppetcam's cubic on the rotation group, while samples reproduce puppetcam's curve at every frame.
+
+``sampling="sampled"`` always samples. Data is float32, tightly packed, every view 4-byte aligned; time accessors
+carry min/max; quaternions are unit length and sign-continuous from key to key, so slerp takes the short way.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import quote
+
+import numpy as np
+
+from .. import __version__
+from ..fileio import atomic_write_bytes, atomic_write_text
+from ..timeline import Timeline
+from .common import DEFAULT_FPS, export_scale, sample_for_export
+
+FLOAT = 5126
+SAMPLINGS = ("auto", "sampled")
+STEP_EDGE_S = 1e-4  # a stepped segment's last sample, this long before the next key
+
+
+@dataclass(frozen=True)
+class GltfAsset:
+    """A glTF file before serialisation: the JSON document (its buffer without a uri yet) and the binary buffer."""
+
+    document: dict
+    buffer: bytes
+
+
+def _pad4(data: bytes, fill=b"\0"):
+    return data + fill * (-len(data) % 4)
+
+
+def _continuous(q):
+    """Flip signs so consecutive quaternions (F, ..., 4) have a positive dot product."""
+    q = np.array(q, dtype=float)
+    for f in range(1, q.shape[0]):
+        flip = np.sum(q[f] * q[f - 1], axis=-1) < 0
+        q[f][flip] *= -1.0
+    return q
+
+
+def _choose(timeline: Timeline, sampling):
+    if sampling not in SAMPLINGS:
+        raise ValueError(f"sampling must be one of {', '.join(SAMPLINGS)}, got {sampling!r}")
+    keys = timeline.keys
+    modes = {k.interpolation for k in keys[:-1]}
+    if sampling == "auto" and len(keys) >= 1 and modes <= {"stepped"}:
+        return "STEP"
+    if sampling == "auto" and modes == {"linear"}:
+        hinge = np.array([k.hinge_rad for k in keys])
+        if np.all(np.abs(np.diff(hinge, axis=0)) < math.pi):  # slerp of the hinge turns the same way as its angle
+            return "LINEAR"
+    return "SAMPLED"
+
+
+def _sample_times(timeline: Timeline, fps):
+    """The frames at ``fps``, every key's own time, and for each stepped segment a time just before its end (so
+    LINEAR between samples holds the step instead of smearing it over a frame)."""
+    grid = sample_for_export(timeline, fps).times
+    keys = timeline.keys
+    extra = [k.time_s for k in keys]
+    extra += [b.time_s - STEP_EDGE_S for a, b in zip(keys[:-1], keys[1:])
+              if a.interpolation == "stepped" and b.time_s - a.time_s > 2 * STEP_EDGE_S]
+    t = np.unique(np.concatenate([grid, extra]))
+    keep = np.concatenate([[True], np.diff(t) > 0.5 * STEP_EDGE_S])  # drop near-duplicates, keys win
+    is_key = np.isin(t, [k.time_s for k in keys])
+    for n in np.nonzero(~keep)[0]:
+        if is_key[n]:  # keep the key, drop the grid time just before it
+            keep[n], keep[n - 1] = True, False
+    return t[keep]
+
+
+def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto") -> GltfAsset:
+    puppet = timeline.puppet
+    mode = _choose(timeline, sampling)
+    if mode == "SAMPLED":
+        samples = timeline.evaluate(_sample_times(timeline, fps))
+    else:
+        samples = timeline.evaluate(timeline.times)
+    times = samples.times.astype(np.float32)
+    if np.any(np.diff(times) <= 0):
+        raise ValueError("key times too close together for glTF's float32 times")
+    N = len(puppet.joints)
+    # joint rotations, the root's combined with its placement: the root node is the pelvis in the world
+    q_wxyz = np.array(samples.q_wxyz)
+    from ..timeline import quat
+
+    q_wxyz[:, 0] = quat.multiply(samples.root_q_wxyz, samples.q_wxyz[:, 0])
+    q_xyzw = _continuous(quat.normalise(q_wxyz))[..., [1, 2, 3, 0]].astype(np.float32)
+    root_t = (samples.root_t_m * scale).astype(np.float32)
+
+    chunks, views, accessors = [], [], []
+
+    def add_view(data: bytes):
+        offset = sum(len(c) for c in chunks)
+        chunks.append(_pad4(data))
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(data)})
+        return len(views) - 1
+
+    def add_accessor(view, array, kind, minmax=False):
+        acc = {"bufferView": view, "componentType": FLOAT, "count": int(array.shape[0]), "type": kind}
+        if minmax:
+            a = array.reshape(array.shape[0], -1)
+            acc["min"] = [float(v) for v in a.min(axis=0)]
+            acc["max"] = [float(v) for v in a.max(axis=0)]
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    time_acc = add_accessor(add_view(times.tobytes()), times, "SCALAR", minmax=True)
+    interp = "STEP" if mode == "STEP" else "LINEAR"
+    samplers, channels = [], []
+    for i in range(N):
+        acc = add_accessor(add_view(np.ascontiguousarray(q_xyzw[:, i]).tobytes()), q_xyzw[:, i], "VEC4")
+        samplers.append({"input": time_acc, "output": acc, "interpolation": interp})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": i, "path": "rotation"}})
+    acc = add_accessor(add_view(root_t.tobytes()), root_t, "VEC3")
+    samplers.append({"input": time_acc, "output": acc, "interpolation": interp})
+    channels.append({"sampler": len(samplers) - 1, "target": {"node": 0, "path": "translation"}})
+
+    nodes = []
+    for i, j in enumerate(puppet.joints):
+        node = {"name": j.name, "rotation": [float(v) for v in q_xyzw[0, i]]}
+        node["translation"] = ([float(v) for v in root_t[0]] if i == 0
+                               else [float(v) for v in np.float32(np.asarray(j.offset_m) * scale)])
+        kids = list(puppet.children(i))
+        if kids:
+            node["children"] = kids
+        nodes.append(node)
+    buffer = b"".join(chunks)
+    doc = {
+        "asset": {"version": "2.0", "generator": f"puppetcam {__version__}",
+                  "extras": {"format": "puppetcam.gltf", "version": 1, "puppet": puppet.name,
+                             "interpolation": mode.lower(), "fps": float(fps) if mode == "SAMPLED" else None,
+                             "scale": scale, "world": "y up, metres times scale"}},
+        "scene": 0,
+        "scenes": [{"name": puppet.name, "nodes": [0]}],
+        "nodes": nodes,
+        "animations": [{"name": "puppetcam", "samplers": samplers, "channels": channels}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": len(buffer)}],
+    }
+    return GltfAsset(doc, buffer)
+
+
+def glb_bytes(asset: GltfAsset) -> bytes:
+    """The binary glTF container: header, JSON chunk (space padded), BIN chunk (zero padded)."""
+    js = _pad4(json.dumps(asset.document, separators=(",", ":")).encode("utf-8"), b" ")
+    binary = _pad4(asset.buffer)
+    total = 12 + 8 + len(js) + 8 + len(binary)
+    return (struct.pack("<III", 0x46546C67, 2, total) + struct.pack("<II", len(js), 0x4E4F534A) + js
+            + struct.pack("<II", len(binary), 0x004E4942) + binary)
+
+
+def write_gltf(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None, sampling="auto", embed=True):
+    """Write ``timeline`` as ``.glb`` or ``.gltf`` (buffer embedded as base64, or with ``embed=False`` in
+    ``NAME.bin`` beside it). Atomic; returns the list of files written."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gltf", ".glb"):
+        raise ValueError(f"{path}: a glTF file must end in .gltf or .glb")
+    asset = gltf_asset(timeline, fps=fps, scale=export_scale(timeline.puppet, height_m), sampling=sampling)
+    if suffix == ".glb":
+        atomic_write_bytes(path, glb_bytes(asset))
+        return [path]
+    doc = json.loads(json.dumps(asset.document))
+    written = []
+    if embed:
+        doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(asset.buffer).decode()
+    else:
+        bin_path = path.with_suffix(".bin")
+        atomic_write_bytes(bin_path, asset.buffer)
+        written.append(bin_path)
+        doc["buffers"][0]["uri"] = quote(bin_path.name)
+    atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
+    return [path] + written

@@ -1,0 +1,109 @@
+"""Per-frame tables for analysis: joint angles and world joint positions, as JSON and as CSV.
+
+Both come from the same :class:`FrameTable` (the file-shaped intermediate). Angles are each DOF of the puppet in
+degrees: a ball joint's three Euler angles in its own sequence (the solution nearer its limits), a hinge's angle.
+Positions are each joint's centre in the world frame (y up), metres of the puppet times the export scale.
+
+JSON: ``{"format": "puppetcam.frames", "version": 1, "puppet", "fps", "scale", "joints", "dofs",
+"frames": [{"frame", "time_s", "angles_deg": [...], "root": {"q_wxyz", "t_m"}, "positions_m": {joint: [x, y, z]}}]}``.
+CSV: one row per frame, columns ``frame, time_s``, then ``<dof>_deg`` for every DOF (e.g. ``l_shoulder.z_deg``,
+``l_elbow_deg``), then ``<joint>.x_m, <joint>.y_m, <joint>.z_m`` for every joint.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fileio import atomic_write_text
+from ..model.kinematics import angles_from_pose
+from ..model.puppet import Puppet
+from ..timeline import Samples, Timeline
+from .common import DEFAULT_FPS, export_scale, sample_for_export
+
+FORMAT = "puppetcam.frames"
+VERSION = 1
+
+
+def dof_names(puppet: Puppet):
+    """Names of the DOFs in angle-vector order: ``joint.axis`` for ball joints (Euler sequence order), the joint's
+    name for hinges."""
+    names = []
+    for j in puppet.joints:
+        if j.dof == "ball":
+            names += [f"{j.name}.{axis.lower()}" for axis in j.euler]
+        elif j.dof == "hinge":
+            names.append(j.name)
+    return names
+
+
+@dataclass(frozen=True)
+class FrameTable:
+    """times (F,); angles_deg (F, D); positions (F, N, 3); root_q_wxyz (F, 4); root_t (F, 3) scaled."""
+
+    puppet: Puppet
+    fps: float
+    scale: float
+    times: np.ndarray
+    angles_deg: np.ndarray
+    positions: np.ndarray
+    root_q_wxyz: np.ndarray
+    root_t: np.ndarray
+
+
+def frame_table(puppet: Puppet, samples: Samples, *, scale=1.0) -> FrameTable:
+    angles = np.degrees(np.array([angles_from_pose(puppet, samples.pose(f)) for f in range(len(samples))]))
+    _, positions = samples.joint_world(puppet, scale=scale)
+    return FrameTable(puppet, samples.fps, scale, samples.times, angles.reshape(len(samples), -1), positions,
+                      samples.root_q_wxyz, samples.root_t_m * scale)
+
+
+def table_json(table: FrameTable) -> str:
+    names = table.puppet.joint_names
+    head = {"format": FORMAT, "version": VERSION, "puppet": table.puppet.name, "fps": table.fps,
+            "scale": table.scale, "units": {"angles": "degrees", "positions": "metres of the puppet times scale"},
+            "world": "y up; see puppetcam.timeline.keyframe", "joints": list(names), "dofs": dof_names(table.puppet)}
+    frames = []
+    for f, t in enumerate(table.times):
+        frames.append(json.dumps({
+            "frame": f, "time_s": float(t), "angles_deg": [float(v) for v in table.angles_deg[f]],
+            "root": {"q_wxyz": [float(v) for v in table.root_q_wxyz[f]], "t_m": [float(v) for v in table.root_t[f]]},
+            "positions_m": {n: [float(v) for v in table.positions[f, i]] for i, n in enumerate(names)}},
+            allow_nan=False))
+    text = json.dumps(head, indent=1, allow_nan=False)[:-2]
+    return text + ',\n "frames": [\n  ' + ",\n  ".join(frames) + "\n ]\n}\n"
+
+
+def table_csv(table: FrameTable) -> str:
+    names = table.puppet.joint_names
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["frame", "time_s"] + [f"{d}_deg" for d in dof_names(table.puppet)]
+               + [f"{n}.{a}_m" for n in names for a in "xyz"])
+    for f, t in enumerate(table.times):
+        w.writerow([f, repr(float(t))] + [repr(float(v)) for v in table.angles_deg[f]]
+                   + [repr(float(v)) for v in table.positions[f].ravel()])
+    return out.getvalue()
+
+
+def _table(timeline, fps, height_m):
+    puppet = timeline.puppet
+    return frame_table(puppet, sample_for_export(timeline, fps), scale=export_scale(puppet, height_m))
+
+
+def write_json(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
+    """Write the per-frame table as JSON (atomically); returns the number of frames."""
+    table = _table(timeline, fps, height_m)
+    atomic_write_text(path, table_json(table))
+    return len(table.times)
+
+
+def write_csv(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
+    """Write the per-frame table as CSV (atomically); returns the number of frames."""
+    table = _table(timeline, fps, height_m)
+    atomic_write_text(path, table_csv(table))
+    return len(table.times)

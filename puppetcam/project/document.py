@@ -1,0 +1,196 @@
+"""The project document: the puppet, the cameras and their calibration, the sources, and the timeline.
+
+A :class:`Project` is a plain Python object; its timeline is evented (:class:`puppetcam.timeline.Timeline`).
+Cameras, sources and the world frame are frozen values. The file format is in
+:mod:`puppetcam.project.fileformat` and docs/project-format.md.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..model.camera import Intrinsics
+from ..model.puppet import Puppet, load_puppet, puppet_from_dict
+from ..timeline import R_WORLD_FROM_CAMERA_DEFAULT, Timeline
+
+SOURCE_KINDS = ("session", "video", "images")
+
+
+@dataclass(frozen=True)
+class CameraEntry:
+    """One camera of the project: its id, intrinsics, and (in a calibrated rig) its pose in the rig frame.
+
+    R_cam_from_rig : (3, 3) or None; t_cam_from_rig : (3,) metres or None (both or neither).
+    """
+
+    camera_id: str
+    intrinsics: Intrinsics
+    R_cam_from_rig: np.ndarray | None = None
+    t_cam_from_rig: np.ndarray | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.camera_id, str) or not self.camera_id:
+            raise ValueError(f"camera_id must be a non-empty string, got {self.camera_id!r}")
+        if not isinstance(self.intrinsics, Intrinsics):
+            raise ValueError(f"{self.camera_id}: intrinsics must be an Intrinsics")
+        if (self.R_cam_from_rig is None) != (self.t_cam_from_rig is None):
+            raise ValueError(f"{self.camera_id}: give both R_cam_from_rig and t_cam_from_rig, or neither")
+        if self.R_cam_from_rig is not None:
+            R = np.array(self.R_cam_from_rig, dtype=float)
+            t = np.array(self.t_cam_from_rig, dtype=float)
+            if R.shape != (3, 3) or t.shape != (3,) or not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))):
+                raise ValueError(f"{self.camera_id}: R_cam_from_rig must be finite (3, 3) and t_cam_from_rig (3,)")
+            if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+                raise ValueError(f"{self.camera_id}: R_cam_from_rig is not a rotation matrix")
+            R.setflags(write=False)
+            t.setflags(write=False)
+            object.__setattr__(self, "R_cam_from_rig", R)
+            object.__setattr__(self, "t_cam_from_rig", t)
+
+
+@dataclass(frozen=True)
+class SourceEntry:
+    """A recording the keys came from: kind "session", "video" or "images"; its path (relative paths are relative
+    to the project file's folder); the camera it shows (None for a session, which names its own)."""
+
+    kind: str
+    path: str
+    camera_id: str | None = None
+
+    def __post_init__(self):
+        if self.kind not in SOURCE_KINDS:
+            raise ValueError(f"source kind must be one of {', '.join(SOURCE_KINDS)}; got {self.kind!r}")
+        if not isinstance(self.path, str) or not self.path:
+            raise ValueError(f"source path must be a non-empty string, got {self.path!r}")
+        if self.camera_id is not None and not isinstance(self.camera_id, str):
+            raise ValueError(f"source camera_id must be a string or None, got {self.camera_id!r}")
+
+
+@dataclass(frozen=True)
+class WorldFrame:
+    """How the keys' world frame sits on the cameras: ``p_world = R_world_from_cam @ X_cam + t_world_from_cam``
+    for the reference camera (None: the first camera). Default: that camera's frame turned so y is up."""
+
+    reference_camera: str | None = None
+    R_world_from_cam: np.ndarray = None
+    t_world_from_cam: np.ndarray = None
+
+    def __post_init__(self):
+        R = np.array(R_WORLD_FROM_CAMERA_DEFAULT if self.R_world_from_cam is None else self.R_world_from_cam,
+                     dtype=float)
+        t = np.zeros(3) if self.t_world_from_cam is None else np.array(self.t_world_from_cam, dtype=float)
+        if R.shape != (3, 3) or t.shape != (3,) or not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))):
+            raise ValueError("R_world_from_cam must be finite (3, 3) and t_world_from_cam (3,)")
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise ValueError("R_world_from_cam is not a rotation matrix")
+        R.setflags(write=False)
+        t.setflags(write=False)
+        object.__setattr__(self, "R_world_from_cam", R)
+        object.__setattr__(self, "t_world_from_cam", t)
+
+
+def _deg(rad):
+    return [float(math.degrees(v)) for v in rad]
+
+
+def _same_puppet(a: Puppet, b: Puppet):
+    if (a.name, a.height_m, len(a.joints)) != (b.name, b.height_m, len(b.joints)):
+        return False
+    for ja, jb in zip(a.joints, b.joints):
+        if (ja.name, ja.parent, ja.dof, ja.euler, ja.marker, ja.colour_hex) != \
+                (jb.name, jb.parent, jb.dof, jb.euler, jb.marker, jb.colour_hex):
+            return False
+        if not all(np.array_equal(x, y) for x, y in ((ja.offset_m, jb.offset_m), (ja.axis, jb.axis),
+                                                      (ja.limits, jb.limits), (ja.sigma, jb.sigma))):
+            return False
+    return True
+
+
+def cameras_from_rig(rig):
+    """Project cameras from a :class:`puppetcam.calibration.rig_file.RigCalibration` (its intrinsics and poses in
+    the rig frame). Returns (cameras, rig_reference) for :class:`Project`."""
+    cams = tuple(CameraEntry(c.camera_id, c.intrinsics, c.R_cam_from_rig, c.t_cam_from_rig) for c in rig.cameras)
+    return cams, rig.reference
+
+
+def definition_from_puppet(puppet: Puppet) -> dict:
+    """The puppet-file dictionary of a :class:`Puppet`: its own file, parsed, when that file can be read and still
+    gives exactly this figure; otherwise rebuilt from the values (angles back in degrees)."""
+    src = Path(puppet.source) if puppet.source else None
+    if src is not None and src.is_file():
+        with open(src, "rb") as fh:
+            doc = tomllib.load(fh)
+        if _same_puppet(puppet_from_dict(doc, source=str(src)), puppet):
+            return doc
+    joints = []
+    for j in puppet.joints:
+        entry = {"name": j.name}
+        if j.parent >= 0:
+            entry["parent"] = puppet.joints[j.parent].name
+            entry["offset_m"] = [float(v) for v in j.offset_m]
+        entry["dof"] = j.dof
+        if j.dof == "hinge":
+            entry["axis"] = [float(v) for v in j.axis]
+            entry["limits_deg"] = _deg(j.limits[0])
+            entry["sigma_deg"] = float(math.degrees(j.sigma[0]))
+        elif j.dof == "ball":
+            entry["euler"] = j.euler
+            entry["limits_deg"] = [_deg(row) for row in j.limits]
+            entry["sigma_deg"] = _deg(j.sigma)
+        entry["marker"] = bool(j.marker)
+        entry["colour_hex"] = j.colour_hex
+        joints.append(entry)
+    return {"format": "puppetcam.puppet", "version": 1, "name": puppet.name, "height_m": float(puppet.height_m),
+            "joints": joints}
+
+
+class Project:
+    """Everything one animation needs, kept in one file.
+
+    puppet_definition : the puppet file's contents as a dict (see docs/puppet-format.md); ``puppet`` is built from
+    it. cameras : CameraEntry values; rig_reference : id of the rig frame's camera, when the rig is calibrated;
+    sources : SourceEntry values; world : WorldFrame; timeline : a Timeline of this puppet (default: empty).
+    """
+
+    def __init__(self, puppet_definition, *, name="", cameras=(), rig_reference=None, sources=(), world=None,
+                 timeline=None, source="<project>"):
+        if not isinstance(puppet_definition, dict):
+            raise ValueError(f"puppet_definition must be a dict, got {type(puppet_definition).__name__}")
+        self.puppet_definition = copy.deepcopy(puppet_definition)
+        self.puppet = puppet_from_dict(self.puppet_definition, source=source)
+        self.name = str(name)
+        self.cameras = tuple(cameras)
+        for c in self.cameras:
+            if not isinstance(c, CameraEntry):
+                raise ValueError(f"cameras must be CameraEntry values, got {type(c).__name__}")
+        ids = [c.camera_id for c in self.cameras]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"camera ids must be unique, got {ids}")
+        if rig_reference is not None and rig_reference not in ids:
+            raise ValueError(f"rig_reference {rig_reference!r} is not one of the cameras {ids}")
+        self.rig_reference = rig_reference
+        self.sources = tuple(sources)
+        for s in self.sources:
+            if not isinstance(s, SourceEntry):
+                raise ValueError(f"sources must be SourceEntry values, got {type(s).__name__}")
+        self.world = WorldFrame() if world is None else world
+        if self.world.reference_camera is not None and self.world.reference_camera not in ids:
+            raise ValueError(f"world reference camera {self.world.reference_camera!r} is not one of {ids}")
+        if timeline is None:
+            timeline = Timeline(self.puppet)
+        elif timeline.puppet.joint_names != self.puppet.joint_names:
+            raise ValueError("the timeline is for a puppet with other joints than the project's")
+        self.timeline = timeline
+
+    @classmethod
+    def for_puppet(cls, puppet, **kwargs):
+        """A new project for a :class:`Puppet` or the path of a puppet file."""
+        if not isinstance(puppet, Puppet):
+            puppet = load_puppet(puppet)
+        return cls(definition_from_puppet(puppet), **kwargs)

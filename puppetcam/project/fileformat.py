@@ -1,0 +1,305 @@
+"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 1`` (docs/project-format.md).
+
+Saving builds the file-shaped dictionary (:func:`project_document`) and writes it atomically; loading checks
+every field and raises :class:`puppetcam.FileFormatError` naming the file and the field. A key that cannot be
+read stops the load: keys are never dropped silently. Floats are written with Python's shortest round-trip
+repr, so save -> load gives back the same numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .. import FileFormatError
+from ..fileio import atomic_write_text
+from ..model.camera import Intrinsics
+from ..timeline import INTERPOLATIONS, Keyframe, Timeline
+from .document import CameraEntry, Project, SourceEntry, WorldFrame
+
+AUTOSAVE_SUFFIX = ".autosave"
+
+FORMAT = "puppetcam.project"
+VERSION = 1
+SUFFIX = ".puppetcam"
+_INLINE = 80  # lists of numbers, and objects shorter than this many characters, go on one line
+
+
+def _num(x):
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+def _key_document(key: Keyframe, joint_names, hinge_joints):
+    doc = {"time_s": key.time_s, "interpolation": key.interpolation,
+           "root": {"q_wxyz": [float(v) for v in key.root_q_wxyz], "t_m": [float(v) for v in key.root_t_m]},
+           "q_wxyz": {name: [float(v) for v in key.q_wxyz[i]] for i, name in enumerate(joint_names)},
+           "hinge_rad": {joint_names[i]: float(key.hinge_rad[i]) for i in hinge_joints},
+           "source_frames": list(key.source_frames), "rms_px": _num(key.rms_px)}
+    doc["joint_std_deg"] = (None if np.all(np.isnan(key.joint_std_deg))
+                            else {name: _num(key.joint_std_deg[i]) for i, name in enumerate(joint_names)})
+    return doc
+
+
+def project_document(project: Project) -> dict:
+    """The file-shaped dictionary of a project (what :func:`save_project` serialises)."""
+    names = project.puppet.joint_names
+    hinges = [i for i, j in enumerate(project.puppet.joints) if j.dof == "hinge"]
+    cameras = []
+    for c in project.cameras:
+        cam = {"id": c.camera_id, "width": c.intrinsics.width, "height": c.intrinsics.height,
+               "K": c.intrinsics.K.tolist(), "dist": c.intrinsics.dist.tolist(),
+               "calibrated": bool(c.intrinsics.calibrated)}
+        if c.R_cam_from_rig is not None:
+            cam["R_cam_from_rig"] = c.R_cam_from_rig.tolist()
+            cam["t_cam_from_rig"] = c.t_cam_from_rig.tolist()
+        cameras.append(cam)
+    return {
+        "format": FORMAT, "version": VERSION, "name": project.name,
+        "puppet": project.puppet_definition,
+        "cameras": cameras, "rig_reference": project.rig_reference,
+        "sources": [{"kind": s.kind, "path": s.path, "camera": s.camera_id} for s in project.sources],
+        "world": {"reference_camera": project.world.reference_camera,
+                  "R_world_from_cam": project.world.R_world_from_cam.tolist(),
+                  "t_world_from_cam": project.world.t_world_from_cam.tolist()},
+        "timeline": {"keys": [_key_document(k, names, hinges) for k in project.timeline.keys]},
+    }
+
+
+def dumps(doc, indent=0):
+    """JSON text of ``doc`` with short lists and objects kept on one line (readable, diffable)."""
+    flat = json.dumps(doc, allow_nan=False)
+    scalars = isinstance(doc, list) and not any(isinstance(v, (dict, list)) for v in doc)
+    if scalars or len(flat) + indent <= _INLINE or not isinstance(doc, (dict, list)) or not doc:
+        return flat
+    pad, inner = " " * indent, " " * (indent + 2)
+    if isinstance(doc, dict):
+        items = [f"{inner}{json.dumps(k)}: {dumps(v, indent + 2)}" for k, v in doc.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    return "[\n" + ",\n".join(inner + dumps(v, indent + 2) for v in doc) + "\n" + pad + "]"
+
+
+def project_text(project: Project) -> str:
+    return dumps(project_document(project)) + "\n"
+
+
+def same_project(a: Project, b: Project):
+    """True when both projects would save to the same file (every key bit for bit)."""
+    return project_document(a) == project_document(b)
+
+
+def autosave_path(project_path):
+    """``name.puppetcam`` -> ``name.puppetcam.autosave`` in the same folder."""
+    p = Path(project_path)
+    return p.with_name(p.name + AUTOSAVE_SUFFIX)
+
+
+def discard_autosave(project_path):
+    try:
+        os.unlink(autosave_path(project_path))
+    except FileNotFoundError:
+        pass
+
+
+def save_project(path, project: Project, *, remove_autosave=True):
+    """Write the project atomically (the old file stays intact until the new one is complete); then the autosave
+    beside it is stale and is removed."""
+    atomic_write_text(path, project_text(project))
+    if remove_autosave:
+        discard_autosave(path)
+
+
+# --- loading -----------------------------------------------------------------------------------------------------
+
+class _Reader:
+    def __init__(self, path):
+        self.path = path
+
+    def fail(self, field, problem):
+        return FileFormatError(self.path, field, problem)
+
+    def get(self, d, key, where, kind, *, optional=False, default=None):
+        if not isinstance(d, dict):
+            raise self.fail(where, "must be a JSON object")
+        if key not in d:
+            if optional:
+                return default
+            raise self.fail(f"{where}.{key}" if where else key, "missing")
+        value = d[key]
+        if value is None and optional:
+            return default
+        if kind is float:
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        elif kind is int:
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        else:
+            ok = isinstance(value, kind)
+        if not ok:
+            names = {float: "a number", int: "an integer", str: "a string", list: "a list", dict: "an object",
+                     bool: "true or false"}
+            raise self.fail(f"{where}.{key}" if where else key, f"must be {names.get(kind, kind)}, got {value!r}")
+        return value
+
+    def array(self, value, shape, where, *, allow_null=False):
+        try:
+            a = np.array([np.nan if v is None else v for v in value] if allow_null else value, dtype=float)
+        except (TypeError, ValueError):
+            raise self.fail(where, f"must be numbers of shape {shape}") from None
+        if a.shape != shape or not (allow_null or np.all(np.isfinite(a))):
+            raise self.fail(where, f"must be finite numbers of shape {shape}, got {value!r}")
+        return a
+
+
+def _parse_text(path, data):
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(path, "", f"not UTF-8 text ({exc})") from None
+    if not text.strip():
+        raise FileFormatError(path, "", "the file is empty")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        where = f"line {exc.lineno} column {exc.colno}"
+        if exc.pos >= len(text.rstrip()):
+            raise FileFormatError(path, "", f"the file ends early at {where}: truncated (an interrupted copy?)") \
+                from None
+        raise FileFormatError(path, "", f"not valid JSON at {where}: {exc.msg}") from None
+
+
+def project_from_document(doc, *, path="<document>") -> Project:
+    r = _Reader(path)
+    if not isinstance(doc, dict):
+        raise r.fail("", "must hold a JSON object")
+    if doc.get("format") != FORMAT:
+        raise r.fail("format", f"must be {FORMAT!r}, got {doc.get('format')!r}: not a puppetcam project")
+    version = doc.get("version")
+    if version != VERSION:
+        if isinstance(version, int) and not isinstance(version, bool) and version > VERSION:
+            raise r.fail("version", f"the file is version {version}, written by a newer puppetcam; this one reads "
+                                    f"version {VERSION}: upgrade puppetcam to open it")
+        raise r.fail("version", f"must be {VERSION}, got {version!r}")
+    name = r.get(doc, "name", "", str, optional=True, default="")
+    puppet_doc = r.get(doc, "puppet", "", dict)
+
+    cameras = []
+    for n, c in enumerate(r.get(doc, "cameras", "", list)):
+        where = f"cameras[{n}]"
+        cam_id = r.get(c, "id", where, str)
+        try:
+            intr = Intrinsics(r.array(r.get(c, "K", where, list), (3, 3), f"{where}.K"),
+                              r.array(r.get(c, "dist", where, list), (len(c["dist"]),), f"{where}.dist"),
+                              r.get(c, "width", where, int), r.get(c, "height", where, int),
+                              calibrated=r.get(c, "calibrated", where, bool, optional=True, default=True))
+            R = t = None
+            if "R_cam_from_rig" in c or "t_cam_from_rig" in c:
+                R = r.array(r.get(c, "R_cam_from_rig", where, list), (3, 3), f"{where}.R_cam_from_rig")
+                t = r.array(r.get(c, "t_cam_from_rig", where, list), (3,), f"{where}.t_cam_from_rig")
+            cameras.append(CameraEntry(cam_id, intr, R, t))
+        except ValueError as exc:
+            if isinstance(exc, FileFormatError):
+                raise
+            raise r.fail(where, str(exc)) from None
+
+    sources = []
+    for n, s in enumerate(r.get(doc, "sources", "", list, optional=True, default=[])):
+        where = f"sources[{n}]"
+        try:
+            sources.append(SourceEntry(r.get(s, "kind", where, str), r.get(s, "path", where, str),
+                                       r.get(s, "camera", where, str, optional=True)))
+        except ValueError as exc:
+            if isinstance(exc, FileFormatError):
+                raise
+            raise r.fail(where, str(exc)) from None
+
+    w = r.get(doc, "world", "", dict, optional=True, default={})
+    try:
+        world = WorldFrame(r.get(w, "reference_camera", "world", str, optional=True),
+                           r.array(r.get(w, "R_world_from_cam", "world", list), (3, 3), "world.R_world_from_cam")
+                           if "R_world_from_cam" in w else None,
+                           r.array(r.get(w, "t_world_from_cam", "world", list), (3,), "world.t_world_from_cam")
+                           if "t_world_from_cam" in w else None)
+    except ValueError as exc:
+        if isinstance(exc, FileFormatError):
+            raise
+        raise r.fail("world", str(exc)) from None
+
+    try:
+        project = Project(puppet_doc, name=name, cameras=cameras, sources=sources, world=world,
+                          rig_reference=r.get(doc, "rig_reference", "", str, optional=True), source=str(path))
+    except FileFormatError as exc:  # a problem inside the embedded puppet: name it as the project's field
+        raise r.fail(f"puppet.{exc.field}" if exc.field else "puppet", exc.problem) from None
+    except ValueError as exc:
+        raise r.fail("", str(exc)) from None
+    project.timeline = _timeline(r, r.get(doc, "timeline", "", dict), project.puppet)
+    return project
+
+
+def _timeline(r, tdoc, puppet):
+    names = puppet.joint_names
+    N = len(names)
+    hinges = [i for i, j in enumerate(puppet.joints) if j.dof == "hinge"]
+    keys = []
+    seen = {}
+    for n, k in enumerate(r.get(tdoc, "keys", "timeline", list)):
+        where = f"timeline.keys[{n}]"
+        time_s = r.get(k, "time_s", where, float)
+        mode = r.get(k, "interpolation", where, str)
+        if mode not in INTERPOLATIONS:
+            raise r.fail(f"{where}.interpolation", f"must be one of {', '.join(INTERPOLATIONS)}, got {mode!r}")
+        root = r.get(k, "root", where, dict)
+        qd = r.get(k, "q_wxyz", where, dict)
+        if set(qd) != set(names):
+            missing, extra = sorted(set(names) - set(qd)), sorted(set(qd) - set(names))
+            raise r.fail(f"{where}.q_wxyz", f"must give every joint of the puppet once (missing: {missing}, "
+                                            f"not in the puppet: {extra})")
+        q = np.array([r.array(qd[nm], (4,), f"{where}.q_wxyz.{nm}") for nm in names])
+        hd = r.get(k, "hinge_rad", where, dict)
+        want = {names[i] for i in hinges}
+        if set(hd) != want:
+            raise r.fail(f"{where}.hinge_rad", f"must give exactly the hinge joints {sorted(want)}, got {sorted(hd)}")
+        hinge = np.zeros(N)
+        for i in hinges:
+            hinge[i] = r.get(hd, names[i], f"{where}.hinge_rad", float)
+        frames = r.get(k, "source_frames", where, list, optional=True, default=[])
+        if not all(isinstance(f, int) and not isinstance(f, bool) for f in frames):
+            raise r.fail(f"{where}.source_frames", f"must be a list of integers, got {frames!r}")
+        rms = r.get(k, "rms_px", where, float, optional=True, default=math.nan)
+        sd = r.get(k, "joint_std_deg", where, dict, optional=True)
+        std = None
+        if sd is not None:
+            if set(sd) != set(names):
+                raise r.fail(f"{where}.joint_std_deg", "must give every joint of the puppet once, or be null")
+            std = r.array([sd[nm] for nm in names], (N,), f"{where}.joint_std_deg", allow_null=True)
+        try:
+            key = Keyframe(time_s, q, hinge, r.array(r.get(root, "q_wxyz", f"{where}.root", list), (4,),
+                                                     f"{where}.root.q_wxyz"),
+                           r.array(r.get(root, "t_m", f"{where}.root", list), (3,), f"{where}.root.t_m"),
+                           mode, tuple(frames), rms, std)
+        except ValueError as exc:
+            if isinstance(exc, FileFormatError):
+                raise
+            raise r.fail(where, str(exc)) from None
+        for m, other in seen.items():
+            if abs(other - time_s) <= 1e-6:
+                raise r.fail(f"{where}.time_s", f"two keys at {time_s} s (timeline.keys[{m}] too)")
+        seen[n] = time_s
+        keys.append(key)
+    try:
+        return Timeline(puppet, keys)
+    except ValueError as exc:
+        raise r.fail("timeline.keys", str(exc)) from None
+
+
+def load_project(path) -> Project:
+    """Read a project file; :class:`puppetcam.FileFormatError` names the file and the problem."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise FileFormatError(path, "", "no such project file") from None
+    return project_from_document(_parse_text(path, data), path=path)

@@ -1,0 +1,248 @@
+"""The timeline document: the puppet's keys sorted by time, evented so that a GUI can observe it.
+
+A :class:`Timeline` is a plain Python object. It changes only through edits (:mod:`puppetcam.timeline.commands`
+wraps each in an undoable command); after every change each observer is called with a :class:`TimelineChange`.
+Observers must not change the timeline from inside the callback.
+"""
+
+from __future__ import annotations
+
+import bisect
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.kinematics import Pose, Skeleton
+from ..model.puppet import Puppet
+from . import quat
+from .interpolate import evaluate, key_arrays
+from .keyframe import Keyframe
+
+log = logging.getLogger(__name__)
+
+TIME_EPS_S = 1e-6  # two keys closer than this are at the same time
+
+
+@dataclass(frozen=True)
+class TimelineChange:
+    """What an edit did: ``kind`` (the command's kind, e.g. "insert", "move"), ``text`` (for an undo menu),
+    the times of the keys removed and of the keys added, and ``undo`` True when an edit is being reverted."""
+
+    kind: str
+    text: str
+    removed_times: tuple
+    added_times: tuple
+    undo: bool = False
+
+
+@dataclass(frozen=True)
+class KeyEdit:
+    """A primitive change: remove these keys (exactly these values), then add those. Its inverse swaps them."""
+
+    removed: tuple
+    added: tuple
+
+    def inverse(self):
+        return KeyEdit(self.added, self.removed)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The animation sampled at regular times.
+
+    times : (F,) seconds; q_wxyz : (F, N, 4) joint rotations; hinge_rad : (F, N);
+    root_q_wxyz : (F, 4); root_t_m : (F, 3) (the world frame of :mod:`puppetcam.timeline.keyframe`); fps.
+    """
+
+    times: np.ndarray
+    q_wxyz: np.ndarray
+    hinge_rad: np.ndarray
+    root_q_wxyz: np.ndarray
+    root_t_m: np.ndarray
+    fps: float
+
+    def __len__(self):
+        return len(self.times)
+
+    @property
+    def R_local(self):
+        """(F, N, 3, 3)."""
+        return quat.to_matrix(self.q_wxyz)
+
+    @property
+    def R_world_from_root(self):
+        """(F, 3, 3)."""
+        return quat.to_matrix(self.root_q_wxyz)
+
+    def pose(self, f) -> Pose:
+        return Pose(quat.to_matrix(self.q_wxyz[f]), np.array(self.hinge_rad[f]))
+
+    def joint_world(self, puppet: Puppet, *, scale=1.0):
+        """World positions and orientations of every joint in every frame.
+
+        Returns (R_world (F, N, 3, 3), p_world (F, N, 3)); positions scaled by ``scale`` (rotations are not).
+        """
+        sk = Skeleton(puppet)
+        R_root = self.R_world_from_root
+        R_local = self.R_local
+        F, N = self.q_wxyz.shape[:2]
+        R_out = np.empty((F, N, 3, 3))
+        p_out = np.empty((F, N, 3))
+        for f in range(F):
+            R_w, origin = sk.forward(R_local[f])
+            R_out[f] = R_root[f] @ R_w
+            p_out[f] = (origin @ R_root[f].T + self.root_t_m[f]) * scale
+        return R_out, p_out
+
+
+class Timeline:
+    """Keys of one puppet's animation, sorted by time, at most one per time (within :data:`TIME_EPS_S`)."""
+
+    def __init__(self, puppet: Puppet, keys=()):
+        self.puppet = puppet
+        self._hinges = np.array([i for i, j in enumerate(puppet.joints) if j.dof == "hinge"], dtype=int)
+        self._axes = np.array([puppet.joints[i].axis for i in self._hinges], dtype=float).reshape(-1, 3)
+        self._keys = []
+        self._times = []
+        self._observers = []
+        self._arrays = None
+        for k in sorted(keys, key=lambda k: k.time_s):
+            self._check(k)
+            self._add(k)
+
+    # --- reading -------------------------------------------------------------------------------------------------
+    @property
+    def keys(self):
+        """The keys, sorted by time: a tuple of :class:`Keyframe`."""
+        return tuple(self._keys)
+
+    def __len__(self):
+        return len(self._keys)
+
+    def __getitem__(self, index):
+        return self._keys[index]
+
+    @property
+    def times(self):
+        """(K,) key times, seconds."""
+        return np.array(self._times)
+
+    @property
+    def duration_s(self):
+        return self._times[-1] - self._times[0] if self._keys else 0.0
+
+    def index_at(self, time_s):
+        """Index of the key at ``time_s`` (within :data:`TIME_EPS_S`), or None."""
+        i = bisect.bisect_left(self._times, time_s - TIME_EPS_S)
+        if i < len(self._times) and abs(self._times[i] - time_s) <= TIME_EPS_S:
+            return i
+        return None
+
+    def same_keys(self, other):
+        """True when ``other`` (a Timeline or a sequence of keys) holds exactly the same keys."""
+        theirs = other.keys if isinstance(other, Timeline) else tuple(other)
+        return len(theirs) == len(self._keys) and all(a == b for a, b in zip(self._keys, theirs))
+
+    # --- evaluation ----------------------------------------------------------------------------------------------
+    def _key_arrays(self):
+        if self._arrays is None:
+            self._arrays = key_arrays(self._keys, self._hinges, self._axes)
+        return self._arrays
+
+    def evaluate(self, times):
+        """The animation at ``times`` (F,) seconds: a :class:`Samples` (its ``fps`` is NaN)."""
+        q, values = evaluate(self._key_arrays(), times)
+        N, H = len(self.puppet.joints), len(self._hinges)
+        hinge = np.zeros((q.shape[0], N))
+        hinge[:, self._hinges] = values[:, :H]
+        return Samples(np.atleast_1d(np.asarray(times, dtype=float)), q[:, :N], hinge, q[:, N], values[:, H:],
+                       math.nan)
+
+    def pose_at(self, time_s):
+        """(Pose, R_world_from_root (3, 3), root_t_m (3,)) at one time."""
+        s = self.evaluate([time_s])
+        return s.pose(0), s.R_world_from_root[0], s.root_t_m[0]
+
+    def sample_times(self, fps, *, start_s=None, end_s=None):
+        """Regular times from the first key (or ``start_s``) to the last (or ``end_s``), inclusive when it falls on a
+        frame: start + f / fps."""
+        if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps) or fps <= 0:
+            raise ValueError(f"fps must be a positive number, got {fps!r}")
+        if not self._keys:
+            raise ValueError("the timeline has no keys to sample")
+        start = self._times[0] if start_s is None else float(start_s)
+        end = self._times[-1] if end_s is None else float(end_s)
+        if not end >= start:
+            raise ValueError(f"end_s ({end}) must not be before start_s ({start})")
+        n = int(math.floor((end - start) * fps + 1e-6)) + 1
+        return start + np.arange(n) / fps
+
+    def sample(self, fps, *, start_s=None, end_s=None) -> Samples:
+        """The animation sampled at ``fps`` (see :meth:`sample_times`)."""
+        s = self.evaluate(self.sample_times(fps, start_s=start_s, end_s=end_s))
+        return Samples(s.times, s.q_wxyz, s.hinge_rad, s.root_q_wxyz, s.root_t_m, float(fps))
+
+    # --- observing -----------------------------------------------------------------------------------------------
+    def subscribe(self, callback):
+        """Call ``callback(change)`` after every change; returns a function that unsubscribes it."""
+        self._observers.append(callback)
+
+        def unsubscribe():
+            if callback in self._observers:
+                self._observers.remove(callback)
+        return unsubscribe
+
+    # --- editing (through commands) ------------------------------------------------------------------------------
+    def _check(self, key):
+        if not isinstance(key, Keyframe):
+            raise ValueError(f"a timeline holds Keyframe values, got {type(key).__name__}")
+        if key.n_joints != len(self.puppet.joints):
+            raise ValueError(f"key at {key.time_s} s has {key.n_joints} joints; puppet {self.puppet.name!r} has "
+                             f"{len(self.puppet.joints)}")
+        others = np.ones(key.n_joints, dtype=bool)
+        others[self._hinges] = False
+        if np.any(key.hinge_rad[others] != 0.0):
+            raise ValueError(f"key at {key.time_s} s has hinge angles on joints that are not hinges")
+
+    def _add(self, key):
+        if self.index_at(key.time_s) is not None:
+            raise ValueError(f"there is already a key at {key.time_s:.6f} s")
+        i = bisect.bisect_left(self._times, key.time_s)
+        self._keys.insert(i, key)
+        self._times.insert(i, key.time_s)
+
+    def check_edit(self, edit: KeyEdit):
+        """Raise ValueError (and change nothing) when ``edit`` cannot apply to the keys as they are."""
+        removed_idx = set()
+        for k in edit.removed:
+            i = self.index_at(k.time_s)
+            if i is None or not self._keys[i] == k or i in removed_idx:
+                raise ValueError(f"the key at {k.time_s:.6f} s is not in the timeline as expected")
+            removed_idx.add(i)
+        remaining = sorted([t for i, t in enumerate(self._times) if i not in removed_idx]
+                           + [k.time_s for k in edit.added])
+        for k in edit.added:
+            self._check(k)
+        gaps = np.diff(remaining)
+        if len(gaps) and gaps.min() <= TIME_EPS_S:
+            t = remaining[int(np.argmin(gaps))]
+            raise ValueError(f"the edit would put two keys at {t:.6f} s")
+
+    def apply(self, edit: KeyEdit, *, kind, text, undo=False):
+        """Apply a primitive edit (all or nothing) and notify the observers. Commands call this."""
+        self.check_edit(edit)
+        for k in edit.removed:
+            i = self.index_at(k.time_s)
+            del self._keys[i]
+            del self._times[i]
+        for k in edit.added:
+            self._add(k)
+        self._arrays = None
+        change = TimelineChange(kind, text, tuple(k.time_s for k in edit.removed),
+                                tuple(k.time_s for k in edit.added), undo)
+        log.debug("timeline %s: %s", "undo" if undo else "do", text)
+        for callback in list(self._observers):
+            callback(change)
+        return change

@@ -1,0 +1,210 @@
+import json
+import os
+
+import numpy as np
+import pytest
+
+from puppetcam import FileFormatError
+from puppetcam.project import (Project, autosave_path, load_project, recover_project, recovery_available, same_project,
+                               save_project, write_autosave)
+from puppetcam.project.fileformat import project_text
+from puppetcam.timeline import MoveKeys, UndoStack
+from project_helpers import sample_project
+
+
+def test_save_load_round_trip_is_identical(tmp_path, puppet, rng):
+    project = sample_project(puppet, rng)
+    path = tmp_path / "walk.puppetcam"
+    save_project(path, project)
+    loaded = load_project(path)
+    assert same_project(loaded, project)
+    assert loaded.timeline.same_keys(project.timeline)  # every key bit for bit, NaNs included
+    assert loaded.puppet.joint_names == puppet.joint_names
+    assert all(np.array_equal(a.offset_m, b.offset_m) and np.array_equal(a.limits, b.limits)
+               for a, b in zip(loaded.puppet.joints, puppet.joints))
+    assert [c.camera_id for c in loaded.cameras] == ["cam0", "cam1"]
+    assert np.array_equal(loaded.cameras[1].intrinsics.K, project.cameras[1].intrinsics.K)
+    assert np.array_equal(loaded.cameras[1].R_cam_from_rig, project.cameras[1].R_cam_from_rig)
+    assert loaded.cameras[0].R_cam_from_rig is None and loaded.rig_reference == "cam0"
+    assert loaded.sources == project.sources
+    assert project_text(loaded) == path.read_text()
+    doc = json.loads(path.read_text())
+    assert doc["format"] == "puppetcam.project" and doc["version"] == 1
+
+
+def test_an_edited_project_saves_its_edits(tmp_path, puppet, rng):
+    project = sample_project(puppet, rng)
+    UndoStack(project.timeline).push(MoveKeys(1, 0.55))
+    path = tmp_path / "p.puppetcam"
+    save_project(path, project)
+    assert load_project(path).timeline.index_at(0.55) == 1
+
+
+def _fail_replace(*args, **kwargs):
+    raise OSError("simulated crash before the rename")
+
+
+class _HalfWriter:
+    """Writes half of what it is given, then fails: a disk that fills up mid-save."""
+
+    def __init__(self, fh):
+        self.fh = fh
+
+    def write(self, data):
+        self.fh.write(data[: len(data) // 2])
+        raise OSError("simulated: no space left on device")
+
+    def __getattr__(self, name):
+        return getattr(self.fh, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()
+        return False
+
+
+@pytest.mark.parametrize("failure", ["write", "fsync", "replace"])
+def test_an_interrupted_save_leaves_the_previous_file_intact(tmp_path, puppet, rng, monkeypatch, failure):
+    path = tmp_path / "p.puppetcam"
+    project = sample_project(puppet, rng)
+    save_project(path, project)
+    before = path.read_bytes()
+    UndoStack(project.timeline).push(MoveKeys(0, 0.1))
+    import puppetcam.fileio as fileio
+
+    if failure == "replace":
+        monkeypatch.setattr(fileio.os, "replace", _fail_replace)
+    elif failure == "fsync":
+        def bad_fsync(fd):
+            raise OSError("simulated: I/O error on fsync")
+        monkeypatch.setattr(fileio.os, "fsync", bad_fsync)
+    else:
+        real_fdopen = os.fdopen
+        monkeypatch.setattr(fileio.os, "fdopen", lambda fd, mode: _HalfWriter(real_fdopen(fd, mode)))
+    with pytest.raises(OSError, match="simulated"):
+        save_project(path, project)
+    monkeypatch.undo()
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.puppetcam"]  # no temporary file left behind
+    assert load_project(path).timeline.index_at(0.0) == 0
+
+
+def test_autosave_and_recovery(tmp_path, puppet, rng):
+    path = tmp_path / "p.puppetcam"
+    project = sample_project(puppet, rng)
+    save_project(path, project)
+    assert not recovery_available(path)
+    UndoStack(project.timeline).push(MoveKeys(2, 0.95))
+    auto = write_autosave(path, project)
+    assert auto == autosave_path(path) and auto.name == "p.puppetcam.autosave"
+    assert recovery_available(path)
+    recovered = recover_project(path)
+    assert same_project(recovered, project) and recovered.timeline.index_at(0.95) is not None
+    assert load_project(path).timeline.index_at(0.95) is None  # the project file itself is untouched
+    save_project(path, recovered)
+    assert not auto.exists() and not recovery_available(path)
+
+
+def _saved(tmp_path, puppet, rng):
+    path = tmp_path / "p.puppetcam"
+    save_project(path, sample_project(puppet, rng))
+    return path
+
+
+@pytest.mark.parametrize("keep", [0.0, 0.1, 0.5, 0.97])
+def test_truncated_files_are_refused_by_name(tmp_path, puppet, rng, keep):
+    path = _saved(tmp_path, puppet, rng)
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+    with pytest.raises(FileFormatError, match="empty|truncated") as info:
+        load_project(path)
+    assert str(path) in str(info.value)
+
+
+def _edit(path, change):
+    doc = json.loads(path.read_text())
+    change(doc)
+    path.write_text(json.dumps(doc))
+
+
+CORRUPTIONS = {
+    "newer version": (lambda d: d.update(version=2), "version", "newer puppetcam"),
+    "not a project": (lambda d: d.update(format="puppetcam.rig"), "format", "not a puppetcam project"),
+    "a key without a joint": (lambda d: d["timeline"]["keys"][3]["q_wxyz"].pop("l_hip"),
+                              "timeline.keys[3].q_wxyz", "missing"),
+    "a non-unit quaternion": (lambda d: d["timeline"]["keys"][2]["q_wxyz"].update(l_hip=[1, 1, 0, 0]),
+                              "timeline.keys[2]", "unit quaternions"),
+    "a bad interpolation": (lambda d: d["timeline"]["keys"][1].update(interpolation="cubic"),
+                            "timeline.keys[1].interpolation", "must be one of"),
+    "a text time": (lambda d: d["timeline"]["keys"][4].update(time_s="1.6"), "timeline.keys[4].time_s",
+                    "must be a number"),
+    "two keys at one time": (lambda d: d["timeline"]["keys"][5].update(time_s=0.4), "timeline.keys[5].time_s",
+                             "two keys"),
+    "a hinge angle missing": (lambda d: d["timeline"]["keys"][0]["hinge_rad"].pop("r_knee"),
+                              "timeline.keys[0].hinge_rad", "hinge joints"),
+    "a broken puppet": (lambda d: d["puppet"]["joints"][3].update(dof="slider"), "puppet.joints[3]", "dof"),
+    "a bad camera": (lambda d: d["cameras"][1].update(K=[[0, 0, 0], [0, 0, 0], [0, 0, 1]]), "cameras[1]",
+                     "focal"),
+    "no timeline": (lambda d: d.pop("timeline"), "timeline", "missing"),
+}
+
+
+@pytest.mark.parametrize("name", list(CORRUPTIONS))
+def test_malformed_files_name_the_file_and_field(tmp_path, puppet, rng, name):
+    change, field, problem = CORRUPTIONS[name]
+    path = _saved(tmp_path, puppet, rng)
+    _edit(path, change)
+    with pytest.raises(FileFormatError) as info:
+        load_project(path)
+    message = str(info.value)
+    assert str(path) in message and field in info.value.field and problem in message, message
+
+
+def test_missing_and_non_json_files(tmp_path):
+    with pytest.raises(FileFormatError, match="no such project file"):
+        load_project(tmp_path / "nope.puppetcam")
+    bad = tmp_path / "bad.puppetcam"
+    bad.write_text('{"format": "puppetcam.project", oops}')
+    with pytest.raises(FileFormatError, match="not valid JSON at line 1"):
+        load_project(bad)
+
+
+def test_project_values_are_checked(puppet, rng):
+    project = sample_project(puppet, rng)
+    with pytest.raises(ValueError, match="rig_reference"):
+        Project(project.puppet_definition, cameras=project.cameras, rig_reference="cam9")
+
+
+def test_a_puppet_not_from_its_file_is_embedded_from_its_values(tmp_path, puppet, rng):
+    import dataclasses
+
+    from puppetcam.model import puppet_from_dict
+    from puppetcam.project import definition_from_puppet
+
+    # the same figure renamed in memory: its file no longer describes it, so the values are embedded
+    renamed = dataclasses.replace(puppet, name="renamed", _index={})
+    doc = definition_from_puppet(renamed)
+    rebuilt = puppet_from_dict(doc)
+    assert rebuilt.name == "renamed" and rebuilt.joint_names == puppet.joint_names
+    for a, b in zip(rebuilt.joints, puppet.joints):
+        assert np.allclose(a.limits, b.limits, atol=1e-12) and np.array_equal(a.offset_m, b.offset_m)
+    project = Project(doc, timeline=None)
+    save_project(tmp_path / "r.puppetcam", project)
+    assert same_project(load_project(tmp_path / "r.puppetcam"), project)
+
+
+def test_cameras_from_a_rig_calibration(tmp_path, puppet):
+    from puppetcam.calibration.rig_file import RigCalibration, RigCamera
+    from puppetcam.project import cameras_from_rig
+    from puppetcam.synth.problems import pinhole
+
+    rig = RigCalibration("a", (RigCamera("a", np.eye(3), np.zeros(3), pinhole()),
+                               RigCamera("b", np.eye(3), np.array([0.5, 0.0, 0.0]), pinhole(800, 600, 700.0))))
+    cams, reference = cameras_from_rig(rig)
+    project = Project.for_puppet(puppet, cameras=cams, rig_reference=reference)
+    save_project(tmp_path / "c.puppetcam", project)
+    loaded = load_project(tmp_path / "c.puppetcam")
+    assert loaded.rig_reference == "a" and loaded.cameras[1].t_cam_from_rig[0] == 0.5
+    assert loaded.cameras[1].intrinsics.width == 800
