@@ -33,7 +33,7 @@ def _anchored_states(fitter: Fitter, core, rigid):
     P_rest = skel.rest_markers
     combos = init.torso_hypotheses(skel, problem.uv, problem.observed, core, P_rest[core],
                                    R_cam_from_rig=problem.R_cam_from_rig, t_cam_from_rig=problem.t_cam_from_rig,
-                                   locked=not problem.free_views and problem.n_cameras > 1)
+                                   locked=problem.locked)
     core_mask = np.zeros(problem.observed.shape, dtype=bool)
     core_mask[:, core] = True
     for _, R, t, points in combos:

@@ -113,7 +113,7 @@ class Fitter:
     def blocks_from_cameras(self, R, t):
         """Pose blocks from per-camera camera-from-root transforms (locked rig: the first camera's)."""
         problem = self.problem
-        if problem.n_blocks == problem.n_cameras:
+        if problem.free_views:
             return R.copy(), t.copy()
         Rc0, tc0 = problem.R_cam_from_rig[0], problem.t_cam_from_rig[0]
         return (Rc0.T @ R[0])[None], (Rc0.T @ (t[0] - tc0))[None]

@@ -27,6 +27,7 @@ class Problem:
     focal_px : (C,) scale from normalised units to pixels
     cam_block : (C,) int, the pose block of each camera
     R_cam_from_rig, t_cam_from_rig : (C, 3, 3), (C, 3); identity and zero in free-view mode
+    locked : the cameras' relative poses are known (one pose block, the root in the rig frame)
     """
 
     uv: np.ndarray
@@ -35,6 +36,7 @@ class Problem:
     cam_block: np.ndarray
     R_cam_from_rig: np.ndarray
     t_cam_from_rig: np.ndarray
+    locked: bool = False
 
     def __post_init__(self):
         # row bookkeeping of the observed markers, used by every linearisation
@@ -51,12 +53,12 @@ class Problem:
 
     @property
     def free_views(self):
-        return self.n_blocks == self.n_cameras
+        return not self.locked
 
     def with_observed(self, observed):
         """The same measurements with only the entries of ``observed`` (C, M) counted."""
         return Problem(self.uv, self.observed & observed, self.focal_px, self.cam_block, self.R_cam_from_rig,
-                       self.t_cam_from_rig)
+                       self.t_cam_from_rig, self.locked)
 
     def for_cameras(self, cameras):
         """The measurements of a subset of the cameras, as a free-view problem of its own."""

@@ -92,7 +92,8 @@ def _start_states(fitter, R, t, n_starts):
         for _, opt in combo:
             merged.update(opt)
         R_local, hinge = init.pose_from_points(skel, points_of(merged))
-        yield State(R_local, hinge, R[None].copy(), t[None].copy())
+        Rb, tb = fitter.blocks_from_cameras(R[None], t[None])
+        yield State(R_local, hinge, Rb, tb)
 
 
 def solve_single_view(fitter):

@@ -67,7 +67,7 @@ def build_problem(puppet: Puppet, points_px, cameras, rig: Rig | None = None) ->
         return Problem(uv, observed, focal, np.arange(C), np.broadcast_to(np.eye(3), (C, 3, 3)).copy(),
                        np.zeros((C, 3)))
     return Problem(uv, observed, focal, np.zeros(C, dtype=int), np.array(rig.R_cam_from_rig),
-                   np.array(rig.t_cam_from_rig))
+                   np.array(rig.t_cam_from_rig), locked=True)
 
 
 def points_from_mapping(puppet: Puppet, per_camera):
