@@ -11,6 +11,17 @@ import tempfile
 from pathlib import Path
 
 
+def _mode_for(path):
+    """The permissions a plain open() would give: the existing file's, else 0o666 less the umask (mkstemp makes
+    its files private, 0o600, which would leave saved projects unreadable to others)."""
+    try:
+        return os.stat(path).st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 def atomic_write_bytes(path, data):
     """Replace ``path`` with ``data`` atomically; the folder must exist."""
     path = Path(path)
@@ -22,6 +33,7 @@ def atomic_write_bytes(path, data):
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
+            os.fchmod(fh.fileno(), _mode_for(path))
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
