@@ -45,6 +45,37 @@ def register(sub):
     p.add_argument("--repeats", type=int, default=3, help="runs per measurement (the best is kept)")
     p.set_defaults(func=_capture)
 
+    p = kinds.add_parser(
+        "detect", help="marker detector on seeded synthetic renders (speed, centroid error, recall)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Renders seeded scenes (random poses and cameras, cluttered rooms with marker-coloured "
+                    "distractors, an animator's hand, webcam noise, blur, exposure and white-balance shifts, "
+                    "JPEG) at 640x480 and 1280x720 and runs the detector single-threaded with predicted "
+                    "positions (truth + 2 px noise) and a 30 px region of interest around them; whole-frame "
+                    "times are shown too. See puppetcam/bench/detect.py for the definitions.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--frames", type=int, default=60, help="frames per image size")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the scenes")
+    p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_detect)
+
+
+
+def _detect(args):
+    from ..bench import detect as bench
+
+    if args.frames < 1:
+        raise ValueError(f"--frames must be at least 1, got {args.frames}")
+    puppet = load_puppet(args.puppet or default_puppet_path())
+    report, extra = bench.run(puppet, bench.DetectBenchConfig(frames=args.frames, seed=args.seed),
+                              progress=not args.quiet)
+    print(bench.format_table(report, extra))
+    if args.json:
+        bench.write_json(report, args.json)
+        print(f"wrote {args.json}")
+    return 0
+
 
 def _solver(args):
     from ..bench import solver as bench

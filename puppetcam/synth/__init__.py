@@ -1,1 +1,3 @@
-"""Synthetic ground truth: pose problems for the solver (and renders of the puppet)."""
+"""Synthetic data with ground truth: pose problems (``problems``), a renderer of the puppet (``raster``,
+``render``, ``disturb``), motions (``motion``, ``bvh_motion``, ``retarget``) and session writing (``session``,
+``samples``)."""

@@ -1,0 +1,298 @@
+"""Marker colour profiles: which hue marks which joint(s), how far a pixel may stray, and what a blob may look like.
+
+A profile is a versioned JSON file (``"format": "puppetcam.colours"``, ``"version": 1``)::
+
+    {"format": "puppetcam.colours", "version": 1,
+     "saturation_min": 0.55, "value_min": 0.2,            # pixel gates, 0..1 (HSV)
+     "area_px": [12, 4000], "roundness_min": 0.6,         # blob checks
+     "colours": [{"name": "pelvis", "hue_deg": 18.0, "hue_tolerance_deg": 12.0, "joints": ["pelvis"]}, ...]}
+
+A colour lists one joint, or several when markers share it (left and right limbs, say): the detector then tells
+them apart from predicted positions (:mod:`puppetcam.markers.assign`). The default colours are the puppet
+definition's ``colour_hex`` (one source of truth; see docs/markers.md); a profile file holds colours *learned*
+from a camera's frame (:func:`learn_profile`), since every webcam shifts hues a little.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .. import FileFormatError
+from ..fileio import atomic_write_json
+from .image import check_image
+
+logger = logging.getLogger(__name__)
+
+FORMAT = "puppetcam.colours"
+VERSION = 1
+DEFAULT_TOLERANCE_DEG = 12.0
+
+
+@dataclass(frozen=True)
+class MarkerColour:
+    """One marker colour: its hue (degrees, 0..360), how far a pixel's hue may be from it, and its joints."""
+
+    name: str
+    hue_deg: float
+    hue_tolerance_deg: float
+    joints: tuple
+
+    @property
+    def shared(self):
+        return len(self.joints) > 1
+
+
+@dataclass(frozen=True)
+class ColourProfile:
+    """Marker colours plus the pixel gates (saturation and value, 0..1) and blob checks (area in pixels,
+    roundness 0..1: 1 for a disc)."""
+
+    colours: tuple
+    saturation_min: float = 0.55
+    value_min: float = 0.2
+    min_area_px: float = 12.0
+    max_area_px: float = 2500.0
+    roundness_min: float = 0.7
+
+    def __post_init__(self):
+        if not self.colours:
+            raise ValueError("a colour profile needs at least one colour")
+        seen = {}
+        for c in self.colours:
+            if not c.joints:
+                raise ValueError(f"colour {c.name!r} marks no joint")
+            if not 0.0 < c.hue_tolerance_deg <= 90.0:
+                raise ValueError(f"colour {c.name!r}: hue_tolerance_deg must be in (0, 90], got {c.hue_tolerance_deg}")
+            for j in c.joints:
+                if j in seen:
+                    raise ValueError(f"joint {j!r} is in colours {seen[j]!r} and {c.name!r}")
+                seen[j] = c.name
+        for name in ("saturation_min", "value_min", "roundness_min"):
+            v = getattr(self, name)
+            if not 0.0 <= v < 1.0:
+                raise ValueError(f"{name} must be in [0, 1), got {v}")
+        if not 0 < self.min_area_px < self.max_area_px:
+            raise ValueError(f"area_px must satisfy 0 < min < max, got [{self.min_area_px}, {self.max_area_px}]")
+
+    @property
+    def joints(self):
+        """Every joint the profile marks, colour by colour."""
+        return tuple(j for c in self.colours for j in c.joints)
+
+    def colour_of(self, joint):
+        """Index into ``colours`` of the colour marking ``joint``."""
+        for k, c in enumerate(self.colours):
+            if joint in c.joints:
+                return k
+        raise ValueError(f"the colour profile has no colour for joint {joint!r}")
+
+    def check_joints(self, marker_names):
+        """ValueError unless the profile colours exactly the puppet's markers ``marker_names``."""
+        names = tuple(marker_names)
+        extra = [j for j in self.joints if j not in names]
+        if extra:
+            raise ValueError(f"colour profile names joints the puppet lacks: {', '.join(extra)} "
+                             f"(the puppet's markers are {', '.join(names)})")
+        missing = [j for j in names if j not in self.joints]
+        if missing:
+            raise ValueError(f"colour profile has no colour for markers {', '.join(missing)}")
+
+    def with_hues(self, hues_deg):
+        """A copy with each colour's hue replaced (``hues_deg``: one per colour)."""
+        return replace(self, colours=tuple(replace(c, hue_deg=float(h) % 360.0)
+                                           for c, h in zip(self.colours, hues_deg, strict=True)))
+
+
+def hue_of_hex(hex_colour):
+    """Hue in degrees of an sRGB ``#rrggbb`` colour."""
+    r, g, b = (int(hex_colour[i:i + 2], 16) for i in (1, 3, 5))
+    hsv = cv2.cvtColor(np.array([[[b, g, r]]], np.uint8), cv2.COLOR_BGR2HSV_FULL)[0, 0]
+    return float(hsv[0]) * 360.0 / 256.0
+
+
+def hue_distance(a, b):
+    """Absolute angular distance of hues in degrees (broadcasts)."""
+    d = np.abs(np.asarray(a, float) - np.asarray(b, float)) % 360.0
+    return np.minimum(d, 360.0 - d)
+
+
+def _tolerances(hues, max_tol):
+    """Per hue: ``max_tol`` or half the gap to the nearest other hue, whichever is smaller (the lookup table
+    gives a pixel to the nearest colour, so windows may touch)."""
+    hues = np.asarray(hues, float)
+    out = np.full(len(hues), float(max_tol))
+    for k in range(len(hues)):
+        others = np.delete(hues, k)
+        if len(others):
+            out[k] = min(out[k], 0.5 * float(hue_distance(hues[k], others).min()))
+    return out
+
+
+def profile_from_colours(joint_colours, *, tolerance_deg=DEFAULT_TOLERANCE_DEG, **gates):
+    """A profile from ``{joint: "#rrggbb"}``; joints with the same hex share a colour."""
+    groups = {}
+    for joint, hex_colour in joint_colours.items():
+        groups.setdefault(hex_colour.lower(), []).append(joint)
+    hues = [hue_of_hex(h) for h in groups]
+    tols = _tolerances(hues, tolerance_deg)
+    colours = tuple(MarkerColour(name=joints[0] if len(joints) == 1 else "+".join(joints), hue_deg=h,
+                                 hue_tolerance_deg=float(t), joints=tuple(joints))
+                    for (hx, joints), h, t in zip(groups.items(), hues, tols))
+    return ColourProfile(colours, **gates)
+
+
+def default_profile(puppet, **gates):
+    """The profile of a puppet definition's ``colour_hex`` markers (the bundled mannequin's defaults)."""
+    return profile_from_colours({puppet.joints[i].name: puppet.joints[i].colour_hex for i in puppet.marker_joints},
+                                **gates)
+
+
+def profile_document(profile):
+    """The profile as a JSON-ready dict (the file format above)."""
+    return {
+        "format": FORMAT, "version": VERSION,
+        "saturation_min": profile.saturation_min, "value_min": profile.value_min,
+        "area_px": [profile.min_area_px, profile.max_area_px], "roundness_min": profile.roundness_min,
+        "colours": [{"name": c.name, "hue_deg": round(c.hue_deg, 3), "hue_tolerance_deg": round(c.hue_tolerance_deg, 3),
+                     "joints": list(c.joints)} for c in profile.colours],
+    }
+
+
+def save_profile(path, profile):
+    atomic_write_json(path, profile_document(profile))
+
+
+def _number(path, doc, key, lo=-math.inf, hi=math.inf):
+    v = doc.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+        raise FileFormatError(path, key, f"expected a number in [{lo}, {hi}], got {v!r:.60}")
+    return float(v)
+
+
+def profile_from_document(doc, *, path="<dict>"):
+    if not isinstance(doc, dict):
+        raise FileFormatError(path, "", "expected a JSON object")
+    if doc.get("format") != FORMAT:
+        raise FileFormatError(path, "format", f"expected {FORMAT!r}, got {doc.get('format')!r}")
+    if doc.get("version") != VERSION:
+        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r} (this puppetcam reads {VERSION})")
+    area = doc.get("area_px")
+    if not (isinstance(area, list) and len(area) == 2 and all(isinstance(a, (int, float)) for a in area)):
+        raise FileFormatError(path, "area_px", f"expected [min, max], got {area!r:.60}")
+    raw = doc.get("colours")
+    if not isinstance(raw, list) or not raw:
+        raise FileFormatError(path, "colours", "expected a non-empty list")
+    colours = []
+    for k, c in enumerate(raw):
+        where = f"colours[{k}]"
+        if not isinstance(c, dict):
+            raise FileFormatError(path, where, "expected an object")
+        joints = c.get("joints")
+        if not (isinstance(joints, list) and joints and all(isinstance(j, str) for j in joints)):
+            raise FileFormatError(path, f"{where}.joints", f"expected a non-empty list of joint names, got {joints!r:.60}")
+        name = c.get("name", "+".join(joints))
+        if not isinstance(name, str):
+            raise FileFormatError(path, f"{where}.name", f"expected a string, got {name!r:.60}")
+        colours.append(MarkerColour(name, _number(path, c, "hue_deg", 0.0, 360.0) % 360.0,
+                                    _number(path, c, "hue_tolerance_deg", 0.0, 90.0), tuple(joints)))
+    try:
+        return ColourProfile(tuple(colours), saturation_min=_number(path, doc, "saturation_min", 0.0, 1.0),
+                             value_min=_number(path, doc, "value_min", 0.0, 1.0), min_area_px=float(area[0]),
+                             max_area_px=float(area[1]), roundness_min=_number(path, doc, "roundness_min", 0.0, 1.0))
+    except ValueError as exc:
+        if isinstance(exc, FileFormatError):
+            raise
+        raise FileFormatError(path, "colours", str(exc)) from None
+
+
+def load_profile(path):
+    """Read a profile file; FileFormatError names the file and the field when it is malformed."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(path, "", "no such colour profile") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(path, "", f"not valid JSON ({exc})") from None
+    return profile_from_document(doc, path=path)
+
+
+def _circular_median_deg(h):
+    """A robust centre of hues (degrees): the circular mean, then the median of offsets from it."""
+    a = np.radians(h)
+    mean = math.degrees(math.atan2(np.sin(a).mean(), np.cos(a).mean()))
+    off = (h - mean + 180.0) % 360.0 - 180.0
+    return (mean + float(np.median(off))) % 360.0, float(np.percentile(np.abs(off - np.median(off)), 95))
+
+
+def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAULT_TOLERANCE_DEG):
+    """Sample each marker's hue around a clicked pixel and return ``base`` with the learned hues.
+
+    image : ndarray, shape (H, W, 3), uint8 BGR.
+    positions : dict joint name -> (x, y) pixel, approximately the marker's centre. A colour shared by several
+        joints takes the hues of all its clicked joints; colours with no click keep their hue.
+    base : the profile to update (its joints, grouping and gates), e.g. :func:`default_profile`.
+    Tolerances become the smaller of ``tolerance_deg`` and half the gap to the nearest other colour, and
+    never less than the spread of the sampled hues. ValueError names a joint whose sample holds no
+    saturated pixel, or a position outside the image.
+    """
+
+    check_image(image)
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV_FULL)
+    h_img, w_img = image.shape[:2]
+    yy, xx = np.mgrid[-int(radius_px):int(radius_px) + 1, -int(radius_px):int(radius_px) + 1]
+    disc = xx ** 2 + yy ** 2 <= radius_px ** 2
+    samples = {k: [] for k in range(len(base.colours))}
+    for joint, xy in positions.items():
+        k = base.colour_of(joint)
+        try:
+            x, y = (float(v) for v in xy)
+        except (TypeError, ValueError):
+            raise ValueError(f"position of {joint!r} must be [x, y], got {xy!r:.60}") from None
+        if not (0 <= x < w_img and 0 <= y < h_img):
+            raise ValueError(f"position of {joint!r} ({x:.1f}, {y:.1f}) is outside the {w_img}x{h_img} image")
+        px = np.clip(np.round(x + xx[disc]).astype(int), 0, w_img - 1)
+        py = np.clip(np.round(y + yy[disc]).astype(int), 0, h_img - 1)
+        pix = hsv[py, px].astype(float)
+        good = (pix[:, 1] >= base.saturation_min * 255) & (pix[:, 2] >= base.value_min * 255)
+        if good.sum() < 3:
+            raise ValueError(f"no saturated marker pixels within {radius_px} px of {joint!r} at ({x:.0f}, {y:.0f})")
+        samples[k].append(pix[good, 0] * 360.0 / 256.0)
+    hues, spreads = [], []
+    for k, c in enumerate(base.colours):
+        if samples[k]:
+            h, spread = _circular_median_deg(np.concatenate(samples[k]))
+        else:
+            h, spread = c.hue_deg, 0.0
+        hues.append(h)
+        spreads.append(spread)
+    tols = np.maximum(_tolerances(hues, tolerance_deg), np.minimum(spreads, tolerance_deg))
+    logger.info("learned %d marker hues from %d clicks", sum(bool(s) for s in samples.values()), len(positions))
+    return replace(base, colours=tuple(replace(c, hue_deg=float(h), hue_tolerance_deg=float(t))
+                                       for c, h, t in zip(base.colours, hues, tols)))
+
+
+def load_positions(path):
+    """Clicked marker positions: a JSON object joint -> [x, y] (or {"points": {...}})."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(path, "", "no such positions file") from None
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(path, "", f"not valid JSON ({exc})") from None
+    if isinstance(doc, dict) and isinstance(doc.get("points"), dict):
+        doc = doc["points"]
+    if not isinstance(doc, dict) or not doc:
+        raise FileFormatError(path, "", "expected an object of joint name -> [x, y]")
+    for joint, xy in doc.items():
+        if not (isinstance(xy, list) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)):
+            raise FileFormatError(path, joint, f"expected [x, y], got {xy!r:.60}")
+    return {k: (float(v[0]), float(v[1])) for k, v in doc.items()}

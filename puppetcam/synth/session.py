@@ -1,0 +1,192 @@
+"""Render a motion through several cameras into a recorded-session folder plus a ground-truth file.
+
+The videos and manifest are written by :class:`puppetcam.capture.recorder.SessionWriter`, exactly as
+``puppetcam record`` writes them, so replay reads synthetic and recorded sessions the same way. Beside them,
+``truth.json`` (``"format": "puppetcam.synth_truth"``) holds, per frame, the pose (DOF angles), the root
+placement in the world, and per camera each marker's exact projection and visible fraction; and per camera
+its placement in the world. Each camera's intrinsics go into a calibration YAML (in ``calib_dir`` when given)
+that the session copies as ``camN.calib.yaml``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..calibration.yaml_io import intrinsics_yaml
+from ..capture.frames import Frame, SourceProperties
+from ..capture.multi import FrameSet
+from ..capture.recorder import SessionWriter
+from ..capture.session import MANIFEST_NAME, dumps_manifest
+from ..fileio import atomic_write_json, atomic_write_text
+from ..model.camera import Intrinsics
+from ..model.kinematics import angles_from_pose
+from ..model.puppet import Puppet
+from ..model.views import View
+from .disturb import Degradation, clutter_background, degrade, random_degradation
+from .motion import PuppetMotion
+from .problems import look_at, pinhole
+from .raster import Raster
+from .render import render_figure
+
+logger = logging.getLogger(__name__)
+
+TRUTH_FORMAT = "puppetcam.synth_truth"
+TRUTH_VERSION = 1
+TRUTH_NAME = "truth.json"
+FIXED_TIME = "2026-01-01T00:00:00Z"  # written into generated files so that regeneration is byte-stable
+
+
+@dataclass(frozen=True)
+class SynthCamera:
+    """A camera of a synthetic rig: id, intrinsics and its view of the *world* (X_cam = R X_world + t)."""
+
+    camera_id: str
+    intrinsics: Intrinsics
+    world_view: View
+
+
+def ring_of_cameras(n, *, width=640, height=480, focal_px=600.0, distance_m=0.75, elevation_deg=15.0,
+                    spread_deg=80.0, target=(0.0, 0.0, 0.0)):
+    """``n`` cameras on an arc in front of the figure (+z), ``spread_deg`` apart in all, looking at ``target``."""
+    if n < 1:
+        raise ValueError(f"cameras must be at least 1, got {n}")
+    az = np.linspace(-spread_deg / 2, spread_deg / 2, n) if n > 1 else np.zeros(1)
+    el = math.radians(elevation_deg)
+    cams = []
+    for k, a in enumerate(np.radians(az)):
+        pos = np.asarray(target) + distance_m * np.array([math.cos(el) * math.sin(a), math.sin(el),
+                                                          math.cos(el) * math.cos(a)])
+        cams.append(SynthCamera(f"cam{k}", pinhole(width, height, focal_px), look_at(pos, target)))
+    return tuple(cams)
+
+
+def view_of_root(camera: SynthCamera, R_world_from_root, t_world_from_root):
+    """The camera's view of the figure's root frame for one frame."""
+    R = camera.world_view.R_cam_from_root @ R_world_from_root
+    t = camera.world_view.R_cam_from_root @ t_world_from_root + camera.world_view.t_cam_from_root
+    return View(R, t)
+
+
+def _nulls(a, digits=3):
+    return [None if not np.all(np.isfinite(r)) else [round(float(v), digits) for v in np.atleast_1d(r)]
+            for r in a]
+
+
+def write_synth_session(folder, puppet: Puppet, motion: PuppetMotion, cameras, rng, *, calib_dir=None,
+                        clutter=True, distractors=True, disturbance=0.3, noise_scale=0.5, texture=True, codec="mjpg",
+                        overwrite=False,
+                        session_name=None):
+    """Render ``motion`` through ``cameras`` (SynthCamera) into the session ``folder``; returns its path.
+
+    disturbance : strength of the random camera effects (:func:`.disturb.random_degradation`), drawn once per
+        camera (gain, white balance, blur) with fresh noise every frame; the video codec is the compression.
+    calib_dir : where to write each camera's intrinsics YAML (``<session_name>_<id>.yaml``); default the
+        session folder itself.
+    """
+    folder = Path(folder)
+    if not cameras:
+        raise ValueError("cameras must not be empty")
+    name = session_name or folder.name
+    calibs, props, rasters, backgrounds, looks = {}, {}, {}, {}, {}
+    hues = [float(h) for h in _marker_hues(puppet)] if distractors else []
+    texts = {cam.camera_id: intrinsics_yaml(cam.intrinsics, camera_name=f"synthetic {cam.camera_id}",
+                                            calibration_time=FIXED_TIME) for cam in cameras}
+    if calib_dir is not None:
+        calib_dir = Path(calib_dir)
+        calib_dir.mkdir(parents=True, exist_ok=True)
+        for cam in cameras:
+            calibs[cam.camera_id] = calib_dir / f"{name}_{cam.camera_id}.yaml"
+            atomic_write_text(calibs[cam.camera_id], texts[cam.camera_id])
+    for cam in cameras:
+        w, h = cam.intrinsics.width, cam.intrinsics.height
+        props[cam.camera_id] = SourceProperties("synthetic", f"synth:{cam.camera_id}", w, h, motion.fps, motion.frames)
+        rasters[cam.camera_id] = Raster(cam.intrinsics.K, w, h)
+        pick = list(rng.choice(hues, size=min(3, len(hues)), replace=False)) if hues else []
+        backgrounds[cam.camera_id] = clutter_background(w, h, rng, clutter=clutter, distractor_hues_deg=pick,
+                                                        texture=texture)
+        d = random_degradation(rng, strength=disturbance)
+        looks[cam.camera_id] = Degradation(d.gain, d.white_balance_rgb, d.blur_sigma_px, d.noise_sigma * noise_scale, None)
+    n_m = len(puppet.marker_joints)
+    proj = {c.camera_id: np.full((motion.frames, n_m, 2), np.nan) for c in cameras}
+    vis = {c.camera_id: np.zeros((motion.frames, n_m)) for c in cameras}
+    writer = SessionWriter(folder, props, fps=motion.fps, codec=codec, calibrations=calibs, overwrite=overwrite)
+    with writer:
+        for f in range(motion.frames):
+            frames = []
+            for cam in cameras:
+                view = view_of_root(cam, motion.R_world_from_root[f], motion.t_world_from_root[f])
+                ras = rasters[cam.camera_id]
+                truth = render_figure(ras, puppet, motion.poses[f], view, cam.intrinsics, hand=motion.hands[f],
+                                      background_rgb=backgrounds[cam.camera_id])
+                image = degrade(ras.colour, rng, looks[cam.camera_id])
+                proj[cam.camera_id][f] = truth.projections_px
+                vis[cam.camera_id][f] = truth.visible_fraction
+                frames.append(Frame(image, f, f / motion.fps, cam.camera_id))
+            ids = tuple(c.camera_id for c in cameras)
+            writer.write(FrameSet(f, ids, tuple(frames), 0.0, ()))
+    if calib_dir is None:  # no calibration folder: the session keeps the only copy
+        for cam in cameras:
+            calibs[cam.camera_id] = folder / f"{cam.camera_id}.calib.yaml"
+            atomic_write_text(calibs[cam.camera_id], texts[cam.camera_id])
+    _fix_manifest(folder, {cid: p.name if calib_dir is None else f"{cid}.calib.yaml" for cid, p in calibs.items()})
+    doc = {
+        "format": TRUTH_FORMAT, "version": TRUTH_VERSION, "puppet": puppet.name, "motion": motion.label,
+        "fps": motion.fps, "frames": motion.frames, "markers": list(puppet.marker_names),
+        "angles_rad": [[round(float(v), 6) for v in angles_from_pose(puppet, p)] for p in motion.poses],
+        "R_world_from_root": np.round(motion.R_world_from_root, 6).tolist(),
+        "t_world_from_root": np.round(motion.t_world_from_root, 6).tolist(),
+        "cameras": [{"id": c.camera_id, "calibration": f"{c.camera_id}.calib.yaml",
+                     "R_cam_from_world": np.round(c.world_view.R_cam_from_root, 9).tolist(),
+                     "t_cam_from_world": np.round(c.world_view.t_cam_from_root, 9).tolist(),
+                     "projections_px": [_nulls(fr) for fr in proj[c.camera_id]],
+                     "visible_fraction": np.round(vis[c.camera_id], 3).tolist()} for c in cameras],
+    }
+    if motion.label == "bvh":
+        from .retarget import CMU_CREDIT
+        doc["credit"] = CMU_CREDIT
+    atomic_write_json(folder / TRUTH_NAME, doc)
+    logger.info("wrote synthetic session %s: %d frames x %d cameras", folder, motion.frames, len(cameras))
+    return folder
+
+
+def _marker_hues(puppet):
+    from ..markers.profile import hue_of_hex
+
+    return sorted({hue_of_hex(puppet.joints[i].colour_hex) for i in puppet.marker_joints})
+
+
+def _fix_manifest(folder, calibrations):
+    """Stamp the manifest with a fixed creation time and name each camera's calibration copy."""
+    path = folder / MANIFEST_NAME
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    doc["created_utc"] = FIXED_TIME
+    for cam in doc["cameras"]:
+        cam["calibration"] = calibrations.get(cam["id"], cam.get("calibration"))
+    atomic_write_text(path, dumps_manifest(doc))
+
+
+def load_truth(path):
+    """Read ``truth.json``: returns the document with ``projections_px`` (F, M, 2) and ``visible_fraction``
+    (F, M) per camera as arrays (NaN for null)."""
+    from .. import FileFormatError
+
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise FileFormatError(path, "", f"cannot read a truth file ({exc})") from None
+    if doc.get("format") != TRUTH_FORMAT:
+        raise FileFormatError(path, "format", f"expected {TRUTH_FORMAT!r}, got {doc.get('format')!r}")
+    if doc.get("version") != TRUTH_VERSION:
+        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r}")
+    for cam in doc["cameras"]:
+        cam["projections_px"] = np.array([[[np.nan, np.nan] if p is None else p for p in fr]
+                                          for fr in cam["projections_px"]], dtype=float)
+        cam["visible_fraction"] = np.array(cam["visible_fraction"], dtype=float)
+    return doc
