@@ -60,6 +60,32 @@ def register(sub):
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_detect)
 
+    p = kinds.add_parser(
+        "replay", help="end-to-end replay of a bundled session: speed, memory, error against ground truth",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Replays a sample session from sample_videos/ (decode, detect, solve, a key every frame) and "
+                    "compares every solved frame with the session's ground truth. See puppetcam/bench/replay.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--sample", default="walk", help="bundled session name (or a session folder with truth.json)")
+    p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
+    p.set_defaults(func=_replay)
+
+
+def _replay(args):
+    from pathlib import Path
+
+    from ..bench import replay as bench
+    from .demo import SAMPLES_DIR
+
+    session = Path(args.sample) if Path(args.sample).is_dir() else SAMPLES_DIR / args.sample
+    if not (session / "truth.json").is_file():
+        raise FileNotFoundError(f"{session}: no session with ground truth (truth.json) there")
+    report = bench.run(load_puppet(args.puppet or default_puppet_path()), session)
+    print(bench.format_table(report))
+    if args.json:
+        bench.write_json(report, args.json)
+        print(f"wrote {args.json}")
+    return 0
 
 
 def _detect(args):

@@ -7,6 +7,8 @@ filled disc in its colour, each fitted joint a ring coloured by its residual (gr
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 
@@ -69,3 +71,67 @@ def draw_fit(image, puppet: Puppet, camera: Intrinsics, view, pose, *, measured_
     if label:
         cv2.putText(img, label, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
     return img
+
+
+class OverlayVideo:
+    """Per-camera overlay videos of a replay (MJPG .avi), and the best-fitting frame-set kept as pictures.
+
+    Feed it each frame-set's fit and images (``add``); ``close`` finishes the videos. ``snapshot`` holds the
+    overlays of the frame-set with the most markers found and, among those, the lowest RMS: one image per
+    camera, so memory stays flat.
+    """
+
+    def __init__(self, folder, puppet: Puppet, camera_ids, *, fps=30.0):
+        self.folder = Path(folder)
+        self.puppet = puppet
+        self.camera_ids = list(camera_ids)
+        self.fps = float(fps)
+        self._writers = {}
+        self.paths = [self.folder / f"overlay_{cid}.avi" for cid in self.camera_ids]
+        self.snapshot = None
+        self._snapshot_score = None
+
+    def add(self, fit, images, cameras):
+        """Draw one frame-set: its FrameFit, the images (None for a missing frame) and the cameras' Intrinsics."""
+        drawn = []
+        for c, (image, cam) in enumerate(zip(images, cameras)):
+            if image is None:
+                drawn.append(None)
+                continue
+            r = fit.result
+            if fit.failed or r is None or r.pose is None:
+                img = np.ascontiguousarray(image).copy()
+                for m, i in enumerate(self.puppet.marker_joints):
+                    if np.all(np.isfinite(fit.points_px[c, m])):
+                        x, y = (int(round(v)) for v in fit.points_px[c, m])
+                        cv2.circle(img, (x, y), 5, _bgr(self.puppet.joints[i].colour_hex), -1, cv2.LINE_AA)
+                cv2.putText(img, f"frame {fit.index}: no fit ({fit.reason[:60]})", (10, 24),
+                            cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1, cv2.LINE_AA)
+            else:
+                rms = float(np.sqrt(np.nanmean(r.residuals_px[c] ** 2))) if np.isfinite(r.residuals_px[c]).any() \
+                    else float("nan")
+                img = draw_fit(image, self.puppet, cam, r.views[c], r.pose, measured_px=fit.points_px[c],
+                               residuals_px=r.residuals_px[c],
+                               label=f"{self.camera_ids[c]}  frame {fit.index}  RMS {rms:.2f} px")
+            self._write(c, img)
+            drawn.append(img)
+        if not fit.failed:
+            score = (int(np.isfinite(fit.points_px[..., 0]).sum()), -fit.rms_px)
+            if self._snapshot_score is None or score > self._snapshot_score:
+                self._snapshot_score, self.snapshot = score, drawn
+
+    def _write(self, c, img):
+        writer = self._writers.get(c)
+        if writer is None:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            h, w = img.shape[:2]
+            writer = cv2.VideoWriter(str(self.paths[c]), cv2.VideoWriter_fourcc(*"MJPG"), self.fps, (w, h))
+            if not writer.isOpened():
+                raise OSError(f"{self.paths[c]}: cannot write an MJPG video here")
+            self._writers[c] = writer
+        writer.write(img)
+
+    def close(self):
+        for writer in self._writers.values():
+            writer.release()
+        self._writers = {}

@@ -1,0 +1,41 @@
+"""``puppetcam demo``: the first thing to run. Replays a bundled sample session end to end."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from types import SimpleNamespace
+
+SAMPLES_DIR = Path(__file__).resolve().parents[2] / "sample_videos"
+KEYS = {"keyframes": "holds", "walk": "every"}  # held poses make keys; the walk is motion capture
+
+
+def register(sub):
+    p = sub.add_parser(
+        "demo", help="replay a bundled sample session end to end (no camera needed)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Replays a two-camera sample recording from sample_videos/ (rendered by the synthetic renderer "
+                    "with known ground truth): detects the coloured markers, solves every frame, makes keys (one per "
+                    "held pose for 'keyframes', every frame for the 'walk' motion capture) and writes the project, "
+                    "BVH, glTF, JSON, an overlay video and picture per camera and a plot of the fit to --out.")
+    p.add_argument("--sample", choices=sorted(KEYS), default="keyframes", help="which bundled session")
+    p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (created)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+
+def _run(args):
+    from . import replay
+
+    session = SAMPLES_DIR / args.sample
+    if not (session / "session.json").is_file():
+        raise FileNotFoundError(f"{session}: the bundled sample is not there; the samples live in the checkout's "
+                                "sample_videos/ (install with 'pip install -e .' from the checkout, or regenerate "
+                                "them with 'puppetcam synth --samples')")
+    opts = SimpleNamespace(sources=[str(session)], out=args.out, keys=KEYS[args.sample], nth=10, calibration=None,
+                           colours=None, puppet=None, overlay=True, fps=30.0, height_m=None, quiet=args.quiet)
+    print(f"replaying the bundled sample '{args.sample}' ({session})")
+    code = replay.run(opts, name=args.sample)
+    print(f"\nopen {Path(args.out) / f'{args.sample}.bvh'} in Blender (File > Import > Motion Capture (.bvh)), "
+          f"or {Path(args.out) / f'overlay_cam0.avi'} to see the fit")
+    return code

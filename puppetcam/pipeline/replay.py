@@ -1,0 +1,160 @@
+"""Offline replay: a recorded session (or a set of videos) through the tracker into a keyframe timeline.
+
+Frame-sets stream from the capture layer one at a time; the tracker detects and solves each; a key selector
+turns the solved frames into keys. Per frame only a summary row is kept (time, RMS, iterations, failed), so a
+long recording costs memory for its keys and a few numbers a frame, nothing more.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..calibration.yaml_io import load_intrinsics
+from ..capture import MultiCapture, load_session, open_session, source_from_spec
+from ..capture.session import MANIFEST_NAME
+from ..markers.detector import MarkerDetector
+from ..markers.profile import default_profile
+from ..model.camera import default_intrinsics
+from ..model.puppet import Puppet
+from ..timeline import Timeline
+from .keys import key_selector
+from .tracker import FrameFit, Tracker
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FrameRow:
+    """The per-frame summary replay keeps: what the RMS/iterations plot and the summary table need."""
+
+    index: int
+    time_s: float
+    rms_px: float
+    iterations: int
+    failed: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class ReplayReport:
+    """timeline : the keys made; rows : one FrameRow per frame-set; cameras : their Intrinsics; camera_ids : in
+    order; paths : what was replayed (a session folder, or one video per camera); is_session : which."""
+
+    timeline: Timeline
+    rows: tuple
+    cameras: tuple
+    camera_ids: tuple
+    paths: tuple
+    is_session: bool
+
+    @property
+    def source(self):
+        return ", ".join(str(p) for p in self.paths)
+
+    @property
+    def frames(self):
+        return len(self.rows)
+
+    @property
+    def failed_frames(self):
+        return sum(r.failed for r in self.rows)
+
+    @property
+    def mean_rms_px(self):
+        good = [r.rms_px for r in self.rows if not r.failed]
+        return float(np.mean(good)) if good else math.nan
+
+    def summary(self):
+        """A short table: frames, keys, mean RMS and the failed frames."""
+        failed = [r for r in self.rows if r.failed]
+        lines = [f"{'frames':<14}{self.frames}", f"{'keys':<14}{len(self.timeline)}",
+                 f"{'mean RMS px':<14}{self.mean_rms_px:.3f}", f"{'failed frames':<14}{len(failed)}"]
+        for r in failed[:5]:
+            lines.append(f"  frame {r.index} ({r.time_s:.2f} s): {r.reason}")
+        if len(failed) > 5:
+            lines.append(f"  ... and {len(failed) - 5} more")
+        return "\n".join(lines)
+
+
+def open_sources(paths, *, calibrations=None):
+    """A (not yet open) MultiCapture and each camera's Intrinsics for a session folder or a list of videos.
+
+    paths : one session folder (with session.json), or one video file / image folder per camera
+    calibrations : per camera, an intrinsics YAML path or None (default: the session's, else the 60 degree guess)
+    """
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise ValueError("nothing to replay: give a session folder or one video per camera")
+    if len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file():
+        session = load_session(paths[0])
+        given = list(calibrations or [None] * len(session.cameras))
+        if len(given) != len(session.cameras):
+            raise ValueError(f"{paths[0]}: {len(given)} calibration(s) for {len(session.cameras)} cameras")
+        cams = []
+        for cam, calib in zip(session.cameras, given):
+            path = calib or cam.calibration
+            cams.append(load_intrinsics(path) if path else default_intrinsics(cam.width, cam.height))
+        return open_session(paths[0]), cams, session.camera_ids
+    sources = [source_from_spec(p, camera_id=f"cam{c}") for c, p in enumerate(paths)]
+    multi = MultiCapture(sources)
+    given = list(calibrations or [None] * len(paths))
+    if len(given) != len(paths):
+        raise ValueError(f"{len(given)} calibration(s) for {len(paths)} videos")
+    # cameras without a calibration get the default guess once their first frame shows the image size
+    cams = [None if c is None else load_intrinsics(c) for c in given]
+    return multi, cams, tuple(s.camera_id for s in sources)
+
+
+def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibrations=None, progress=None,
+           on_frame=None, tracker_options=None) -> ReplayReport:
+    """Replay ``paths`` (see :func:`open_sources`) and key it.
+
+    keys : "every" (motion capture), "nth" (every ``nth`` frame) or "holds" (one key per held pose)
+    profile : the marker colour profile (default: the puppet's colours)
+    progress : a Progress bar (or anything with update(n)), advanced once per frame-set
+    on_frame : called with each FrameFit, the frame-set's images and the cameras' Intrinsics (for overlays);
+        keep nothing heavy
+    tracker_options : keyword options for :class:`Tracker`
+    """
+    multi, cams, camera_ids = open_sources(paths, calibrations=calibrations)
+    detector = MarkerDetector(profile or default_profile(puppet), puppet.marker_names)
+    selector = key_selector(keys, puppet, nth=nth)
+    rows = []
+    made = []
+    tracker = None
+    with multi:
+        for frame_set in multi:
+            images = [None if f is None else f.image for f in frame_set.frames]
+            if tracker is None:
+                # intrinsics of videos without calibration come from the first frames' sizes
+                cams = [c if c is not None else default_intrinsics(img.shape[1], img.shape[0])
+                        for c, img in zip(cams, images)]
+                tracker = Tracker(puppet, cams, detector, **(tracker_options or {}))
+            times = [f.timestamp_s for f in frame_set.frames if f is not None]
+            # a set where every camera dropped its frame still gets a time, right after the last one
+            time_s = float(min(times)) if times else (rows[-1].time_s + 1e-3 if rows else 0.0)
+            fit = tracker.step(images, index=frame_set.index, time_s=time_s)
+            rows.append(_row(fit))
+            made += selector.feed(fit)
+            if on_frame is not None:
+                on_frame(fit, images, tracker.cameras)
+            if progress is not None:
+                progress.update(1)
+    made += selector.finish()
+    if tracker is None:
+        raise ValueError(f"{paths[0]}: no frames to replay")
+    timeline = Timeline(puppet, made)
+    paths = tuple(Path(p) for p in paths)
+    is_session = len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file()
+    return ReplayReport(timeline, tuple(rows), tuple(cams), tuple(camera_ids), paths, is_session)
+
+
+def _row(fit: FrameFit):
+    r = fit.result
+    return FrameRow(fit.index, fit.time_s, math.nan if r is None else float(r.rms_px),
+                    0 if r is None else int(r.iterations), bool(fit.failed), fit.reason)
