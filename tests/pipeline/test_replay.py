@@ -136,3 +136,24 @@ def test_demo_needs_its_samples(monkeypatch, tmp_path, capsys, held_session):
     shutil.copytree(held_session, tmp_path / "keyframes")
     assert main(["demo", "--out", str(tmp_path / "o"), "--quiet"]) == 0
     assert (tmp_path / "o" / "keyframes.bvh").is_file()
+
+
+def test_holds_of_the_bundled_sample(puppet):
+    """The demo's session: one key per pose the (synthetic) animator held, each inside its hold."""
+    from puppetcam.cli.demo import SAMPLES_DIR
+
+    session = SAMPLES_DIR / "keyframes"
+    truth = load_truth(session / "truth.json")
+    angles = np.array(truth["angles_rad"])
+    still = np.r_[False, np.all(np.abs(np.diff(angles, axis=0)) < 1e-9, axis=1)]
+    holds, start = [], None
+    for f, s in enumerate(np.r_[still, False]):  # runs of unchanged poses, from their first frame
+        if s and start is None:
+            start = f - 1
+        elif not s and start is not None:
+            holds.append((start / truth["fps"], (f - 1) / truth["fps"]))
+            start = None
+    report = replay([session], puppet, keys="holds")
+    assert len(report.timeline) == len(holds) >= 3
+    for t, (a, b) in zip(report.timeline.times, holds):
+        assert a <= t <= b
