@@ -61,3 +61,36 @@ def atomic_write_text(path, text):
 def atomic_write_json(path, document):
     """Save ``document`` as indented UTF-8 JSON, atomically."""
     atomic_write_text(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+
+
+def read_json(path, *, what="file"):
+    """Parse a JSON file; FileFormatError names the file, and the line when the JSON is broken."""
+    from . import FileFormatError  # the package's error type; fileio is imported by everything below it
+
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(path, "", f"no such {what}") from None
+    except IsADirectoryError:
+        raise FileFormatError(path, "", f"is a folder, not a {what}") from None
+    except UnicodeDecodeError:
+        raise FileFormatError(path, "", "not a text file (UTF-8)") from None
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(path, f"line {exc.lineno}", f"not valid JSON: {exc.msg}") from None
+
+
+def read_versioned_json(path, fmt, version, *, what="file"):
+    """A JSON object whose ``format`` is ``fmt`` and whose ``version`` this puppetcam reads (``version``)."""
+    from . import FileFormatError
+
+    doc = read_json(path, what=what)
+    if not isinstance(doc, dict) or doc.get("format") != fmt:
+        got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+        raise FileFormatError(path, "format", f"expected {fmt!r}, got {got!r}")
+    got = doc.get("version")
+    if got != version:
+        newer = " (written by a newer puppetcam: upgrade)" if isinstance(got, int) and got > version else ""
+        raise FileFormatError(path, "version", f"unsupported version {got!r}; this puppetcam reads version "
+                                               f"{version}{newer}")
+    return doc

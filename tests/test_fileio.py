@@ -20,3 +20,25 @@ def test_atomic_save_keeps_ordinary_permissions(tmp_path):
 def test_atomic_save_into_a_missing_folder(tmp_path):
     with pytest.raises(OSError, match="does not exist"):
         atomic_write_text(tmp_path / "nope" / "doc.json", "{}")
+
+
+def test_versioned_json_errors_name_file_field_and_fix(tmp_path):
+    from puppetcam import FileFormatError
+    from puppetcam.fileio import read_versioned_json
+
+    path = tmp_path / "thing.json"
+    cases = [
+        ('{"format": "puppetcam.thing", "version": 3}', "version: unsupported version 3.*newer puppetcam: upgrade"),
+        ('{"format": "puppetcam.other", "version": 1}', "format: expected 'puppetcam.thing', got 'puppetcam.other'"),
+        ('[1, 2]', "format: expected 'puppetcam.thing', got 'list'"),
+        ('{"format": "puppetcam.thing",\n "version": }', "line 2: not valid JSON"),
+    ]
+    for text, message in cases:
+        path.write_text(text)
+        with pytest.raises(FileFormatError, match=message) as info:
+            read_versioned_json(path, "puppetcam.thing", 1, what="thing file")
+        assert str(path) in str(info.value)
+    with pytest.raises(FileFormatError, match="no such thing file"):
+        read_versioned_json(tmp_path / "absent.json", "puppetcam.thing", 1, what="thing file")
+    path.write_text('{"format": "puppetcam.thing", "version": 1, "x": 2}')
+    assert read_versioned_json(path, "puppetcam.thing", 1)["x"] == 2

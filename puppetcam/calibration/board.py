@@ -8,7 +8,6 @@ y down, z into the board; metres.
 
 from __future__ import annotations
 
-import json
 import math
 import struct
 import zlib
@@ -19,7 +18,7 @@ import cv2
 import numpy as np
 
 from .. import FileFormatError
-from ..fileio import atomic_write_bytes, atomic_write_json
+from ..fileio import atomic_write_bytes, atomic_write_json, read_versioned_json
 
 BOARD_FORMAT = "puppetcam.board"
 BOARD_VERSION = 1
@@ -148,16 +147,7 @@ def save_board_json(spec, path):
 
 def load_board_json(path):
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such file") from None
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(path, f"line {exc.lineno}", f"not valid JSON: {exc.msg}") from None
-    if not isinstance(doc, dict) or doc.get("format") != BOARD_FORMAT:
-        raise FileFormatError(path, "format", f"expected {BOARD_FORMAT!r}")
-    if doc.get("version") != BOARD_VERSION:
-        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r}")
+    doc = read_versioned_json(path, BOARD_FORMAT, BOARD_VERSION, what="board file")
     return BoardSpec.from_dict(doc, path=path)
 
 

@@ -18,7 +18,6 @@ JSON, ``"format": "puppetcam.rig"``, ``"version": 1``::
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import FileFormatError
-from ..fileio import atomic_write_json
+from ..fileio import atomic_write_json, read_versioned_json
 from ..model.camera import Intrinsics
 from ..model.views import Rig
 from .board import BoardSpec
@@ -134,17 +133,7 @@ def _get(path, d, key, where):
 def load_rig(path):
     """Read a rig JSON; FileFormatError names the file and the field."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such file") from None
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(path, f"line {exc.lineno}", f"not valid JSON: {exc.msg}") from None
-    if not isinstance(doc, dict) or doc.get("format") != RIG_FORMAT:
-        raise FileFormatError(path, "format", f"expected {RIG_FORMAT!r}")
-    if doc.get("version") != RIG_VERSION:
-        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r} "
-                                               f"(this puppetcam reads version {RIG_VERSION})")
+    doc = read_versioned_json(path, RIG_FORMAT, RIG_VERSION, what="rig file")
     if doc.get("units", "m") != "m":
         raise FileFormatError(path, "units", f"expected 'm', got {doc.get('units')!r}")
     cams_doc = _get(path, doc, "cameras", "")

@@ -15,7 +15,6 @@ from a camera's frame (:func:`learn_profile`), since every webcam shifts hues a 
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 from dataclasses import dataclass, replace
@@ -25,7 +24,7 @@ import cv2
 import numpy as np
 
 from .. import FileFormatError
-from ..fileio import atomic_write_json
+from ..fileio import atomic_write_json, read_json
 from .image import check_image
 
 logger = logging.getLogger(__name__)
@@ -215,13 +214,7 @@ def profile_from_document(doc, *, path="<dict>"):
 def load_profile(path):
     """Read a profile file; FileFormatError names the file and the field when it is malformed."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such colour profile") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(path, "", f"not valid JSON ({exc})") from None
-    return profile_from_document(doc, path=path)
+    return profile_from_document(read_json(path, what="colour profile"), path=path)
 
 
 def _circular_median_deg(h):
@@ -282,12 +275,7 @@ def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAUL
 def load_positions(path):
     """Clicked marker positions: a JSON object joint -> [x, y] (or {"points": {...}})."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such positions file") from None
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(path, "", f"not valid JSON ({exc})") from None
+    doc = read_json(path, what="positions file")
     if isinstance(doc, dict) and isinstance(doc.get("points"), dict):
         doc = doc["points"]
     if not isinstance(doc, dict) or not doc:

@@ -69,7 +69,7 @@ def test_board_json_round_trip_and_errors(tmp_path):
     (tmp_path / "v.json").write_text('{"format": "puppetcam.board", "version": 9}')
     with pytest.raises(FileFormatError, match="version"):
         load_board_json(tmp_path / "v.json")
-    with pytest.raises(FileFormatError, match="no such file"):
+    with pytest.raises(FileFormatError, match="no such board file"):
         load_board_json(tmp_path / "none.json")
 
 
