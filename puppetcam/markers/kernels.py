@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pair_stats(labels, cc, boxes, comps, n_col):
     """Sums over the pixels of each listed component, split by colour label.
 

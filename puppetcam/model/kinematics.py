@@ -17,20 +17,20 @@ from .puppet import Puppet
 from .rotations import axis_angle_matrix, cross, euler_from_matrix, matrix_from_euler
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _matmul3(A, B, out):
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _matvec3(A, x, out):
     for i in range(3):
         out[i] = A[i, 0] * x[0] + A[i, 1] * x[1] + A[i, 2] * x[2]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def forward(parent, offset, R_local):
     """Joint frames in the root frame: R_world (N, 3, 3), origin (N, 3). Joints are ordered parents first."""
     n = parent.shape[0]

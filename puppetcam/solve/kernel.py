@@ -19,7 +19,7 @@ from ..model.kinematics import _matmul3, _matvec3, forward
 MIN_DEPTH = 1e-6  # a marker at or behind the camera makes a candidate state invalid
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _exp_so3(x, y, z, out):
     theta2 = x * x + y * y + z * z
     if theta2 < 1e-12:
@@ -40,7 +40,7 @@ def _exp_so3(x, y, z, out):
     out[2, 2] = 1.0 - c * (x * x + y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
               R_local, R_block, t_block, cam_block, R_c0, t_c0,
               obs_camera, obs_marker, obs_uv, obs_focal, n_blocks, want_jacobian):
@@ -129,7 +129,7 @@ def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, p
     return res, J, True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def linearise_robust(sk, pb, R_local, R_block, t_block, huber):
     """IRLS-weighted (e (2m,), J (2m, n)), the robust (Huber; plain squares when huber <= 0) cost and the raw
     residuals (m, 2); cost is inf for an invalid state. sk, pb: see puppetcam.solve.residuals.kernel_args."""
@@ -167,14 +167,14 @@ def linearise_robust(sk, pb, R_local, R_block, t_block, huber):
 
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _matmul_23(A, B, out):
     for i in range(2):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def retract(ball_joint, ball_col, hinge_joint, hinge_col, hinge_axis, R_local, hinge, R_block, t_block, x):
     """Apply the correction x in place to copies of the state arrays; see :func:`puppetcam.solve.state.retract`."""
     R_local = R_local.copy()
@@ -205,7 +205,7 @@ def retract(ball_joint, ball_col, hinge_joint, hinge_col, hinge_axis, R_local, h
     return R_local, hinge, R_block, t_block
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _normal_cholesky(J, e, damping):
     """Lower Cholesky factor L of J^T J + diag(damping) (in place in the returned array) and g = J^T e."""
     m, n = J.shape
@@ -238,7 +238,7 @@ def _normal_cholesky(J, e, damping):
     return A, g, True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def damped_step(J, e, damping):
     """Solve (J^T J + diag(damping)) x = J^T e by Cholesky; returns (x, ok). ok is False if not positive definite."""
     A, g, ok = _normal_cholesky(J, e, damping)
@@ -259,7 +259,7 @@ def damped_step(J, e, damping):
     return x, True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def inverse_diagonal(J, damping):
     """Diagonal of (J^T J + diag(damping))^-1, NaN when that matrix is not positive definite."""
     n = J.shape[1]

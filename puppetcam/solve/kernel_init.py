@@ -10,18 +10,18 @@ from numba import njit
 from .kernel import _exp_so3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _normalised(v):
     n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     return v / max(n, 1e-300), n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _frame(a, b):
     """Orthonormal frame (columns) with first axis a and second axis b made perpendicular to a."""
     b = b - (b @ a) * a
@@ -33,7 +33,7 @@ def _frame(a, b):
     return F
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rotation_between(a, b):
     """Smallest rotation taking unit a onto unit b."""
     v = _cross(a, b)
@@ -54,7 +54,7 @@ def _rotation_between(a, b):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pose_from_points(parent, offset, dof_code, axis, child_ptr, child_idx, target, known, min_bend_sin):
     """Joint rotations from joint positions (root frame), tree order. dof_code: 0 fixed, 1 hinge, 2 ball.
 
@@ -129,7 +129,7 @@ def pose_from_points(parent, offset, dof_code, axis, child_ptr, child_idx, targe
     return R_local, hinge
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def triangulate(uv, observed, R, t):
     """Least-squares ray intersection for K hypotheses at once; see :func:`puppetcam.solve.init.triangulate`.
 
@@ -186,7 +186,7 @@ def triangulate(uv, observed, R, t):
     return points, rms
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _reproject_rms(R, t, points, uv, observed):
     """RMS reprojection error (normalised units) of points (P, 3) through one camera; inf if any observed point
     lies behind it."""
@@ -205,7 +205,7 @@ def _reproject_rms(R, t, points, uv, observed):
     return err, n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def mirror_twin(points, uv, R, t, normal):
     """The PnP pose and its mirror twin (see :func:`puppetcam.solve.init.view_candidates`) with their RMS.
 
@@ -234,7 +234,7 @@ def mirror_twin(points, uv, R, t, normal):
     return Rs, ts, rms
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def score_views(R, t, points, uv, observed):
     """Torso reprojection RMS of each hypothesis: R (K, C, 3, 3), t (K, C, 3), points (P, 3) in the root
     frame, uv (C, P, 2), observed (C, P) -> (K,), inf where a point falls behind a camera."""

@@ -62,7 +62,7 @@ class LMOutcome:
     residual_px: np.ndarray | None  # (m, 2) unweighted residuals at the returned state
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, R_local, hinge):
     for k in range(hinge_joints.shape[0]):
         i = hinge_joints[k]
@@ -80,7 +80,7 @@ def _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, R_local, hinge):
             kernel._exp_so3(a[0] * wrapped, a[1] * wrapped, a[2] * wrapped, R_local[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambda_init, lambda_down, lambda_up,
              lambda_min, lambda_max, risk, ftol, xtol, stall, huber):
     ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes, hinge_limits = sk[7:]
