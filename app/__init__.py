@@ -1,6 +1,6 @@
-"""puppetcam's desktop app (PyQt6): camera views, fit overlay, 3D view and timeline.
+"""puppetcam's desktop app (PyQt6): camera views with the fit overlay, a 3D view, the timeline, capturing keys.
 
-Only this package imports Qt; it calls into :mod:`puppetcam` for everything else. The app itself is still
-to be built (its issue depends on capture, detection, timeline and export); this package exists so that the
-layout and the packaging are in place.
+Only this package imports Qt; it calls into :mod:`puppetcam` for capture, detection, solving, the timeline,
+project files and export, and contains none of that itself. Start it with ``puppetcam app`` or
+``puppetcam-app`` (:mod:`app.main`).
 """

@@ -11,10 +11,10 @@ import logging
 import sys
 
 from .. import __version__
-from . import bench, calibrate, colours, demo, export, record, replay, solve, synth
+from . import app, bench, calibrate, colours, demo, export, record, replay, solve, synth
 
 # each module adds its subcommand; keep this list in the order --help shows them
-COMMANDS = [demo, record, calibrate, replay, solve, export, synth, colours, bench]
+COMMANDS = [demo, app, record, calibrate, replay, solve, export, synth, colours, bench]
 
 
 def build_parser():

@@ -1,0 +1,52 @@
+"""Is this fit good enough to key? A verdict with the reasons, so a bad key is never captured silently."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+GOOD, WARN, BAD = "good", "warn", "bad"
+
+
+@dataclass(frozen=True)
+class FitVerdict:
+    """level : "good", "warn" (capture only after asking) or "bad" (refused); problems : one line each."""
+
+    level: str
+    problems: tuple
+
+    @property
+    def text(self):
+        return "fit looks good" if not self.problems else "\n".join(self.problems)
+
+
+def assess(fit, puppet, *, max_rms_px=2.0, max_joint_std_deg=10.0):
+    """The verdict on a :class:`puppetcam.pipeline.FrameFit` (None: no frame yet)."""
+    if fit is None:
+        return FitVerdict(BAD, ("no frame yet",))
+    r = fit.result
+    if fit.failed or r is None or r.pose is None:
+        return FitVerdict(BAD, (f"no fit: {fit.reason or (r.message if r is not None else 'no result')}",))
+    problems = []
+    if not math.isfinite(r.rms_px) or r.rms_px > max_rms_px:
+        problems.append(f"poor fit: RMS {r.rms_px:.2f} px (over {max_rms_px:g} px)")
+    names = puppet.marker_names
+    for c in range(fit.points_px.shape[0]):
+        if r.views[c] is None:
+            problems.append(f"camera {c} sat this frame out")
+            continue
+        missing = [names[m] for m in range(len(names)) if not np.isfinite(fit.points_px[c, m]).all()]
+        if missing:
+            problems.append(f"camera {c}: markers missing: {', '.join(missing)}")
+    if r.ambiguous_markers:
+        amb = ", ".join(names[m] if isinstance(m, (int, np.integer)) else str(m) for m in r.ambiguous_markers)
+        problems.append(f"depth ambiguous (one camera only saw): {amb}")
+    std = np.asarray(r.joint_std_deg, dtype=float)
+    if std.size and np.isfinite(std).any() and np.nanmax(std) > max_joint_std_deg:
+        j = int(np.nanargmax(std))
+        problems.append(f"uncertain joint: {puppet.joints[j].name} +/- {std[j]:.1f} deg")
+    if len(r.hypotheses) > 1:
+        problems.append(f"one camera: {len(r.hypotheses)} mirror poses fit; pick one in the status panel")
+    return FitVerdict(WARN if problems else GOOD, tuple(problems))

@@ -1,0 +1,84 @@
+"""Start the app: ``puppetcam-app`` or ``puppetcam app`` [--project FILE] [--camera N ...] [--video FILE ...]."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+
+def build_parser(parser=None):
+    parser = parser or argparse.ArgumentParser(prog="puppetcam-app",
+                                               description="The puppetcam keyframing studio (PyQt6).")
+    parser.add_argument("--project", metavar="FILE", help="open this project file")
+    parser.add_argument("--camera", action="append", default=[], metavar="N",
+                        help="a live camera (index or device path); repeat for more cameras")
+    parser.add_argument("--video", action="append", default=[], metavar="FILE",
+                        help="a video file (one per camera), or a recorded session folder; repeatable")
+    parser.add_argument("--calibration", action="append", default=[], metavar="YAML",
+                        help="intrinsics YAML per --video, in order")
+    parser.add_argument("--sample", default="keyframes",
+                        help="bundled sample session opened when no camera, video or project is given "
+                             "(default: keyframes; 'none' for no source)")
+    parser.add_argument("--fps", type=float, default=30.0, help="project frame rate for playback and export")
+    parser.add_argument("--autosave-dir", default=None,
+                        help="where an untitled project autosaves (default: ~/.local/share/puppetcam)")
+    return parser
+
+
+def source_spec(args):
+    """The SourceSpec the arguments ask for, or None."""
+    from .sources import SourceSpec
+    if args.camera and args.video:
+        raise ValueError("give --camera or --video, not both")
+    if args.camera:
+        return SourceSpec(devices=tuple(int(c) if str(c).isdigit() else c for c in args.camera))
+    if args.video:
+        return SourceSpec(paths=tuple(args.video), calibrations=tuple(args.calibration))
+    return None
+
+
+def make_window(args):
+    """The main window for parsed arguments (the QApplication must exist)."""
+    from .document import Document
+    from .main_window import MainWindow
+    from .sources import SourceSpec
+
+    autosave_dir = Path(args.autosave_dir) if args.autosave_dir else Path.home() / ".local/share/puppetcam"
+    doc = Document(autosave_dir=autosave_dir)
+    window = MainWindow(doc, fps=args.fps)
+    spec = source_spec(args)
+    if args.project:
+        window.open_project(args.project)
+    elif doc.recovery_available(None) and window.confirm(
+            "Recover", "An untitled project was autosaved and not saved (the app may have crashed). Recover it?"):
+        doc.recover(None)
+    if spec is None and window.worker is None and args.sample.lower() != "none":
+        spec = SourceSpec.sample(args.sample)
+    if spec is not None:
+        window.start_capture(spec)
+    return window
+
+
+def run(args):
+    from PyQt6.QtWidgets import QApplication
+    app = QApplication.instance() or QApplication(sys.argv[:1])
+    app.setApplicationName("puppetcam")
+    window = make_window(args)
+    window.show()
+    return app.exec()
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return run(args)
+    except (ValueError, OSError) as exc:
+        print(f"puppetcam-app: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,400 @@
+"""The main window: camera views, 3D view, timeline and status panel in docks; menus, toolbar and shortcuts.
+
+The window owns the capture worker (capture, detection, solving run there) and the open :class:`Document`.
+Widgets bound to the project (timeline, 3D view, status panel) are rebuilt when the document is replaced.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+from PyQt6.QtCore import Qt, QTimer
+from PyQt6.QtGui import QAction, QKeySequence
+from PyQt6.QtWidgets import QDockWidget, QDoubleSpinBox, QFileDialog, QLabel, QMainWindow, QMessageBox, QWidget
+
+from puppetcam.model import default_puppet
+from puppetcam.project import SUFFIX, CameraEntry, Project
+from puppetcam.timeline import INTERPOLATIONS
+
+from .camera_view import CameraView
+from .capture_ops import capture_command, key_from_fit
+from .fit_check import BAD, WARN, assess
+from .sources import SourceSpec
+from .status_panel import StatusPanel
+from .timeline_widget import TimelineWidget
+from .view3d import View3D
+from .worker import CaptureWorker
+
+log = logging.getLogger(__name__)
+
+
+def _ask(parent, title, text):
+    answer = QMessageBox.question(parent, title, text)
+    return answer == QMessageBox.StandardButton.Yes
+
+
+def _tell(parent, title, text):
+    QMessageBox.warning(parent, title, text)
+
+
+class MainWindow(QMainWindow):
+    """document : the Document; confirm(title, text) -> bool and inform(title, text) are the questions and
+    warnings shown to the user (message boxes by default; tests answer them). fps : the project's frame rate
+    for playback and export; pace : play files at their real rate; isolate : solve in a separate process (the
+    solver's kernels hold the GIL, which would stall the GUI thread)."""
+
+    def __init__(self, document, *, confirm=None, inform=None, fps=30.0, autosave_ms=30000, pace=True,
+                 isolate=True):
+        super().__init__()
+        self.document = document
+        self.confirm = confirm or (lambda title, text: _ask(self, title, text))
+        self.inform = inform or (lambda title, text: _tell(self, title, text))
+        self.fps = float(fps)
+        self.pace = pace
+        self.isolate = isolate
+        self.worker = None
+        self.spec = None
+        self.packet = None
+        self.hypothesis = 0
+        self._text_shown_at = 0.0
+        self.messages = []  # everything shown in the status bar, for the record
+        self.camera_views = {}
+        self._camera_docks = {}
+        self.setDockNestingEnabled(True)
+        self.resize(1400, 900)
+        self._make_docks()
+        self._make_actions()
+        self._bind(document.project)
+        document.replaced.connect(self._bind)
+        document.dirty_changed.connect(self._update_title)
+        self.autosave_timer = QTimer(self)
+        self.autosave_timer.setInterval(int(autosave_ms))
+        self.autosave_timer.timeout.connect(self.autosave)
+        self.autosave_timer.start()
+        self.fps_label = QLabel("")
+        self.statusBar().addPermanentWidget(self.fps_label)
+        self._update_title()
+
+    # --- layout --------------------------------------------------------------------------------------------------
+    def _dock(self, title, widget, area):
+        dock = QDockWidget(title, self)
+        dock.setObjectName(title)
+        dock.setWidget(widget)
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _make_docks(self):
+        self.view3d_dock = self._dock("3D view", QWidget(), Qt.DockWidgetArea.RightDockWidgetArea)
+        self.status_dock = self._dock("Status", QWidget(), Qt.DockWidgetArea.RightDockWidgetArea)
+        self.timeline_dock = self._dock("Timeline", QWidget(), Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.resizeDocks([self.timeline_dock], [140], Qt.Orientation.Vertical)
+
+    def _bind(self, project):
+        """(Re)build the widgets that show the project."""
+        for dock in (self.view3d_dock, self.timeline_dock):
+            if hasattr(dock.widget(), "detach"):  # stop the old widgets listening to the old timeline
+                dock.widget().detach()
+        self.view3d = View3D(project)
+        self.status_panel = StatusPanel(project.puppet)
+        self.timeline = TimelineWidget(project.timeline, self.document.push, fps=self.fps)
+        self.view3d_dock.setWidget(self.view3d)
+        self.status_dock.setWidget(self.status_panel)
+        self.timeline_dock.setWidget(self.timeline)
+        self.timeline.playhead_moved.connect(self.view3d.set_time)
+        self.timeline.message.connect(self.show_message)
+        self.status_panel.hypothesis_chosen.connect(self._choose_hypothesis)
+        self.view3d.set_time(self.timeline.playhead)
+        self._update_title()
+
+    def _camera_view(self, camera_id):
+        view = self.camera_views.get(camera_id)
+        if view is None:
+            view = self.camera_views[camera_id] = CameraView(camera_id)
+            dock = self._dock(f"Camera {camera_id}", view, Qt.DockWidgetArea.LeftDockWidgetArea)
+            if self._camera_docks:
+                self.splitDockWidget(list(self._camera_docks.values())[-1], dock, Qt.Orientation.Horizontal)
+            self._camera_docks[camera_id] = dock
+            QTimer.singleShot(0, self.arrange_docks)
+        return view
+
+    def arrange_docks(self):
+        """Cameras side by side taking two thirds of the width; the 3D view over the status panel beside them."""
+        cams = list(self._camera_docks.values())
+        w, h = self.width(), self.height()
+        if cams:
+            self.resizeDocks(cams + [self.view3d_dock], [int(0.66 * w / len(cams))] * len(cams) + [int(0.34 * w)],
+                             Qt.Orientation.Horizontal)
+        self.resizeDocks([self.view3d_dock, self.status_dock], [int(0.4 * h), int(0.35 * h)],
+                         Qt.Orientation.Vertical)
+
+    def _make_actions(self):
+        bar = self.addToolBar("Main")
+        bar.setObjectName("main toolbar")
+        menus = {name: self.menuBar().addMenu(name) for name in ("&File", "&Edit", "&Key", "&Play", "&View")}
+
+        def act(menu, text, slot, shortcut=None, toolbar=False):
+            a = QAction(text, self)
+            if shortcut:
+                a.setShortcut(QKeySequence(shortcut))
+            a.triggered.connect(lambda checked=False: slot())
+            menus[menu].addAction(a)
+            if toolbar:
+                bar.addAction(a)
+            return a
+
+        self.actions = {}
+        A = self.actions
+        A["new"] = act("&File", "&New", self.new_project, QKeySequence.StandardKey.New)
+        A["open"] = act("&File", "&Open...", self.open_project, QKeySequence.StandardKey.Open, True)
+        A["save"] = act("&File", "&Save", self.save, QKeySequence.StandardKey.Save, True)
+        A["save_as"] = act("&File", "Save &As...", self.save_as, QKeySequence.StandardKey.SaveAs)
+        menus["&File"].addSeparator()
+        for kind, label in (("bvh", "BVH"), ("gltf", "glTF (.glb)"), ("json", "JSON")):
+            A[f"export_{kind}"] = act("&File", f"Export {label}...", lambda k=kind: self.export(k))
+        menus["&File"].addSeparator()
+        A["quit"] = act("&File", "&Quit", self.close, QKeySequence.StandardKey.Quit)
+        undo = self.document.undo.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence.StandardKey.Undo)
+        redo = self.document.undo.createRedoAction(self, "&Redo")
+        redo.setShortcut(QKeySequence.StandardKey.Redo)
+        menus["&Edit"].addActions([undo, redo])
+        bar.addActions([undo, redo])
+        A["undo"], A["redo"] = undo, redo
+        A["delete"] = act("&Edit", "&Delete keys", lambda: self.timeline.delete_selected())
+        for mode in INTERPOLATIONS:
+            A[f"interp_{mode}"] = act("&Edit", f"Interpolation: {mode}",
+                                      lambda m=mode: self.timeline.set_interpolation(m))
+        bar.addSeparator()
+        A["capture"] = act("&Key", "&Capture key", self.capture_key, "Space", True)
+        A["replace"] = act("&Key", "&Replace key", self.replace_key, "R", True)
+        A["resolve"] = act("&Key", "Re-solve cold (new hypotheses)", self.resolve_cold)
+        bar.addWidget(QLabel(" advance "))
+        self.step_box = QDoubleSpinBox()
+        self.step_box.setRange(0.0, 60.0)
+        self.step_box.setSingleStep(0.1)
+        self.step_box.setSuffix(" s")
+        self.step_box.setValue(0.5)
+        self.step_box.setToolTip("after a capture the playhead advances by this much")
+        bar.addWidget(self.step_box)
+        bar.addSeparator()
+        A["play"] = act("&Play", "&Play/Pause", self.toggle_play, "P", True)
+        A["prev"] = act("&Play", "Pre&vious key", lambda: self.timeline.jump_key(-1), "Left", True)
+        A["next"] = act("&Play", "&Next key", lambda: self.timeline.jump_key(+1), "Right", True)
+        A["pause_cameras"] = act("&Play", "Pause/resume cameras", self.toggle_cameras, "C")
+        A["frame3d"] = act("&View", "Frame the figure in 3D", lambda: self.view3d.frame(), "F")
+
+    # --- messages ------------------------------------------------------------------------------------------------
+    def show_message(self, text, timeout_ms=8000):
+        self.messages.append(text)
+        self.statusBar().showMessage(text, timeout_ms)
+
+    def _update_title(self, *_):
+        self.setWindowTitle(f"{self.document.title} - puppetcam")
+
+    # --- capture -------------------------------------------------------------------------------------------------
+    def start_capture(self, spec=None, *, opener=None):
+        """Capture from a SourceSpec (or any opener for the worker); stops the current capture first."""
+        self.stop_capture()
+        self.spec = spec
+        self.worker = CaptureWorker(opener or spec.open, self.document.project.puppet, pace=self.pace,
+                                    isolate=self.isolate)
+        self.worker.frame_ready.connect(self._on_frame)
+        self.worker.status_changed.connect(self._on_status)
+        self.worker.error.connect(self._on_error)
+        self.worker.ended.connect(lambda: self.show_message("the sources have ended"))
+        self.worker.start()
+        if spec is not None:
+            self.show_message(f"capturing from {spec.describe()}")
+
+    def stop_capture(self):
+        if self.worker is not None:
+            self.worker.frame_ready.disconnect()
+            self.worker.stop()
+            self.worker = None
+
+    def toggle_cameras(self):
+        if self.worker is not None:
+            self.worker.set_paused(not self.worker.paused)
+
+    def resolve_cold(self):
+        if self.worker is not None:
+            self.worker.reset_tracker()
+
+    def _on_frame(self):
+        if self.worker is None:
+            return
+        packet = self.worker.take_latest()
+        if packet is None:
+            return
+        self.packet = packet
+        for c, cid in enumerate(packet.camera_ids):
+            self._camera_view(cid).set_picture(packet.pictures[c], packet.status[c], packet.skew_s)
+        self.view3d.set_live(packet.fit)
+        now = time.monotonic()
+        if now - self._text_shown_at >= 0.2:  # text panels at 5 Hz: relaying out labels costs the GUI thread
+            self._text_shown_at = now
+            self.status_panel.show_packet(packet, fps=self.worker.fps)
+            if math.isfinite(self.worker.fps):
+                self.fps_label.setText(f"cameras {self.worker.fps:.1f} fps")
+
+    def _on_status(self, status):
+        for s in status:
+            if s.state in ("disconnected", "lost"):
+                self.show_message(f"camera {s.camera_id} {s.state}: {s.reason}")
+        self.status_panel.show_status(status)
+
+    def _on_error(self, text):
+        self.show_message(f"capture stopped: {text}", 0)
+        self.inform("Capture error", f"The capture stopped with an error:\n{text}\n\nThe project is unaffected.")
+
+    def _choose_hypothesis(self, row):
+        self.hypothesis = row
+
+    def _key_for(self, time_s, verb):
+        """A Keyframe from the live fit, or None (after telling the user why) when it is not good enough."""
+        fit = None if self.packet is None else self.packet.fit
+        verdict = assess(fit, self.document.project.puppet)
+        if verdict.level == BAD:
+            self.inform(f"Cannot {verb} key", f"The fit cannot be keyed:\n{verdict.text}")
+            self.show_message(f"no key: {verdict.text}")
+            return None
+        if verdict.level == WARN and not self.confirm(f"{verb.capitalize()} key anyway?",
+                                                      f"The fit has problems:\n{verdict.text}\n\n"
+                                                      f"{verb.capitalize()} the key anyway?"):
+            self.show_message("key not captured")
+            return None
+        return key_from_fit(fit, time_s, self.document.project.world, self.packet.camera_ids,
+                            hypothesis=self.status_panel.chosen)
+
+    def capture_key(self):
+        """Key the live fit at the playhead, then advance the playhead."""
+        t = self.timeline.playhead
+        key = self._key_for(t, "capture")
+        if key is None:
+            return False
+        tl = self.document.project.timeline
+        self.document.push(capture_command(tl, key))
+        self.timeline.select([key.time_s])
+        self.timeline.set_playhead(self.timeline.snap(t + self.step_box.value()))
+        self.show_message(f"key at {t:.2f} s (RMS {key.rms_px:.2f} px)")
+        return True
+
+    def replace_key(self):
+        """Re-capture the selected key (one) from the live fit."""
+        idx = self.timeline.selected_indices()
+        if len(idx) != 1:
+            self.inform("Replace key", "Select exactly one key to replace.")
+            return False
+        old = self.document.project.timeline[idx[0]]
+        key = self._key_for(old.time_s, "replace")
+        if key is None:
+            return False
+        self.document.push(capture_command(self.document.project.timeline, key))
+        self.show_message(f"replaced the key at {old.time_s:.2f} s")
+        return True
+
+    def toggle_play(self):
+        self.timeline.set_playing(not self.timeline.playing)
+
+    # --- document ------------------------------------------------------------------------------------------------
+    def _may_discard(self):
+        return not self.document.dirty or self.confirm("Unsaved changes", "Discard the unsaved changes?")
+
+    def new_project(self):
+        if not self._may_discard():
+            return False
+        cams = ()
+        if self.packet is not None:
+            cams = tuple(CameraEntry(cid, cam) for cid, cam in zip(self.packet.camera_ids, self.packet.cameras))
+        sources = self.spec.entries() if self.spec is not None else ()
+        self.document.replace(Project.for_puppet(default_puppet(), name="untitled", cameras=cams, sources=sources))
+        return True
+
+    def open_project(self, path=None, *, recover=None):
+        """Open a project file (asks for one when ``path`` is None); offers its autosave when it is newer."""
+        if not self._may_discard():
+            return False
+        if path is None:
+            path, _ = QFileDialog.getOpenFileName(self, "Open project", "", f"puppetcam projects (*{SUFFIX})")
+            if not path:
+                return False
+        try:
+            if recover is None and self.document.recovery_available(path):
+                recover = self.confirm("Recover", f"{Path(path).name} has a newer autosave (the app may have "
+                                                  f"crashed). Recover the autosaved changes?")
+            if recover:
+                self.document.recover(path)
+            else:
+                self.document.open(path)
+        except (ValueError, OSError) as exc:
+            self.inform("Cannot open", str(exc))
+            return False
+        spec = SourceSpec.from_entries(self.document.project.sources)
+        if spec is not None:
+            self.start_capture(spec)
+        self.show_message(f"opened {path}")
+        return True
+
+    def save(self):
+        if self.document.path is None:
+            return self.save_as()
+        return self._save(self.document.path)
+
+    def save_as(self, path=None):
+        if path is None:
+            path, _ = QFileDialog.getSaveFileName(self, "Save project", "", f"puppetcam projects (*{SUFFIX})")
+            if not path:
+                return False
+        return self._save(path)
+
+    def _save(self, path):
+        project = self.document.project
+        if self.packet is not None and not project.cameras:
+            project.cameras = tuple(CameraEntry(cid, cam) for cid, cam in
+                                    zip(self.packet.camera_ids, self.packet.cameras))
+        if self.spec is not None and not project.sources:
+            project.sources = self.spec.entries()
+        try:
+            saved = self.document.save(path)
+        except (ValueError, OSError) as exc:
+            self.inform("Cannot save", str(exc))
+            return False
+        self._update_title()
+        self.show_message(f"saved {saved}")
+        return True
+
+    def autosave(self):
+        try:
+            target = self.document.autosave()
+        except OSError as exc:
+            self.show_message(f"autosave failed: {exc}")
+            return None
+        if target is not None:
+            self.show_message(f"autosaved {target.name}", 3000)
+        return target
+
+    def export(self, kind, path=None):
+        if path is None:
+            ext = {"bvh": "bvh", "gltf": "glb", "json": "json"}[kind]
+            path, _ = QFileDialog.getSaveFileName(self, f"Export {kind}", "", f"*.{ext}")
+            if not path:
+                return False
+        try:
+            self.document.export(kind, path, fps=self.fps)
+        except (ValueError, OSError) as exc:
+            self.inform("Cannot export", str(exc))
+            return False
+        self.show_message(f"exported {path}")
+        return True
+
+    def closeEvent(self, event):
+        if not self._may_discard():
+            event.ignore()
+            return
+        self.autosave_timer.stop()
+        self.stop_capture()
+        self.timeline.set_playing(False)
+        event.accept()

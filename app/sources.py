@@ -1,0 +1,62 @@
+"""What the app captures from: a recorded session, video files (one per camera) or live cameras."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from puppetcam.capture import MultiCapture, source_from_spec
+from puppetcam.capture.session import MANIFEST_NAME
+from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.project import SourceEntry
+from puppetcam.pipeline import open_sources
+
+DEFAULT_SAMPLE = "keyframes"
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """paths : one session folder or one video per camera; devices : camera indices or device paths (live);
+    calibrations : per camera an intrinsics YAML or None (files only; default: the session's or a guess)."""
+
+    paths: tuple = ()
+    devices: tuple = ()
+    calibrations: tuple = ()
+
+    def __post_init__(self):
+        if bool(self.paths) == bool(self.devices):
+            raise ValueError("give either files (a session folder or videos) or live cameras, not both or neither")
+
+    @classmethod
+    def sample(cls, name=DEFAULT_SAMPLE):
+        """A bundled sample session (sample_videos/NAME)."""
+        return cls(paths=(str(SAMPLES_DIR / name),))
+
+    @property
+    def is_session(self):
+        return len(self.paths) == 1 and (Path(self.paths[0]) / MANIFEST_NAME).is_file()
+
+    def open(self):
+        """(MultiCapture not yet open, Intrinsics or None per camera, camera ids): the worker's opener."""
+        if self.paths:
+            return open_sources(self.paths, calibrations=list(self.calibrations) or None)
+        sources = [source_from_spec(d, camera_id=f"cam{c}") for c, d in enumerate(self.devices)]
+        multi = MultiCapture(sources, allow_missing=True)
+        return multi, [None] * len(sources), tuple(s.camera_id for s in sources)
+
+    def entries(self):
+        """The project's SourceEntry values for these files (live cameras are not recordings: none)."""
+        if self.is_session:
+            return (SourceEntry("session", str(Path(self.paths[0]).resolve())),)
+        return tuple(SourceEntry("video", str(Path(p).resolve()), f"cam{c}") for c, p in enumerate(self.paths))
+
+    @classmethod
+    def from_entries(cls, entries):
+        """The spec of a project's recorded sources, or None when it has none that still exist."""
+        paths = tuple(e.path for e in entries if e.kind in ("session", "video"))
+        if not paths or not all(Path(p).exists() for p in paths):
+            return None
+        return cls(paths=paths[:1] if entries[0].kind == "session" else paths)
+
+    def describe(self):
+        return ", ".join(str(p) for p in (self.paths or self.devices))

@@ -1,0 +1,98 @@
+"""The status / inspector panel: how the live fit is doing, per-joint uncertainty, the cameras' state, and (with
+one camera) the solver's alternative poses to pick from."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from PyQt6.QtCore import pyqtSignal
+from PyQt6.QtWidgets import (QLabel, QListWidget, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget)
+
+from .fit_check import BAD, GOOD, assess
+
+_STYLE = {GOOD: "color: #1a7f1a;", "warn": "color: #b36b00; font-weight: bold;",
+          BAD: "color: #c00000; font-weight: bold;"}
+
+
+class StatusPanel(QWidget):
+    """Shows a Packet's fit. ``hypothesis_chosen(int)`` when the animator picks an alternative pose."""
+
+    hypothesis_chosen = pyqtSignal(int)
+
+    def __init__(self, puppet, parent=None):
+        super().__init__(parent)
+        self.puppet = puppet
+        self.verdict = assess(None, puppet)
+        layout = QVBoxLayout(self)
+        self.summary = QLabel("waiting for frames")
+        self.summary.setObjectName("summary")
+        self.warning = QLabel(self.verdict.text)
+        self.warning.setWordWrap(True)
+        self.warning.setStyleSheet(_STYLE[BAD])
+        self.cameras = QLabel("")
+        self.cameras.setWordWrap(True)
+        self.joints = QTableWidget(len(puppet.joints), 1)
+        self.joints.setHorizontalHeaderLabels(["+/- deg"])
+        self.joints.horizontalHeader().setStretchLastSection(True)
+        self.joints.verticalHeader().setDefaultSectionSize(20)
+        self.joints.setVerticalHeaderLabels([j.name for j in puppet.joints])
+        for i in range(len(puppet.joints)):
+            self.joints.setItem(i, 0, QTableWidgetItem("-"))
+        self.hypotheses = QListWidget()
+        self.hypotheses.setToolTip("one camera: the solver's alternative (mirrored) poses, best first")
+        self.hypotheses.currentRowChanged.connect(self._row_changed)
+        self.chosen = 0
+        for w in (self.summary, self.warning, self.cameras, QLabel("per-joint uncertainty"), self.joints,
+                  QLabel("alternative poses (one camera)"), self.hypotheses):
+            layout.addWidget(w)
+
+    def show_packet(self, packet, *, fps=math.nan):
+        fit = packet.fit
+        r = fit.result
+        self.verdict = assess(fit, self.puppet)
+        if r is None:
+            self.summary.setText(f"frame {fit.index}: no solve")
+        else:
+            self.summary.setText(f"frame {fit.index}  RMS {r.rms_px:.2f} px  iterations {r.iterations}  "
+                                 f"{'rig locked' if fit.locked else 'free views'}  {fps:.0f} fps")
+        self.warning.setText(self.verdict.text)
+        self.warning.setStyleSheet(_STYLE[self.verdict.level])
+        self.show_status(packet.status, packet.skew_s)
+        std = None if r is None else np.asarray(r.joint_std_deg, dtype=float)
+        for i in range(len(self.puppet.joints)):
+            item = self.joints.item(i, 0)
+            text = "-" if std is None or not np.isfinite(std[i]) else f"{std[i]:.2f}"
+            if item.text() != text:
+                item.setText(text)
+        self._show_hypotheses(() if r is None else r.hypotheses)
+
+    def show_status(self, status, skew_s=math.nan):
+        lines = []
+        for s in status:
+            state = s.state if not s.reason else f"{s.state}: {s.reason}"
+            lines.append(f"{s.camera_id}: {state}; frames {s.frames}, dropped {s.dropped}, missing {s.missing}")
+        if math.isfinite(skew_s):
+            lines.append(f"skew {skew_s * 1000:.1f} ms")
+        self.cameras.setText("\n".join(lines))
+        bad = any(s.state in ("disconnected", "lost") for s in status)
+        self.cameras.setStyleSheet(_STYLE[BAD] if bad else "")
+
+    def _show_hypotheses(self, hypotheses):
+        texts = [f"{k + 1}: RMS {h.rms_px:.2f} px" + (" (best)" if k == 0 else "") for k, h in enumerate(hypotheses)]
+        current = [self.hypotheses.item(i).text() for i in range(self.hypotheses.count())]
+        if texts == current:
+            return
+        self.hypotheses.blockSignals(True)  # updated by code: no hypothesis_chosen
+        self.hypotheses.clear()
+        self.hypotheses.addItems(texts)
+        if self.chosen >= len(texts):
+            self.chosen = 0
+        if texts:
+            self.hypotheses.setCurrentRow(self.chosen)
+        self.hypotheses.blockSignals(False)
+
+    def _row_changed(self, row):
+        if row >= 0:
+            self.chosen = row
+            self.hypothesis_chosen.emit(row)

@@ -1,0 +1,258 @@
+"""The timeline: a time ruler with the keys as ticks, the playhead, playback, and key editing.
+
+Click on the ruler to scrub; click a key to select it (Shift adds), drag it to retime (one MoveKeys on the undo
+stack when the mouse is released; the document is untouched while dragging); Delete removes the selection;
+the wheel zooms the ruler about the cursor (Shift+wheel pans). Play/pause/loop at the project fps.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from PyQt6.QtCore import QPointF, QRectF, Qt, QTimer, pyqtSignal
+from PyQt6.QtGui import QColor, QPainter, QPen, QPolygonF
+from PyQt6.QtWidgets import QMenu, QWidget
+
+from puppetcam.timeline import INTERPOLATIONS, DeleteKeys, MoveKeys, SetInterpolation
+
+_MODE_COLOURS = {"stepped": QColor(220, 80, 80), "linear": QColor(90, 170, 255), "smooth": QColor(250, 200, 60)}
+HIT_PX = 6
+
+
+class TimelineWidget(QWidget):
+    """Takes the project's timeline and ``push(command)`` (does a core command through the undo stack;
+    raises ValueError when it cannot apply). Emits ``playhead_moved(float)`` and ``message(str)``."""
+
+    playhead_moved = pyqtSignal(float)
+    message = pyqtSignal(str)
+    selection_changed = pyqtSignal()
+
+    def __init__(self, timeline, push, *, fps=30.0, parent=None):
+        super().__init__(parent)
+        self.timeline = timeline
+        self.push = push
+        self.fps = float(fps)
+        self.playhead = 0.0
+        self.view_start, self.view_span = -0.2, 5.0
+        self.selected = set()  # key times (stable across edits, unlike indices)
+        self.loop = True
+        self._drag = None  # ("keys", x0, dt) or ("scrub",)
+        self._play_timer = QTimer(self)
+        self._play_timer.setInterval(max(1, round(1000 / self.fps)))
+        self._play_timer.timeout.connect(self._tick)
+        self._play_clock = None
+        self.setMinimumHeight(70)
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+        self._unsubscribe = timeline.subscribe(self._timeline_changed)
+
+    def detach(self):
+        self._play_timer.stop()
+        self._unsubscribe()
+
+    # --- coordinates ---------------------------------------------------------------------------------------------
+    def x_of(self, t):
+        return (t - self.view_start) / self.view_span * max(1, self.width())
+
+    def t_of(self, x):
+        return self.view_start + x / max(1, self.width()) * self.view_span
+
+    def snap(self, t):
+        return max(0.0, round(t * self.fps) / self.fps)
+
+    def key_at(self, x):
+        """Index of the key whose tick is within HIT_PX of ``x`` (the nearest), or None."""
+        best, best_d = None, HIT_PX + 1
+        for i, t in enumerate(self.timeline.times):
+            d = abs(self.x_of(t) - x)
+            if d < best_d:
+                best, best_d = i, d
+        return best if best_d <= HIT_PX else None
+
+    def selected_indices(self):
+        out = [self.timeline.index_at(t) for t in self.selected]
+        return sorted(i for i in out if i is not None)
+
+    # --- model events --------------------------------------------------------------------------------------------
+    def _timeline_changed(self, change):
+        # a moved key stays selected: follow removed -> added times of a move
+        if change.kind == "move" and set(change.removed_times) & self.selected:
+            self.selected = (self.selected - set(change.removed_times)) | set(change.added_times)
+        self.selected = {t for t in self.selected if self.timeline.index_at(t) is not None}
+        self.update()
+
+    # --- playhead and playback -----------------------------------------------------------------------------------
+    def set_playhead(self, t):
+        t = max(0.0, float(t))
+        if t != self.playhead:
+            self.playhead = t
+            if not self.view_start <= t <= self.view_start + self.view_span:
+                self.view_start = t - 0.1 * self.view_span
+            self.update()
+            self.playhead_moved.emit(t)
+
+    @property
+    def playing(self):
+        return self._play_timer.isActive()
+
+    def set_playing(self, playing):
+        if playing and len(self.timeline) >= 1:
+            self._play_clock = (time.monotonic(), self.playhead)
+            self._play_timer.start()
+        else:
+            self._play_timer.stop()
+
+    def _tick(self):
+        t0, p0 = self._play_clock
+        t = p0 + (time.monotonic() - t0)
+        end = self.timeline.times[-1] if len(self.timeline) else 0.0
+        start = self.timeline.times[0] if len(self.timeline) else 0.0
+        if t > end:
+            if not self.loop or end <= start:
+                self.set_playhead(end)
+                self.set_playing(False)
+                return
+            t = start + (t - start) % (end - start)
+            self._play_clock = (time.monotonic(), t)
+        self.set_playhead(self.snap(t))
+
+    def jump_key(self, direction):
+        """Move the playhead to the previous (-1) or next (+1) key."""
+        times = self.timeline.times
+        cand = times[times < self.playhead - 1e-6] if direction < 0 else times[times > self.playhead + 1e-6]
+        if len(cand):
+            self.set_playhead(float(cand[-1] if direction < 0 else cand[0]))
+
+    # --- editing -------------------------------------------------------------------------------------------------
+    def _push(self, command):
+        try:
+            self.push(command)
+        except ValueError as exc:
+            self.message.emit(f"cannot {command.text}: {exc}")
+            return False
+        return True
+
+    def delete_selected(self):
+        idx = self.selected_indices()
+        if idx:
+            self._push(DeleteKeys(idx))
+
+    def set_interpolation(self, mode):
+        idx = self.selected_indices()
+        if idx:
+            self._push(SetInterpolation(idx, mode))
+
+    def select(self, times, *, add=False):
+        self.selected = (self.selected if add else set()) | set(times)
+        self.update()
+        self.selection_changed.emit()
+
+    # --- mouse and keys ------------------------------------------------------------------------------------------
+    def mousePressEvent(self, event):
+        if event.button() != Qt.MouseButton.LeftButton:
+            return
+        x = event.position().x()
+        i = self.key_at(x)
+        if i is not None:
+            t = float(self.timeline.times[i])
+            add = bool(event.modifiers() & Qt.KeyboardModifier.ShiftModifier)
+            if t not in self.selected:
+                self.select([t], add=add)
+            self._drag = ["keys", x, 0.0]
+        else:
+            if not event.modifiers() & Qt.KeyboardModifier.ShiftModifier:
+                self.select([])
+            self._drag = ["scrub"]
+            self.set_playhead(self.snap(self.t_of(x)))
+
+    def mouseMoveEvent(self, event):
+        if self._drag is None:
+            return
+        x = event.position().x()
+        if self._drag[0] == "scrub":
+            self.set_playhead(self.snap(self.t_of(x)))
+        else:
+            self._drag[2] = (x - self._drag[1]) / max(1, self.width()) * self.view_span
+            self.update()
+
+    def mouseReleaseEvent(self, event):
+        drag, self._drag = self._drag, None
+        if drag is None or drag[0] != "keys":
+            return
+        idx = self.selected_indices()
+        times = self.timeline.times
+        new = [self.snap(times[i] + drag[2]) for i in idx]
+        if idx and any(abs(n - times[i]) > 1e-9 for n, i in zip(new, idx)):
+            self._push(MoveKeys(idx, new))
+        self.update()
+
+    def wheelEvent(self, event):
+        dy = event.angleDelta().y()
+        if event.modifiers() & Qt.KeyboardModifier.ShiftModifier:
+            self.view_start -= math.copysign(0.1 * self.view_span, dy)
+        else:
+            t = self.t_of(event.position().x())
+            k = 0.8 if dy > 0 else 1.25
+            self.view_span = min(600.0, max(0.2, self.view_span * k))
+            self.view_start = t - (t - self.view_start) * k
+        self.update()
+
+    def keyPressEvent(self, event):
+        if event.key() in (Qt.Key.Key_Delete, Qt.Key.Key_Backspace):
+            self.delete_selected()
+        else:
+            super().keyPressEvent(event)
+
+    def contextMenuEvent(self, event):
+        i = self.key_at(event.pos().x())
+        if i is not None and float(self.timeline.times[i]) not in self.selected:
+            self.select([float(self.timeline.times[i])])
+        if not self.selected:
+            return
+        menu = QMenu(self)
+        for mode in INTERPOLATIONS:
+            menu.addAction(f"Interpolation: {mode}", lambda m=mode: self.set_interpolation(m))
+        menu.addAction("Delete", self.delete_selected)
+        menu.exec(event.globalPos())
+
+    # --- painting ------------------------------------------------------------------------------------------------
+    def _tick_step(self):
+        for step in (0.1, 0.25, 0.5, 1, 2, 5, 10, 30, 60):
+            if self.x_of(step) - self.x_of(0) >= 60:
+                return step
+        return 120
+
+    def paintEvent(self, event):
+        p = QPainter(self)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing)
+        w, h = self.width(), self.height()
+        p.fillRect(self.rect(), QColor(45, 45, 50))
+        p.fillRect(QRectF(0, 0, w, 18), QColor(60, 60, 66))
+        step = self._tick_step()
+        t = math.floor(max(0.0, self.view_start) / step) * step
+        p.setPen(QColor(170, 170, 170))
+        while t <= self.view_start + self.view_span:
+            x = self.x_of(t)
+            p.drawLine(QPointF(x, 12), QPointF(x, 18))
+            p.drawText(QPointF(x + 2, 11), f"{t:g}s")
+            t += step
+        shift = self._drag[2] if self._drag and self._drag[0] == "keys" else 0.0
+        mid = 18 + (h - 18) / 2
+        for k in self.timeline.keys:
+            sel = k.time_s in self.selected
+            x = self.x_of(k.time_s + (shift if sel else 0.0))
+            colour = _MODE_COLOURS[k.interpolation]
+            p.setPen(QPen(QColor(255, 255, 255) if sel else QColor(20, 20, 20), 2 if sel else 1))
+            p.setBrush(colour)
+            p.drawPolygon(QPolygonF([QPointF(x, mid - 8), QPointF(x + 6, mid), QPointF(x, mid + 8),
+                                     QPointF(x - 6, mid)]))
+            if math.isfinite(k.rms_px) and k.rms_px > 2.0:
+                p.setBrush(QColor(230, 30, 30))
+                p.drawEllipse(QPointF(x, mid + 13), 3, 3)
+        x = self.x_of(self.playhead)
+        p.setPen(QPen(QColor(255, 80, 80), 2))
+        p.drawLine(QPointF(x, 0), QPointF(x, h))
+        p.setPen(QColor(230, 230, 230))
+        p.drawText(QPointF(4, h - 4), f"{self.playhead:.2f} s   {len(self.timeline)} keys   "
+                                      f"{'playing' if self.playing else ''}")
+        p.end()

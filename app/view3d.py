@@ -1,0 +1,199 @@
+"""The 3D view, painted with QPainter (no OpenGL, so it renders on Qt's offscreen platform too).
+
+Shows the live pose (from the worker's newest fit), the key pose under the playhead and, faintly, the keys
+before and after it (onion skin), over a ground grid. Drag orbits, the wheel zooms, P toggles perspective,
+double-click re-frames. World frame: y up (see :mod:`puppetcam.timeline.keyframe`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from PyQt6.QtCore import QPointF, Qt
+from PyQt6.QtGui import QColor, QPainter, QPen
+from PyQt6.QtWidgets import QWidget
+
+from puppetcam.model import Skeleton
+from puppetcam.timeline import root_placement_from_view
+
+
+def world_joints(skeleton, pose, R_world_from_root, t_world_from_root):
+    """(N, 3) joint centres in the world."""
+    _, origin = skeleton.forward(pose.R_local)
+    return origin @ np.asarray(R_world_from_root).T + np.asarray(t_world_from_root)
+
+
+def live_joints(skeleton, fit, world, reference=0):
+    """World joints of a FrameFit's pose through camera ``reference``'s view (None when there is none)."""
+    r = None if fit is None else fit.result
+    if fit is None or fit.failed or r is None or r.pose is None:
+        return None
+    ref = reference if r.views[reference] is not None else next((c for c, v in enumerate(r.views) if v), None)
+    if ref is None:
+        return None
+    R, t = root_placement_from_view(r.views[ref], R_world_from_cam=world.R_world_from_cam,
+                                    t_world_from_cam=world.t_world_from_cam)
+    return world_joints(skeleton, r.pose, R, t)
+
+
+def orbit_matrix(yaw, pitch):
+    """View rotation: turn the world by ``yaw`` about y, then tilt by ``pitch`` about x (radians)."""
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    R_yaw = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    R_pitch = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
+    return R_pitch @ R_yaw
+
+
+class View3D(QWidget):
+    """Takes the project; listens to its timeline; :meth:`set_time` moves the playhead pose, :meth:`set_live`
+    the live one."""
+
+    def __init__(self, project, parent=None):
+        super().__init__(parent)
+        self.project = project
+        self.timeline = project.timeline
+        self.skeleton = Skeleton(project.puppet)
+        self.parents = [j.parent for j in project.puppet.joints]
+        self.time_s = 0.0
+        self.live = None  # (N, 3)
+        self.key_pose = None
+        self.onion = []
+        self.target = None
+        self.yaw, self.pitch, self.distance = 0.5, 0.35, 1.8 * project.puppet.height_m
+        self.perspective = True
+        self._drag_from = None
+        self.setMinimumSize(200, 160)
+        self.setFocusPolicy(Qt.FocusPolicy.ClickFocus)
+        self._unsubscribe = self.timeline.subscribe(self._timeline_changed)
+
+    def detach(self):
+        """Stop listening to the timeline (before the widget is replaced)."""
+        self._unsubscribe()
+
+    def _timeline_changed(self, change):
+        self._update_keys()
+
+    def set_time(self, time_s):
+        self.time_s = float(time_s)
+        self._update_keys()
+
+    def set_live(self, fit):
+        self.live = live_joints(self.skeleton, fit, self.project.world)
+        if self.target is None and self.live is not None:
+            self.frame(self.live)
+        self.update()
+
+    def _update_keys(self):
+        tl = self.timeline
+        if len(tl) == 0:
+            self.key_pose, self.onion = None, []
+        else:
+            pose, R, t = tl.pose_at(self.time_s)
+            self.key_pose = world_joints(self.skeleton, pose, R, t)
+            times = tl.times
+            before = times[times < self.time_s - 1e-6][-2:]
+            after = times[times > self.time_s + 1e-6][:2]
+            near = [tl[tl.index_at(t)] for t in list(before) + list(after)]
+            self.onion = [world_joints(self.skeleton, k.pose, k.R_world_from_root, k.root_t_m) for k in near]
+            if self.target is None:
+                self.frame(self.key_pose)
+        self.update()
+
+    def frame(self, joints=None):
+        """Centre the view on ``joints`` (default: whatever is shown)."""
+        joints = joints if joints is not None else (self.live if self.live is not None else self.key_pose)
+        if joints is not None:
+            self.target = joints.mean(axis=0)
+            self.ground_y = float(joints[:, 1].min())
+        self.update()
+
+    # --- projection ----------------------------------------------------------------------------------------------
+    def project_points(self, P):
+        """(K, 3) world points -> (K, 2) widget pixels, NaN behind the eye."""
+        target = np.zeros(3) if self.target is None else self.target
+        X = (np.asarray(P, dtype=float) - target) @ orbit_matrix(self.yaw, self.pitch).T
+        scale = 0.45 * min(self.width(), self.height())
+        if self.perspective:
+            depth = self.distance - X[:, 2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                f = np.where(depth > 1e-3, self.distance / depth, np.nan)
+        else:
+            f = np.ones(len(X))
+        k = scale / (0.6 * self.distance)
+        return np.stack([self.width() / 2 + X[:, 0] * f * k, self.height() / 2 - X[:, 1] * f * k], axis=1)
+
+    # --- painting ------------------------------------------------------------------------------------------------
+    def paintEvent(self, event):
+        p = QPainter(self)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing)
+        p.fillRect(self.rect(), QColor(38, 40, 46))
+        self._paint_grid(p)
+        for joints in self.onion:
+            self._paint_figure(p, joints, QColor(150, 150, 170, 70), 1.5)
+        if self.key_pose is not None:
+            self._paint_figure(p, self.key_pose, QColor(255, 170, 40), 2.5)
+        if self.live is not None:
+            self._paint_figure(p, self.live, QColor(90, 200, 255), 2.0)
+        p.setPen(QColor(220, 220, 220))
+        p.drawText(8, 16, f"3D  {'perspective' if self.perspective else 'orthographic'}   "
+                          f"orange: key at {self.time_s:.2f} s   blue: live")
+        p.end()
+
+    def _paint_grid(self, p):
+        if self.target is None:
+            return
+        h = self.project.puppet.height_m
+        step = h / 4
+        n = 8
+        y = getattr(self, "ground_y", 0.0)
+        cx, cz = self.target[0], self.target[2]
+        p.setPen(QPen(QColor(80, 84, 92), 1))
+        for i in range(-n, n + 1):
+            a = self.project_points([[cx + i * step, y, cz - n * step], [cx + i * step, y, cz + n * step]])
+            b = self.project_points([[cx - n * step, y, cz + i * step], [cx + n * step, y, cz + i * step]])
+            for seg in (a, b):
+                if np.isfinite(seg).all():
+                    p.drawLine(QPointF(*seg[0]), QPointF(*seg[1]))
+
+    def _paint_figure(self, p, joints, colour, width):
+        px = self.project_points(joints)
+        p.setPen(QPen(colour, width))
+        for i, parent in enumerate(self.parents):
+            if parent >= 0 and np.isfinite(px[[i, parent]]).all():
+                p.drawLine(QPointF(*px[parent]), QPointF(*px[i]))
+        p.setBrush(colour)
+        for q in px:
+            if np.isfinite(q).all():
+                p.drawEllipse(QPointF(*q), width + 1, width + 1)
+        p.setBrush(Qt.BrushStyle.NoBrush)
+
+    # --- interaction ---------------------------------------------------------------------------------------------
+    def mousePressEvent(self, event):
+        self._drag_from = event.position()
+
+    def mouseMoveEvent(self, event):
+        if self._drag_from is None:
+            return
+        d = event.position() - self._drag_from
+        self._drag_from = event.position()
+        self.yaw += d.x() * 0.01
+        self.pitch = max(-1.5, min(1.5, self.pitch + d.y() * 0.01))
+        self.update()
+
+    def mouseReleaseEvent(self, event):
+        self._drag_from = None
+
+    def wheelEvent(self, event):
+        self.distance *= 0.85 if event.angleDelta().y() > 0 else 1 / 0.85
+        self.update()
+
+    def mouseDoubleClickEvent(self, event):
+        self.frame()
+
+    def keyPressEvent(self, event):
+        if event.key() == Qt.Key.Key_P:
+            self.perspective = not self.perspective
+            self.update()
+        else:
+            super().keyPressEvent(event)

@@ -1,0 +1,221 @@
+"""The capture worker: a thread that owns the capture and the tracker and hands the GUI finished frames.
+
+It reads frame-sets at the source's real rate (files paced by their fps and looped; live cameras as fast as
+they deliver), detects and solves each, draws the overlays and publishes the newest result as a
+:class:`Packet`. The GUI pulls it on :attr:`CaptureWorker.frame_ready`; a new frame is signalled only once the
+previous one was taken, so a busy GUI skips frames instead of queueing them. Camera faults arrive as status
+(the capture layer keeps going without the camera); an exception in the worker is emitted as ``error`` and the
+thread ends cleanly, never taking the app down.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+
+from PyQt6.QtCore import QThread, pyqtSignal
+
+from puppetcam.markers import default_profile
+from puppetcam.model import default_intrinsics
+from puppetcam.pipeline import FrameFit
+
+from .overlay import to_qimage
+from .solver import Cancelled, LocalSolver, SolverProcess
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Packet:
+    """One processed frame-set: index, source time, the cameras' pictures (QImage or None), the FrameFit,
+    the capture status (CameraStatus per camera), the set's skew, the cameras' Intrinsics and ids, and how
+    many times the source has looped."""
+
+    index: int
+    time_s: float
+    pictures: tuple
+    fit: FrameFit
+    status: tuple
+    skew_s: float
+    cameras: tuple
+    camera_ids: tuple
+    loops: int
+
+
+class CaptureWorker(QThread):
+    """Capture + detection + solving off the GUI thread.
+
+    opener : a function returning (MultiCapture not yet open, Intrinsics list (None: guess from the first
+        frame), camera ids), called at start and at each loop or seek (it must give a fresh capture)
+    puppet : the puppet; profile : marker colour profile (default: the puppet's colours)
+    loop : start files again when they end; pace : play files at their fps (False: as fast as possible)
+    isolate : detect and solve in a separate process, so the solver never holds the GUI thread's GIL
+    """
+
+    frame_ready = pyqtSignal()
+    status_changed = pyqtSignal(object)  # tuple of CameraStatus, when a camera's state or reason changes
+    error = pyqtSignal(str)
+    ended = pyqtSignal()
+
+    def __init__(self, opener, puppet, *, profile=None, loop=True, pace=True, tracker_options=None, isolate=False,
+                 parent=None):
+        super().__init__(parent)
+        self._opener = opener
+        self.puppet = puppet
+        self.profile = profile or default_profile(puppet)
+        self.isolate = bool(isolate)
+        self._solver = None
+        self.loop = bool(loop)
+        self.pace = bool(pace)
+        self.tracker_options = dict(tracker_options or {})
+        self._stop = threading.Event()
+        self._paused = threading.Event()
+        self._lock = threading.Lock()
+        self._latest = None
+        self._pending = False
+        self._seek_to = None
+        self._step_once = False
+        self._reset = False
+        self.frames_done = 0
+        self.fps = float("nan")
+
+    # --- control (from the GUI thread) ---------------------------------------------------------------------------
+    def stop(self, wait_ms=5000):
+        """Ask the thread to end and wait for it."""
+        self._stop.set()
+        self._paused.clear()
+        if self.isRunning():
+            self.wait(wait_ms)
+
+    def set_paused(self, paused):
+        if paused:
+            self._paused.set()
+        else:
+            self._paused.clear()
+
+    @property
+    def paused(self):
+        return self._paused.is_set()
+
+    def seek(self, index):
+        """Go to frame-set ``index`` of a file source (processed even when paused)."""
+        with self._lock:
+            self._seek_to = max(0, int(index))
+            self._step_once = True
+
+    def reset_tracker(self):
+        """Solve the next frame cold (with one camera: fresh alternative poses)."""
+        with self._lock:
+            self._reset = True
+
+    def take_latest(self):
+        """The newest Packet (None before the first); allows the next frame_ready."""
+        with self._lock:
+            self._pending = False
+            return self._latest
+
+    # --- the thread ----------------------------------------------------------------------------------------------
+    def run(self):
+        try:
+            self._run()
+        except Cancelled:
+            pass
+        except Exception as exc:  # a worker error is shown, never a crash
+            log.exception("capture worker failed")
+            self.error.emit(f"{type(exc).__name__}: {exc}")
+        finally:
+            if self._solver is not None:
+                self._solver.close()
+                self._solver = None
+
+    def _run(self):
+        loops = 0
+        skip_to = 0
+        while not self._stop.is_set():
+            multi, cams, ids = self._opener()
+            with multi:
+                outcome = self._play(multi, list(cams), tuple(ids), loops, skip_to)
+            if outcome == "seek":
+                with self._lock:
+                    skip_to, self._seek_to = self._seek_to, None
+                continue
+            if outcome == "end":
+                if self.loop and not multi.live:
+                    loops += 1
+                    skip_to = 0
+                    continue
+                self.ended.emit()
+            return
+
+    def _play(self, multi, cams, ids, loops, skip_to):
+        period = 1.0 / multi.fps if (self.pace and not multi.live and multi.fps > 0) else 0.0
+        next_t = time.monotonic()
+        last_status = None
+        t_rate, n_rate = time.monotonic(), 0
+        first = True
+        while not self._stop.is_set():
+            with self._lock:
+                if self._seek_to is not None:
+                    return "seek"
+                step_once, self._step_once = self._step_once, False
+                reset, self._reset = self._reset, False
+            if reset and self._solver is not None:
+                self._solver.reset()
+            if self._paused.is_set() and not step_once:
+                time.sleep(0.02)
+                next_t = time.monotonic()
+                continue
+            fs = multi.read()
+            while fs is not None and fs.index < skip_to and not self._stop.is_set():
+                fs = multi.read()  # seeking: decode up to the frame sought without solving
+            if fs is None:
+                return "end"
+            states = tuple((s.state, s.reason) for s in fs.status)
+            if states != last_status:  # a camera changed state (not just its counters)
+                last_status = states
+                self.status_changed.emit(fs.status)
+            images = [None if f is None else f.image for f in fs.frames]
+            if self._solver is None:
+                if any(c is None for c, img in zip(cams, images) if img is None):
+                    continue  # an uncalibrated camera's size is not known yet
+                cams = [c if c is not None else default_intrinsics(img.shape[1], img.shape[0])
+                        for c, img in zip(cams, images)]
+                if self.isolate:
+                    self._solver = SolverProcess(self.puppet, cams, self.profile, ids, self.tracker_options,
+                                                 cancel=self._stop)
+                else:
+                    self._solver = LocalSolver(self.puppet, cams, self.profile, ids, self.tracker_options)
+                self._cams = cams
+            elif first:
+                self._solver.reset()  # looped or sought: the previous pose says nothing about this frame
+            first = False
+            cams = self._cams
+            times = [f.timestamp_s for f in fs.frames if f is not None]
+            time_s = float(min(times)) if times else 0.0
+            fit, overlays = self._solver.step(images, fs.index, time_s)
+            pictures = tuple(None if o is None else to_qimage(o) for o in overlays)
+            packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops)
+            self._publish(packet)
+            n_rate += 1
+            now = time.monotonic()
+            if now - t_rate >= 1.0:
+                self.fps, t_rate, n_rate = n_rate / (now - t_rate), now, 0
+            if period:
+                next_t += period
+                delay = next_t - time.monotonic()
+                if delay > 0:
+                    self._stop.wait(delay)
+                elif delay < -period:
+                    next_t = time.monotonic()  # fell behind: do not try to catch up in a burst
+        return "stop"
+
+    def _publish(self, packet):
+        with self._lock:
+            self._latest = packet
+            notify = not self._pending
+            self._pending = True
+            self.frames_done += 1
+        if notify:
+            self.frame_ready.emit()

@@ -1,0 +1,127 @@
+"""The timeline widget on a bare timeline: scrub, drag a key to retime (one undoable MoveKeys), delete, modes."""
+
+import math
+
+import pytest
+from PyQt6.QtGui import QUndoStack
+
+from app import commands
+from app.timeline_widget import TimelineWidget
+from app_helpers import mouse, wheel
+from puppetcam.model import default_puppet, rest_pose
+from puppetcam.timeline import InsertKeys, Timeline, keyframe_from_pose
+
+
+@pytest.fixture
+def bench(qtbot):
+    puppet = default_puppet()
+    tl = Timeline(puppet, [keyframe_from_pose(t, rest_pose(puppet)) for t in (0.0, 1.0, 2.0)])
+    stack = QUndoStack()
+    widget = TimelineWidget(tl, lambda c: commands.push(stack, tl, c), fps=30.0)
+    qtbot.addWidget(widget)
+    widget.resize(800, 100)
+    widget.view_start, widget.view_span = 0.0, 4.0
+    widget.show()
+    return widget, tl, stack
+
+
+def test_click_scrubs_the_playhead_and_tells_the_listeners(qtbot, bench):
+    widget, tl, stack = bench
+    seen = []
+    widget.playhead_moved.connect(seen.append)
+    x = widget.x_of(1.5)
+    mouse(widget, "press", x, 50)
+    mouse(widget, "move", widget.x_of(2.5), 50)
+    mouse(widget, "release", widget.x_of(2.5), 50)
+    assert seen[0] == pytest.approx(1.5, abs=1 / 30)
+    assert widget.playhead == pytest.approx(2.5, abs=1 / 30)
+    assert len(tl) == 3 and stack.count() == 0  # scrubbing edits nothing
+
+
+def test_dragging_a_key_retimes_it_with_one_undoable_command(qtbot, bench):
+    widget, tl, stack = bench
+    before = tl.keys
+    x0 = widget.x_of(1.0)
+    mouse(widget, "press", x0, 50)
+    assert widget.selected == {1.0}
+    for t in (1.1, 1.3, 1.5):
+        mouse(widget, "move", widget.x_of(t), 50)
+        assert list(tl.times) == [0.0, 1.0, 2.0]  # untouched while dragging
+    mouse(widget, "release", widget.x_of(1.5), 50)
+    assert list(tl.times) == pytest.approx([0.0, 1.5, 2.0], abs=1e-9)
+    assert stack.count() == 1 and stack.text(0).startswith("move key")
+    assert widget.selected == {tl.times[1]}
+    stack.undo()
+    assert tl.same_keys(before)
+    stack.redo()
+    assert tl.times[1] == pytest.approx(1.5)
+
+
+def test_a_drag_onto_another_key_is_refused_with_a_message(qtbot, bench):
+    widget, tl, stack = bench
+    messages = []
+    widget.message.connect(messages.append)
+    mouse(widget, "press", widget.x_of(1.0), 50)
+    mouse(widget, "move", widget.x_of(2.0), 50)
+    mouse(widget, "release", widget.x_of(2.0), 50)
+    assert list(tl.times) == [0.0, 1.0, 2.0] and stack.count() == 0
+    assert messages and "two keys" in messages[0]
+
+
+def test_shift_click_selects_several_keys_and_delete_removes_them(qtbot, bench):
+    widget, tl, stack = bench
+    from PyQt6.QtCore import Qt
+    mouse(widget, "press", widget.x_of(0.0) + 1, 50)
+    mouse(widget, "release", widget.x_of(0.0) + 1, 50)
+    mouse(widget, "press", widget.x_of(2.0), 50, modifiers=Qt.KeyboardModifier.ShiftModifier)
+    mouse(widget, "release", widget.x_of(2.0), 50, modifiers=Qt.KeyboardModifier.ShiftModifier)
+    assert widget.selected == {0.0, 2.0}
+    qtbot.keyClick(widget, Qt.Key.Key_Delete)
+    assert list(tl.times) == [1.0]
+    stack.undo()
+    assert len(tl) == 3
+
+
+def test_interpolation_mode_change_is_undoable(qtbot, bench):
+    widget, tl, stack = bench
+    widget.select([1.0])
+    widget.set_interpolation("stepped")
+    assert tl[1].interpolation == "stepped" and tl[0].interpolation == "smooth"
+    stack.undo()
+    assert tl[1].interpolation == "smooth"
+
+
+def test_previous_next_key_and_ruler_zoom(qtbot, bench):
+    widget, tl, stack = bench
+    widget.set_playhead(0.5)
+    widget.jump_key(+1)
+    assert widget.playhead == 1.0
+    widget.jump_key(+1)
+    widget.jump_key(+1)
+    assert widget.playhead == 2.0
+    widget.jump_key(-1)
+    assert widget.playhead == 1.0
+    span = widget.view_span
+    t_under = widget.t_of(400)
+    wheel(widget, 400, 50, steps=1)
+    assert widget.view_span < span
+    assert widget.t_of(400) == pytest.approx(t_under)  # zoom about the cursor
+
+
+def test_playback_advances_and_loops_over_the_keys(qtbot, bench):
+    widget, tl, stack = bench
+    widget.set_playhead(1.9)
+    widget.set_playing(True)
+    qtbot.waitUntil(lambda: widget.playhead < 1.0, timeout=3000)  # went past 2.0 and looped to the start
+    widget.set_playing(False)
+    assert not widget.playing and math.isfinite(widget.playhead)
+
+
+def test_an_insert_from_elsewhere_repaints_and_keeps_selection_valid(qtbot, bench):
+    widget, tl, stack = bench
+    widget.select([2.0])
+    commands.push(stack, tl, InsertKeys(keyframe_from_pose(3.0, rest_pose(tl.puppet))))
+    assert widget.selected_indices() == [2]
+    stack.undo()
+    stack.undo()  # nothing more on the stack: a no-op in Qt
+    assert len(tl) == 3
