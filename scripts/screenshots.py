@@ -46,9 +46,9 @@ def wait_for(app, predicate, timeout=20.0):
     raise TimeoutError("the app did not get there in time")
 
 
-def window_on(spec, autosave_dir):
+def window_on(spec, autosave_dir, *, isolate=True):
     window = MainWindow(Document(autosave_dir=autosave_dir), confirm=lambda title, text: True,
-                        inform=lambda title, text: print(f"{title}: {text}", file=sys.stderr))
+                        inform=lambda title, text: print(f"{title}: {text}", file=sys.stderr), isolate=isolate)
     window.resize(1600, 1000)
     window.show()
     window.start_capture(spec)
@@ -123,7 +123,7 @@ def timed(cls, name, record):
     setattr(cls, name, wrapper)
 
 
-def bench(app, seconds, autosave_dir):
+def bench(app, seconds, autosave_dir, *, isolate=True):
     from app.camera_view import CameraView
     from app.view3d import View3D
     walk = SAMPLES_DIR / "walk"
@@ -134,7 +134,7 @@ def bench(app, seconds, autosave_dir):
     timed(MainWindow, "_on_frame", handlers)
     timed(CameraView, "paintEvent", handlers)
     timed(View3D, "paintEvent", handlers)
-    window = window_on(spec, autosave_dir)
+    window = window_on(spec, autosave_dir, isolate=isolate)
     wait_for(app, lambda: window.packet is not None)
     run_for(app, 1.0)  # warm up (first solves)
     handlers.clear()
@@ -177,6 +177,8 @@ def main(argv=None):
     parser.add_argument("--out", default=str(ROOT / "docs" / "screenshots"))
     parser.add_argument("--bench", type=float, default=0.0, metavar="SECONDS", help="also run the benchmark")
     parser.add_argument("--no-shots", action="store_true", help="only the benchmark")
+    parser.add_argument("--thread", action="store_true",
+                        help="benchmark with the solver in a thread of the app's process instead of its own process")
     args = parser.parse_args(argv)
     app = QApplication(sys.argv[:1])
     import tempfile
@@ -185,7 +187,7 @@ def main(argv=None):
             for p in screenshots(app, Path(args.out), Path(tmp)):
                 print(f"wrote {p}")
         if args.bench > 0:
-            for k, v in bench(app, args.bench, Path(tmp)).items():
+            for k, v in bench(app, args.bench, Path(tmp), isolate=not args.thread).items():
                 print(f"{k:24s} {v:.2f}" if isinstance(v, float) else f"{k:24s} {v}")
     return 0
 
