@@ -190,4 +190,7 @@ def test_a_killed_recorder_still_leaves_a_readable_session(tmp_path):
     good = [s for s in sets if s.present == 2]
     assert len(good) >= 50
     assert all(frame_number(s["cam0"].image) == s.index for s in good)
-    assert all(st.state == "ended" for st in status)
+    # how the replay ends depends on how far the manifest lagged the videos at the kill (machine speed): at the
+    # manifest's last set (cameras still ok), at a video's end (ended), or, since the killed writer never
+    # finalised its AVI, at a frame the file claims but does not hold (a fault naming the truncation)
+    assert all(st.state in ("ok", "ended") or "truncated" in st.reason for st in status), status
