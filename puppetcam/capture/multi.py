@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 from .channel import OPENED, TIMEOUT, Channel, Fault, Job
 from .frames import Frame
-from .source import CaptureError, FrameSource
+from .source import CaptureError, FrameSource, Stream
 
 logger = logging.getLogger(__name__)
 
@@ -120,7 +120,7 @@ class _Worker:
         self.channel.close_source()
 
 
-class MultiCapture:
+class MultiCapture(Stream):
     """Read ``sources`` (FrameSource objects with distinct camera ids) in lockstep.
 
     offsets_s : per-camera start time in its own file, a dict by camera id or a sequence (files only).
@@ -262,21 +262,9 @@ class MultiCapture:
         self._workers = {}
         self._opened = False
 
-    def __enter__(self):
-        return self.open()
-
-    def __exit__(self, exc_type, exc, tb):
-        self.close()
-        return False
-
-    def __iter__(self):
-        if not self._opened:
-            self.open()
-        while True:
-            frameset = self.read()
-            if frameset is None:
-                return
-            yield frameset
+    @property
+    def is_open(self):
+        return self._opened
 
     # -- reading -------------------------------------------------------------------------------------------------
     def read(self):

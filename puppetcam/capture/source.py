@@ -36,7 +36,29 @@ class CaptureError(OSError):
         return (type(self), (self.source, self.reason))
 
 
-class FrameSource(abc.ABC):
+class Stream:
+    """The reading protocol shared by a frame source and a multi-camera capture: a context manager that opens
+    and closes, and an iterator that opens if needed and reads until ``read()`` returns None. Subclasses provide
+    ``is_open``, ``open()``, ``read()`` and ``close()``."""
+
+    def __enter__(self):
+        return self.open()
+
+    def __exit__(self, exc_type, exc, tb):
+        self.close()
+        return False
+
+    def __iter__(self):
+        if not self.is_open:
+            self.open()
+        while True:
+            item = self.read()
+            if item is None:
+                return
+            yield item
+
+
+class FrameSource(Stream, abc.ABC):
     """Base class of frame sources: open/read/properties/close, a context manager and an iterator.
 
     Subclasses implement :meth:`_open` (returning :class:`SourceProperties`), :meth:`_read` and :meth:`_close`,
@@ -98,22 +120,6 @@ class FrameSource(abc.ABC):
             self._properties = None
             self._close()
             logger.debug("closed %s", self.name)
-
-    def __enter__(self):
-        return self.open()
-
-    def __exit__(self, exc_type, exc, tb):
-        self.close()
-        return False
-
-    def __iter__(self):
-        if not self.is_open:
-            self.open()
-        while True:
-            frame = self.read()
-            if frame is None:
-                return
-            yield frame
 
     def __repr__(self):
         state = "open" if self.is_open else "closed"

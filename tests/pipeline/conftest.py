@@ -5,7 +5,7 @@ from puppetcam.model import default_puppet
 from puppetcam.synth.motion import keyframe_motion
 from puppetcam.synth.session import ring_of_cameras, write_synth_session
 
-HOLD_S, MOVE_S, KEYS, FPS = 0.5, 0.3, 3, 30.0
+from pipeline_helpers import FPS, HOLD_S, KEYS, MOVE_S
 
 
 @pytest.fixture(scope="session")

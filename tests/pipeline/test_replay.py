@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import FPS, HOLD_S, KEYS, MOVE_S
+from pipeline_helpers import FPS, HOLD_S, KEYS, MOVE_S
 from puppetcam.capture import CaptureError, load_session
 from puppetcam.cli import main
 from puppetcam.markers.detector import MarkerDetector
