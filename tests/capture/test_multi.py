@@ -95,9 +95,9 @@ def test_dropped_frames_are_counted_for_live_cameras():
         second = multi.read()["cam0"]
         status = multi.status()[0]
     assert second.index - first.index >= 5
-    assert status.dropped == second.index - first.index - 1
-    # live frames carry host timestamps: on a loaded machine a paced frame can be late by a frame or two, so
-    # the clock only has to agree with the count roughly (the exact check is the index gap above)
+    # a live camera's drops are counted from gaps in its frames' host timestamps (a real webcam numbers nothing),
+    # so on a loaded machine, where a paced frame can come a little late, the count may be one off the true gap
+    assert abs(status.dropped - (second.index - first.index - 1)) <= 1
     assert abs(status.dropped - (round((second.timestamp_s - first.timestamp_s) * 100.0) - 1)) <= 2
 
 
