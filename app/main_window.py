@@ -11,7 +11,7 @@ import math
 import time
 from pathlib import Path
 
-from PyQt6.QtCore import Qt, QTimer
+from PyQt6.QtCore import Qt, QTimer, pyqtSignal
 from PyQt6.QtGui import QAction, QKeySequence
 from PyQt6.QtWidgets import QDockWidget, QDoubleSpinBox, QFileDialog, QLabel, QMainWindow, QMessageBox, QWidget
 
@@ -24,6 +24,7 @@ from .capture_ops import capture_command, key_from_fit
 from .fit_check import BAD, WARN, assess
 from .sources import SourceSpec
 from .status_panel import StatusPanel
+from . import tools
 from .timeline_widget import TimelineWidget
 from .view3d import View3D
 from .worker import CaptureWorker
@@ -44,7 +45,9 @@ class MainWindow(QMainWindow):
     """document : the Document; confirm(title, text) -> bool and inform(title, text) are the questions and
     warnings shown to the user (message boxes by default; tests answer them). fps : the project's frame rate
     for playback and export; pace : play files at their real rate; isolate : solve in a separate process (the
-    solver's kernels hold the GIL, which would stall the GUI thread)."""
+    solver's kernels hold the GIL, which would stall the GUI thread). ``packet_shown(Packet)`` per frame shown."""
+
+    packet_shown = pyqtSignal(object)
 
     def __init__(self, document, *, confirm=None, inform=None, fps=30.0, autosave_ms=30000, pace=True,
                  isolate=True):
@@ -58,6 +61,7 @@ class MainWindow(QMainWindow):
         self.worker = None
         self.spec = None
         self.packet = None
+        self.profile = None  # the marker colour profile (None: the puppet's colours) for the next capture
         self.hypothesis = 0
         self._text_shown_at = 0.0
         self.messages = []  # everything shown in the status bar, for the record
@@ -67,6 +71,7 @@ class MainWindow(QMainWindow):
         self.resize(1400, 900)
         self._make_docks()
         self._make_actions()
+        tools.install(self)
         self._bind(document.project)
         document.replaced.connect(self._bind)
         document.dirty_changed.connect(self._update_title)
@@ -200,7 +205,7 @@ class MainWindow(QMainWindow):
         self.stop_capture()
         self.spec = spec
         self.worker = CaptureWorker(opener or spec.open, self.document.project.puppet, pace=self.pace,
-                                    isolate=self.isolate)
+                                    isolate=self.isolate, profile=self.profile)
         self.worker.frame_ready.connect(self._on_frame)
         self.worker.status_changed.connect(self._on_status)
         self.worker.error.connect(self._on_error)
@@ -233,6 +238,7 @@ class MainWindow(QMainWindow):
         for c, cid in enumerate(packet.camera_ids):
             self._camera_view(cid).set_picture(packet.pictures[c], packet.status[c], packet.skew_s)
         self.view3d.set_live(packet.fit)
+        self.packet_shown.emit(packet)
         now = time.monotonic()
         if now - self._text_shown_at >= 0.2:  # text panels at 5 Hz: relaying out labels costs the GUI thread
             self._text_shown_at = now

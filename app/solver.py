@@ -3,7 +3,7 @@
 The solver's numba kernels hold Python's GIL while they run (tens of ms for a cold solve), which would stall
 the GUI thread's Python code for as long; :class:`SolverProcess` runs the tracker in a separate process so the
 GUI thread never waits for it. Both classes have the same interface: ``step(images, index, time_s) -> (FrameFit,
-overlays)`` (overlays: BGR images or None per camera), ``reset()`` and ``close()``.
+overlays)`` (overlays: BGR images or None per camera), ``reset()``, ``set_profile(profile)`` and ``close()``.
 """
 
 from __future__ import annotations
@@ -36,6 +36,10 @@ class LocalSolver:
     def reset(self):
         self.tracker.reset()
 
+    def set_profile(self, profile):
+        """Detect with the colour profile ``profile`` from the next frame on."""
+        self.tracker.detector = MarkerDetector(profile, self.puppet.marker_names)
+
     def close(self):
         pass
 
@@ -53,6 +57,9 @@ def _serve(conn, args):
         kind, payload = msg
         if kind == "reset":
             solver.reset()
+            continue
+        if kind == "profile":
+            solver.set_profile(payload)
             continue
         try:
             conn.send(("ok",) + solver.step(*payload))
@@ -105,6 +112,9 @@ class SolverProcess:
 
     def reset(self):
         self._conn.send(("reset", None))
+
+    def set_profile(self, profile):
+        self._conn.send(("profile", profile))
 
     def close(self):
         try:

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from puppetcam.capture import MultiCapture, source_from_spec
+from puppetcam.calibration.yaml_io import load_intrinsics
 from puppetcam.capture.session import MANIFEST_NAME
 from puppetcam.cli.demo import SAMPLES_DIR
 from puppetcam.project import SourceEntry
@@ -17,7 +18,7 @@ DEFAULT_SAMPLE = "keyframes"
 @dataclass(frozen=True)
 class SourceSpec:
     """paths : one session folder or one video per camera; devices : camera indices or device paths (live);
-    calibrations : per camera an intrinsics YAML or None (files only; default: the session's or a guess)."""
+    calibrations : per camera an intrinsics YAML or None (default: the session's or a guess)."""
 
     paths: tuple = ()
     devices: tuple = ()
@@ -42,7 +43,9 @@ class SourceSpec:
             return open_sources(self.paths, calibrations=list(self.calibrations) or None)
         sources = [source_from_spec(d, camera_id=f"cam{c}") for c, d in enumerate(self.devices)]
         multi = MultiCapture(sources, allow_missing=True)
-        return multi, [None] * len(sources), tuple(s.camera_id for s in sources)
+        given = list(self.calibrations) or [None] * len(sources)
+        cams = [None if c is None else load_intrinsics(c) for c in given]
+        return multi, cams, tuple(s.camera_id for s in sources)
 
     def entries(self):
         """The project's SourceEntry values for these files (live cameras are not recordings: none)."""

@@ -42,6 +42,7 @@ class Packet:
     cameras: tuple
     camera_ids: tuple
     loops: int
+    images: tuple = ()  # the cameras' raw BGR frames (None where a camera had none), for colour calibration
 
 
 class CaptureWorker(QThread):
@@ -78,6 +79,7 @@ class CaptureWorker(QThread):
         self._seek_to = None
         self._step_once = False
         self._reset = False
+        self._new_profile = None
         self.frames_done = 0
         self.fps = float("nan")
 
@@ -109,6 +111,12 @@ class CaptureWorker(QThread):
         """Solve the next frame cold (with one camera: fresh alternative poses)."""
         with self._lock:
             self._reset = True
+
+    def set_profile(self, profile):
+        """Detect with the colour profile ``profile`` from the next frame on (also after a loop or seek)."""
+        with self._lock:
+            self.profile = profile
+            self._new_profile = profile
 
     def take_latest(self):
         """The newest Packet (None before the first); allows the next frame_ready."""
@@ -161,8 +169,11 @@ class CaptureWorker(QThread):
                     return "seek"
                 step_once, self._step_once = self._step_once, False
                 reset, self._reset = self._reset, False
+                new_profile, self._new_profile = self._new_profile, None
             if reset and self._solver is not None:
                 self._solver.reset()
+            if new_profile is not None and self._solver is not None:
+                self._solver.set_profile(new_profile)
             if self._paused.is_set() and not step_once:
                 time.sleep(0.02)
                 next_t = time.monotonic()
@@ -196,7 +207,8 @@ class CaptureWorker(QThread):
             time_s = float(min(times)) if times else 0.0
             fit, overlays = self._solver.step(images, fs.index, time_s)
             pictures = tuple(None if o is None else to_qimage(o) for o in overlays)
-            packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops)
+            packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops,
+                            tuple(images))
             self._publish(packet)
             n_rate += 1
             now = time.monotonic()
