@@ -94,3 +94,17 @@ def read_versioned_json(path, fmt, version, *, what="file"):
         raise FileFormatError(path, "version", f"unsupported version {got!r}; this puppetcam reads version "
                                                f"{version}{newer}")
     return doc
+
+
+def require_field(path, mapping, key, kinds=object, where=""):
+    """``mapping[key]``, or FileFormatError naming the file and the field when it is missing or not of ``kinds``
+    (a bool never passes for a number). ``where`` prefixes the field name, e.g. ``"cameras[1]."``."""
+    from . import FileFormatError
+
+    field = f"{where}{key}"
+    if key not in mapping:
+        raise FileFormatError(path, field, "missing")
+    value = mapping[key]
+    if kinds is not object and (isinstance(value, bool) or not isinstance(value, kinds)):
+        raise FileFormatError(path, field, f"expected {getattr(kinds, '__name__', kinds)}, got {value!r:.60}")
+    return value

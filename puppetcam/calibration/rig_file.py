@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import FileFormatError
-from ..fileio import atomic_write_json, read_versioned_json
+from ..fileio import atomic_write_json, read_versioned_json, require_field
 from ..model.camera import Intrinsics
 from ..model.views import Rig
 from .board import BoardSpec
@@ -124,19 +124,13 @@ def save_rig(path, rig):
     atomic_write_json(path, rig_document(rig))
 
 
-def _get(path, d, key, where):
-    if key not in d:
-        raise FileFormatError(path, f"{where}{key}", "missing")
-    return d[key]
-
-
 def load_rig(path):
     """Read a rig JSON; FileFormatError names the file and the field."""
     path = Path(path)
     doc = read_versioned_json(path, RIG_FORMAT, RIG_VERSION, what="rig file")
     if doc.get("units", "m") != "m":
         raise FileFormatError(path, "units", f"expected 'm', got {doc.get('units')!r}")
-    cams_doc = _get(path, doc, "cameras", "")
+    cams_doc = require_field(path, doc, "cameras")
     if not isinstance(cams_doc, list) or len(cams_doc) < 2:
         raise FileFormatError(path, "cameras", "expected a list of at least two cameras")
     cameras = []
@@ -144,15 +138,18 @@ def load_rig(path):
         where = f"cameras[{i}]."
         if not isinstance(c, dict):
             raise FileFormatError(path, f"cameras[{i}]", "expected an object")
-        cid = _get(path, c, "id", where)
+        def field(key):
+            return require_field(path, c, key, where=where)
+
+        cid = field("id")
         try:
-            intr = Intrinsics(np.array(_get(path, c, "K", where), float), np.array(c.get("dist", []), float),
-                              int(_get(path, c, "image_width", where)), int(_get(path, c, "image_height", where)),
+            intr = Intrinsics(np.array(field("K"), float), np.array(c.get("dist", []), float),
+                              int(field("image_width")), int(field("image_height")),
                               calibrated=bool(c.get("calibrated", True)))
             rms = c.get("rms_px")
             cameras.append(RigCamera(camera_id=str(cid),
-                                     R_cam_from_rig=np.array(_get(path, c, "R_cam_from_rig", where), float),
-                                     t_cam_from_rig=np.array(_get(path, c, "t_cam_from_rig", where), float),
+                                     R_cam_from_rig=np.array(field("R_cam_from_rig"), float),
+                                     t_cam_from_rig=np.array(field("t_cam_from_rig"), float),
                                      intrinsics=intr, rms_px=math.nan if rms is None else float(rms),
                                      observations=int(c.get("observations", 0))))
         except (TypeError, ValueError) as exc:
@@ -160,7 +157,7 @@ def load_rig(path):
     ids = [c.camera_id for c in cameras]
     if len(set(ids)) != len(ids):
         raise FileFormatError(path, "cameras", f"camera ids repeat: {ids}")
-    reference = _get(path, doc, "reference", "")
+    reference = require_field(path, doc, "reference")
     if reference not in ids:
         raise FileFormatError(path, "reference", f"{reference!r} is not one of the cameras {ids}")
     board = doc.get("board")

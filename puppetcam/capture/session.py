@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import FileFormatError
+from ..fileio import require_field
 from .frames import Frame
 from .multi import MultiCapture
 from .source import CaptureError, FrameSource
@@ -124,16 +125,6 @@ def dumps_manifest(document):
     return text + "\n"
 
 
-def _require(path, mapping, key, kinds, where=""):
-    field = f"{where}{key}"
-    if key not in mapping:
-        raise FileFormatError(path, field, "missing")
-    value = mapping[key]
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        raise FileFormatError(path, field, f"expected {getattr(kinds, '__name__', kinds)}, got {value!r:.60}")
-    return value
-
-
 def load_session(folder):
     """Parse and check ``folder/session.json``; returns a :class:`Session`. Raises FileFormatError naming the
     manifest and the field, CaptureError if the folder or a video is missing."""
@@ -154,9 +145,9 @@ def load_session(folder):
     if doc.get("version") != SESSION_VERSION:
         raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r} "
                                                f"(this puppetcam reads version {SESSION_VERSION})")
-    fps = float(_require(path, doc, "fps", (int, float)))
-    sets = _require(path, doc, "sets", int)
-    raw_cams = _require(path, doc, "cameras", list)
+    fps = float(require_field(path, doc, "fps", (int, float)))
+    sets = require_field(path, doc, "sets", int)
+    raw_cams = require_field(path, doc, "cameras", list)
     if not raw_cams:
         raise FileFormatError(path, "cameras", "no cameras")
     cameras = []
@@ -164,9 +155,9 @@ def load_session(folder):
         where = f"cameras[{i}]."
         if not isinstance(cam, dict):
             raise FileFormatError(path, f"cameras[{i}]", "expected an object")
-        cid = _require(path, cam, "id", str, where)
-        video = folder / _require(path, cam, "video", str, where)
-        stamps = _require(path, cam, "timestamps_s", list, where)
+        cid = require_field(path, cam, "id", str, where)
+        video = folder / require_field(path, cam, "video", str, where)
+        stamps = require_field(path, cam, "timestamps_s", list, where)
         if len(stamps) != sets:
             raise FileFormatError(path, f"{where}timestamps_s", f"has {len(stamps)} entries, 'sets' is {sets}")
         if not all(t is None or isinstance(t, (int, float)) and not isinstance(t, bool) for t in stamps):
@@ -176,8 +167,8 @@ def load_session(folder):
             raise FileFormatError(path, f"{where}calibration", f"expected a file name or null, got {calib!r:.60}")
         cameras.append(SessionCamera(
             camera_id=cid, video=video,
-            width=_require(path, cam, "width", int, where), height=_require(path, cam, "height", int, where),
-            fps=float(_require(path, cam, "fps", (int, float), where)), source=str(cam.get("source", "")),
+            width=require_field(path, cam, "width", int, where), height=require_field(path, cam, "height", int, where),
+            fps=float(require_field(path, cam, "fps", (int, float), where)), source=str(cam.get("source", "")),
             calibration=None if calib is None else folder / calib,
             timestamps_s=np.array([math.nan if t is None else float(t) for t in stamps], dtype=float),
             state=str(cam.get("state", "ok")), reason=str(cam.get("reason", "")),
