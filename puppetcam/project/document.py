@@ -15,11 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ..markers import ColourProfile
 from ..model.camera import Intrinsics
 from ..model.puppet import Puppet, load_puppet, puppet_from_dict
 from ..timeline import R_WORLD_FROM_CAMERA_DEFAULT, Timeline
 
 SOURCE_KINDS = ("session", "video", "images")
+DEFAULT_FPS = 30.0
+MAX_FPS = 1000.0
+
+
+def check_fps(fps):
+    """``fps`` as a float, or ValueError: a project frame rate is a finite number in (0, 1000]."""
+    if isinstance(fps, bool) or not isinstance(fps, (int, float, np.floating)) or not 0 < fps <= MAX_FPS:
+        raise ValueError(f"fps must be a number in (0, {MAX_FPS:g}], got {fps!r}")
+    return float(fps)
 
 
 @dataclass(frozen=True)
@@ -27,18 +37,24 @@ class CameraEntry:
     """One camera of the project: its id, intrinsics, and (in a calibrated rig) its pose in the rig frame.
 
     R_cam_from_rig : (3, 3) or None; t_cam_from_rig : (3,) metres or None (both or neither).
+    calibration_file : the intrinsics YAML the intrinsics were read from, or None (a guess, or the session's);
+    the intrinsics themselves are kept in the project, so it opens even where that file is gone.
     """
 
     camera_id: str
     intrinsics: Intrinsics
     R_cam_from_rig: np.ndarray | None = None
     t_cam_from_rig: np.ndarray | None = None
+    calibration_file: str | None = None
 
     def __post_init__(self):
         if not isinstance(self.camera_id, str) or not self.camera_id:
             raise ValueError(f"camera_id must be a non-empty string, got {self.camera_id!r}")
         if not isinstance(self.intrinsics, Intrinsics):
             raise ValueError(f"{self.camera_id}: intrinsics must be an Intrinsics")
+        if self.calibration_file is not None and (not isinstance(self.calibration_file, str)
+                                                  or not self.calibration_file):
+            raise ValueError(f"{self.camera_id}: calibration_file must be a non-empty string or None")
         if (self.R_cam_from_rig is None) != (self.t_cam_from_rig is None):
             raise ValueError(f"{self.camera_id}: give both R_cam_from_rig and t_cam_from_rig, or neither")
         if self.R_cam_from_rig is not None:
@@ -156,10 +172,12 @@ class Project:
     puppet_definition : the puppet file's contents as a dict (see docs/puppet-format.md); ``puppet`` is built from
     it. cameras : CameraEntry values; rig_reference : id of the rig frame's camera, when the rig is calibrated;
     sources : SourceEntry values; world : WorldFrame; timeline : a Timeline of this puppet (default: empty).
+    fps : the frame rate of playback, key snapping and export; colour_profile : the marker colours learned for
+    these cameras (a :class:`puppetcam.markers.ColourProfile`), None for the puppet's own colours.
     """
 
     def __init__(self, puppet_definition, *, name="", cameras=(), rig_reference=None, sources=(), world=None,
-                 timeline=None, source="<project>"):
+                 timeline=None, fps=DEFAULT_FPS, colour_profile=None, source="<project>"):
         if not isinstance(puppet_definition, dict):
             raise ValueError(f"puppet_definition must be a dict, got {type(puppet_definition).__name__}")
         self.puppet_definition = copy.deepcopy(puppet_definition)
@@ -187,6 +205,26 @@ class Project:
         elif timeline.puppet.joint_names != self.puppet.joint_names:
             raise ValueError("the timeline is for a puppet with other joints than the project's")
         self.timeline = timeline
+        self.fps = fps
+        self.colour_profile = colour_profile
+
+    @property
+    def fps(self):
+        return self._fps
+
+    @fps.setter
+    def fps(self, value):
+        self._fps = check_fps(value)
+
+    @property
+    def colour_profile(self):
+        return self._colour_profile
+
+    @colour_profile.setter
+    def colour_profile(self, profile):
+        if profile is not None and not isinstance(profile, ColourProfile):
+            raise ValueError(f"colour_profile must be a ColourProfile or None, got {type(profile).__name__}")
+        self._colour_profile = profile
 
     @classmethod
     def for_puppet(cls, puppet, **kwargs):

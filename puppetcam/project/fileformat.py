@@ -1,4 +1,7 @@
-"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 1`` (docs/project-format.md).
+"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 2`` (docs/project-format.md).
+
+Version 1 files (no frame rate, colour profile, calibration file names or key review notes) still load, with
+those at their defaults; saving writes version 2.
 
 Saving builds the file-shaped dictionary (:func:`project_document`) and writes it atomically; loading checks
 every field and raises :class:`puppetcam.FileFormatError` naming the file and the field. A key that cannot be
@@ -17,14 +20,16 @@ import numpy as np
 
 from .. import FileFormatError
 from ..fileio import atomic_write_text
+from ..markers.profile import profile_document, profile_from_document
 from ..model.camera import Intrinsics
 from ..timeline import INTERPOLATIONS, Keyframe, Timeline
-from .document import CameraEntry, Project, SourceEntry, WorldFrame
+from .document import DEFAULT_FPS, MAX_FPS, CameraEntry, Project, SourceEntry, WorldFrame
 
 AUTOSAVE_SUFFIX = ".autosave"
 
 FORMAT = "puppetcam.project"
-VERSION = 1
+VERSION = 2
+READS = (1, 2)
 SUFFIX = ".puppetcam"
 _INLINE = 80  # lists of numbers, and objects shorter than this many characters, go on one line
 
@@ -40,6 +45,8 @@ def _key_document(key: Keyframe, joint_names, hinge_joints):
            "q_wxyz": {name: [float(v) for v in key.q_wxyz[i]] for i, name in enumerate(joint_names)},
            "hinge_rad": {joint_names[i]: float(key.hinge_rad[i]) for i in hinge_joints},
            "source_frames": list(key.source_frames), "rms_px": _num(key.rms_px)}
+    if key.review:
+        doc["review"] = key.review
     doc["joint_std_deg"] = (None if np.all(np.isnan(key.joint_std_deg))
                             else {name: _num(key.joint_std_deg[i]) for i, name in enumerate(joint_names)})
     return doc
@@ -57,15 +64,18 @@ def project_document(project: Project) -> dict:
         if c.R_cam_from_rig is not None:
             cam["R_cam_from_rig"] = c.R_cam_from_rig.tolist()
             cam["t_cam_from_rig"] = c.t_cam_from_rig.tolist()
+        if c.calibration_file is not None:
+            cam["calibration_file"] = c.calibration_file
         cameras.append(cam)
     return {
-        "format": FORMAT, "version": VERSION, "name": project.name,
+        "format": FORMAT, "version": VERSION, "name": project.name, "fps": project.fps,
         "puppet": project.puppet_definition,
         "cameras": cameras, "rig_reference": project.rig_reference,
         "sources": [{"kind": s.kind, "path": s.path, "camera": s.camera_id} for s in project.sources],
         "world": {"reference_camera": project.world.reference_camera,
                   "R_world_from_cam": project.world.R_world_from_cam.tolist(),
                   "t_world_from_cam": project.world.t_world_from_cam.tolist()},
+        "colour_profile": None if project.colour_profile is None else profile_document(project.colour_profile),
         "timeline": {"keys": [_key_document(k, names, hinges) for k in project.timeline.keys]},
     }
 
@@ -178,11 +188,11 @@ def project_from_document(doc, *, path="<document>") -> Project:
     if doc.get("format") != FORMAT:
         raise r.fail("format", f"must be {FORMAT!r}, got {doc.get('format')!r}: not a puppetcam project")
     version = doc.get("version")
-    if version != VERSION:
+    if version not in READS or isinstance(version, bool):
         if isinstance(version, int) and not isinstance(version, bool) and version > VERSION:
             raise r.fail("version", f"the file is version {version}, written by a newer puppetcam; this one reads "
-                                    f"version {VERSION}: upgrade puppetcam to open it")
-        raise r.fail("version", f"must be {VERSION}, got {version!r}")
+                                    f"versions up to {VERSION}: upgrade puppetcam to open it")
+        raise r.fail("version", f"must be one of {', '.join(map(str, READS))}, got {version!r}")
     name = r.get(doc, "name", "", str, optional=True, default="")
     puppet_doc = r.get(doc, "puppet", "", dict)
 
@@ -199,7 +209,8 @@ def project_from_document(doc, *, path="<document>") -> Project:
             if "R_cam_from_rig" in c or "t_cam_from_rig" in c:
                 R = r.array(r.get(c, "R_cam_from_rig", where, list), (3, 3), f"{where}.R_cam_from_rig")
                 t = r.array(r.get(c, "t_cam_from_rig", where, list), (3,), f"{where}.t_cam_from_rig")
-            cameras.append(CameraEntry(cam_id, intr, R, t))
+            cameras.append(CameraEntry(cam_id, intr, R, t,
+                                       r.get(c, "calibration_file", where, str, optional=True)))
         except ValueError as exc:
             if isinstance(exc, FileFormatError):
                 raise
@@ -228,15 +239,33 @@ def project_from_document(doc, *, path="<document>") -> Project:
             raise
         raise r.fail("world", str(exc)) from None
 
+    fps = r.get(doc, "fps", "", float, optional=True, default=DEFAULT_FPS)
+    if not 0 < fps <= MAX_FPS:
+        raise r.fail("fps", f"must be in (0, {MAX_FPS:g}], got {fps!r}")
+    profile = _colour_profile(r, doc.get("colour_profile"), path)
     try:
         project = Project(puppet_doc, name=name, cameras=cameras, sources=sources, world=world,
-                          rig_reference=r.get(doc, "rig_reference", "", str, optional=True), source=str(path))
+                          rig_reference=r.get(doc, "rig_reference", "", str, optional=True), fps=fps,
+                          colour_profile=profile, source=str(path))
     except FileFormatError as exc:  # a problem inside the embedded puppet: name it as the project's field
         raise r.fail(f"puppet.{exc.field}" if exc.field else "puppet", exc.problem) from None
     except ValueError as exc:
         raise r.fail("", str(exc)) from None
+    if profile is not None:
+        unknown = sorted({j for c in profile.colours for j in c.joints} - set(project.puppet.marker_names))
+        if unknown:
+            raise r.fail("colour_profile", f"names joints without a marker on the project's puppet: {unknown}")
     project.timeline = _timeline(r, r.get(doc, "timeline", "", dict), project.puppet)
     return project
+
+
+def _colour_profile(r, doc, path):
+    if doc is None:
+        return None
+    try:
+        return profile_from_document(doc, path=path)
+    except FileFormatError as exc:  # the profile's own fields, named as the project's
+        raise r.fail(f"colour_profile.{exc.field}" if exc.field else "colour_profile", exc.problem) from None
 
 
 def _timeline(r, tdoc, puppet):
@@ -269,6 +298,7 @@ def _timeline(r, tdoc, puppet):
         if not all(isinstance(f, int) and not isinstance(f, bool) for f in frames):
             raise r.fail(f"{where}.source_frames", f"must be a list of integers, got {frames!r}")
         rms = r.get(k, "rms_px", where, float, optional=True, default=math.nan)
+        review = r.get(k, "review", where, str, optional=True, default="")
         sd = r.get(k, "joint_std_deg", where, dict, optional=True)
         std = None
         if sd is not None:
@@ -279,7 +309,7 @@ def _timeline(r, tdoc, puppet):
             key = Keyframe(time_s, q, hinge, r.array(r.get(root, "q_wxyz", f"{where}.root", list), (4,),
                                                      f"{where}.root.q_wxyz"),
                            r.array(r.get(root, "t_m", f"{where}.root", list), (3,), f"{where}.root.t_m"),
-                           mode, tuple(frames), rms, std)
+                           mode, tuple(frames), rms, std, review)
         except ValueError as exc:
             if isinstance(exc, FileFormatError):
                 raise

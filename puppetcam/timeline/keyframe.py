@@ -59,6 +59,7 @@ class Keyframe:
     source_frames : indices of the recording frames the key came from (empty for hand-made keys)
     rms_px : RMS reprojection error of the fit the key came from, NaN when unknown
     joint_std_deg : ndarray, shape (N,)   per joint uncertainty of the fit, degrees; NaN when unknown
+    review : why the key wants a look ("" when nothing): the fit check's warnings when a doubtful fit was keyed
     """
 
     time_s: float
@@ -70,6 +71,7 @@ class Keyframe:
     source_frames: tuple = ()
     rms_px: float = math.nan
     joint_std_deg: np.ndarray | None = None
+    review: str = ""
 
     def __post_init__(self):
         t = self.time_s
@@ -106,6 +108,8 @@ class Keyframe:
         object.__setattr__(self, "rms_px", float(rms))
         std = np.full(n, np.nan) if self.joint_std_deg is None else self.joint_std_deg
         object.__setattr__(self, "joint_std_deg", _frozen(std, (n,), "joint_std_deg"))
+        if not isinstance(self.review, str):
+            raise ValueError(f"review must be a string, got {self.review!r}")
 
     @property
     def n_joints(self):
@@ -132,7 +136,7 @@ class Keyframe:
         if not isinstance(other, Keyframe):
             return NotImplemented
         return (self.time_s == other.time_s and self.interpolation == other.interpolation
-                and self.source_frames == other.source_frames
+                and self.source_frames == other.source_frames and self.review == other.review
                 and (self.rms_px == other.rms_px or (math.isnan(self.rms_px) and math.isnan(other.rms_px)))
                 and all(a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
                         for a, b in ((self.q_wxyz, other.q_wxyz), (self.hinge_rad, other.hinge_rad),

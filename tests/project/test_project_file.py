@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from puppetcam import FileFormatError
+from puppetcam.markers.profile import profile_document
 from puppetcam.project import (Project, autosave_path, load_project, recover_project, recovery_available, same_project,
                                save_project, write_autosave)
 from puppetcam.project.fileformat import project_text
@@ -29,7 +30,25 @@ def test_save_load_round_trip_is_identical(tmp_path, puppet, rng):
     assert loaded.sources == project.sources
     assert project_text(loaded) == path.read_text()
     doc = json.loads(path.read_text())
-    assert doc["format"] == "puppetcam.project" and doc["version"] == 1
+    assert doc["format"] == "puppetcam.project" and doc["version"] == 2
+    assert loaded.fps == 24.0 and loaded.cameras[0].calibration_file == "/abs/calib/cam0.yaml"
+    assert profile_document(loaded.colour_profile) == profile_document(project.colour_profile)
+    assert loaded.colour_profile.saturation_min == 0.4
+    assert loaded.timeline[2].review == "markers missing in cam1: l_wrist" and loaded.timeline[1].review == ""
+
+
+def test_a_version_1_file_opens_with_the_new_fields_at_their_defaults(tmp_path, puppet, rng):
+    path = _saved(tmp_path, puppet, rng)
+    doc = json.loads(path.read_text())
+    doc["version"] = 1
+    for field in ("fps", "colour_profile"):
+        del doc[field]
+    del doc["cameras"][0]["calibration_file"]
+    del doc["timeline"]["keys"][2]["review"]
+    path.write_text(json.dumps(doc))
+    loaded = load_project(path)
+    assert loaded.fps == 30.0 and loaded.colour_profile is None and loaded.cameras[0].calibration_file is None
+    assert all(k.review == "" for k in loaded.timeline.keys) and len(loaded.timeline) == 6
 
 
 def test_an_edited_project_saves_its_edits(tmp_path, puppet, rng):
@@ -130,7 +149,15 @@ def _edit(path, change):
 
 
 CORRUPTIONS = {
-    "newer version": (lambda d: d.update(version=2), "version", "newer puppetcam"),
+    "newer version": (lambda d: d.update(version=3), "version", "newer puppetcam"),
+    "a zero frame rate": (lambda d: d.update(fps=0), "fps", "must be in"),
+    "a text frame rate": (lambda d: d.update(fps="24"), "fps", "must be a number"),
+    "a broken colour profile": (lambda d: d["colour_profile"].update(saturation_min=3), "colour_profile.saturation_min",
+                                "expected a number"),
+    "a profile for another puppet": (lambda d: d["colour_profile"]["colours"][0].update(joints=["tail"]),
+                                     "colour_profile", "tail"),
+    "a review that is not text": (lambda d: d["timeline"]["keys"][0].update(review=3), "timeline.keys[0].review",
+                                  "must be a string"),
     "not a project": (lambda d: d.update(format="puppetcam.rig"), "format", "not a puppetcam project"),
     "a key without a joint": (lambda d: d["timeline"]["keys"][3]["q_wxyz"].pop("l_hip"),
                               "timeline.keys[3].q_wxyz", "missing"),
