@@ -1,8 +1,10 @@
 """The timeline: a time ruler with the keys as ticks, the playhead, playback, and key editing.
 
 Click on the ruler to scrub; click a key to select it (Shift adds), drag it to retime (one MoveKeys on the undo
-stack when the mouse is released; the document is untouched while dragging); Delete removes the selection;
-the wheel zooms the ruler about the cursor (Shift+wheel pans). Play/pause/loop at the project fps.
+stack when the mouse is released; the document is untouched while dragging); Ctrl+drag a selected key to
+stretch or squeeze the selection's span about its first key (one ScaleRange: the keys after the span move with
+its end); Delete removes the selection; the wheel zooms the ruler about the cursor (Shift+wheel pans).
+Play/pause/loop at the project fps. A key with a review note has an orange mark; hovering a key tells its fit.
 """
 
 from __future__ import annotations
@@ -10,14 +12,16 @@ from __future__ import annotations
 import math
 import time
 
-from PyQt6.QtCore import QPointF, QRectF, Qt, QTimer, pyqtSignal
+from PyQt6.QtCore import QEvent, QPointF, QRectF, Qt, QTimer, pyqtSignal
 from PyQt6.QtGui import QColor, QPainter, QPen, QPolygonF
-from PyQt6.QtWidgets import QMenu, QWidget
+from PyQt6.QtWidgets import QMenu, QToolTip, QWidget
 
-from puppetcam.timeline import INTERPOLATIONS, DeleteKeys, MoveKeys, SetInterpolation
+from puppetcam.timeline import INTERPOLATIONS, DeleteKeys, MoveKeys, ReplaceKey, ScaleRange, SetInterpolation
 
 _MODE_COLOURS = {"stepped": QColor(220, 80, 80), "linear": QColor(90, 170, 255), "smooth": QColor(250, 200, 60)}
 HIT_PX = 6
+MIN_SCALE = 0.05  # a squeeze never collapses a span below this fraction of its length
+POOR_RMS_PX = 2.0
 
 
 class TimelineWidget(QWidget):
@@ -37,10 +41,10 @@ class TimelineWidget(QWidget):
         self.view_start, self.view_span = -0.2, 5.0
         self.selected = set()  # key times (stable across edits, unlike indices)
         self.loop = True
-        self._drag = None  # ("keys", x0, dt) or ("scrub",)
+        self._drag = None  # ["keys", x0, dt], ["scale", x0, dt, anchor_s, grabbed_s] or ["scrub"]
         self._play_timer = QTimer(self)
-        self._play_timer.setInterval(max(1, round(1000 / self.fps)))
         self._play_timer.timeout.connect(self._tick)
+        self.set_fps(fps)
         self._play_clock = None
         self.setMinimumHeight(70)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
@@ -56,6 +60,12 @@ class TimelineWidget(QWidget):
 
     def t_of(self, x):
         return self.view_start + x / max(1, self.width()) * self.view_span
+
+    def set_fps(self, fps):
+        """The project frame rate: playback ticks and snapping follow it."""
+        self.fps = float(fps)
+        self._play_timer.setInterval(max(1, round(1000 / self.fps)))
+        self.update()
 
     def snap(self, t):
         return max(0.0, round(t * self.fps) / self.fps)
@@ -75,9 +85,11 @@ class TimelineWidget(QWidget):
 
     # --- model events --------------------------------------------------------------------------------------------
     def _timeline_changed(self, change):
-        # a moved key stays selected: follow removed -> added times of a move
-        if change.kind == "move" and set(change.removed_times) & self.selected:
-            self.selected = (self.selected - set(change.removed_times)) | set(change.added_times)
+        # a moved or scaled key stays selected: both keep the keys' order, so the n-th removed time became the
+        # n-th added one
+        if change.kind in ("move", "scale") and len(change.removed_times) == len(change.added_times):
+            moved = dict(zip(sorted(change.removed_times), sorted(change.added_times)))
+            self.selected = {moved.get(t, t) for t in self.selected}
         self.selected = {t for t in self.selected if self.timeline.index_at(t) is not None}
         self.update()
 
@@ -142,6 +154,46 @@ class TimelineWidget(QWidget):
         if idx:
             self._push(SetInterpolation(idx, mode))
 
+    def scale_selected(self, factor, anchor_s=None):
+        """Stretch (factor > 1) or squeeze the span of the selected keys about ``anchor_s`` (default its first
+        key); keys after the span keep their spacing and move with its end (:class:`ScaleRange`)."""
+        times = [float(self.timeline.times[i]) for i in self.selected_indices()]
+        if len(times) < 2:
+            self.message.emit("select two keys or more to scale their span")
+            return False
+        start = min(times) if anchor_s is None else anchor_s
+        ok = self._push(ScaleRange(start, max(times), max(MIN_SCALE, float(factor))))
+        if ok:
+            self.message.emit(f"scaled {len(times)} keys by {factor:.3g}")
+        return ok
+
+    def mark_reviewed(self):
+        """Clear the review note of the selected keys (one undoable edit per key)."""
+        done = 0
+        for i in self.selected_indices():
+            key = self.timeline[i]
+            if key.review and self._push(ReplaceKey(i, key.replace(review=""))):
+                done += 1
+        self.message.emit(f"{done} key(s) marked reviewed" if done else "no selected key has a review note")
+        return done
+
+    def _scale_factor(self, drag):
+        _, _, dt, anchor, grabbed = drag
+        target = self.snap(grabbed + dt)
+        return max(MIN_SCALE, (target - anchor) / (grabbed - anchor))
+
+    def _shown_time(self, t):
+        """Where key time ``t`` is drawn during a drag (what the edit will do on release)."""
+        drag = self._drag
+        if drag is None or drag[0] == "scrub":
+            return t
+        if drag[0] == "keys":
+            return t + drag[2] if t in self.selected else t
+        anchor, end, factor = drag[3], max(self.selected), self._scale_factor(drag)
+        if t < anchor:
+            return t
+        return anchor + (t - anchor) * factor if t <= end else t + (end - anchor) * (factor - 1.0)
+
     def select(self, times, *, add=False):
         self.selected = (self.selected if add else set()) | set(times)
         self.update()
@@ -158,7 +210,11 @@ class TimelineWidget(QWidget):
             add = bool(event.modifiers() & Qt.KeyboardModifier.ShiftModifier)
             if t not in self.selected:
                 self.select([t], add=add)
-            self._drag = ["keys", x, 0.0]
+            anchor = min(self.selected)
+            if event.modifiers() & Qt.KeyboardModifier.ControlModifier and t > anchor and len(self.selected) > 1:
+                self._drag = ["scale", x, 0.0, anchor, t]
+            else:
+                self._drag = ["keys", x, 0.0]
         else:
             if not event.modifiers() & Qt.KeyboardModifier.ShiftModifier:
                 self.select([])
@@ -177,6 +233,12 @@ class TimelineWidget(QWidget):
 
     def mouseReleaseEvent(self, event):
         drag, self._drag = self._drag, None
+        if drag is not None and drag[0] == "scale":
+            factor = self._scale_factor(drag)
+            if abs(factor - 1.0) > 1e-9:
+                self.scale_selected(factor, drag[3])
+            self.update()
+            return
         if drag is None or drag[0] != "keys":
             return
         idx = self.selected_indices()
@@ -213,7 +275,26 @@ class TimelineWidget(QWidget):
         for mode in INTERPOLATIONS:
             menu.addAction(f"Interpolation: {mode}", lambda m=mode: self.set_interpolation(m))
         menu.addAction("Delete", self.delete_selected)
+        if any(self.timeline[i].review for i in self.selected_indices()):
+            menu.addAction("Mark reviewed", self.mark_reviewed)
         menu.exec(event.globalPos())
+
+    def describe_key(self, i):
+        """The tooltip of key ``i``: its time, mode, fit and review note."""
+        k = self.timeline[i]
+        rms = f"RMS {k.rms_px:.2f} px" if math.isfinite(k.rms_px) else "hand-made"
+        text = f"{k.time_s:.3f} s  (frame {round(k.time_s * self.fps)})  {k.interpolation}  {rms}"
+        return text + (f"\nreview: {k.review}" if k.review else "")
+
+    def event(self, event):
+        if event.type() == QEvent.Type.ToolTip:
+            i = self.key_at(event.pos().x())
+            if i is None:
+                QToolTip.hideText()
+            else:
+                QToolTip.showText(event.globalPos(), self.describe_key(i), self)
+            return True
+        return super().event(event)
 
     # --- painting ------------------------------------------------------------------------------------------------
     def _tick_step(self):
@@ -236,19 +317,21 @@ class TimelineWidget(QWidget):
             p.drawLine(QPointF(x, 12), QPointF(x, 18))
             p.drawText(QPointF(x + 2, 11), f"{t:g}s")
             t += step
-        shift = self._drag[2] if self._drag and self._drag[0] == "keys" else 0.0
         mid = 18 + (h - 18) / 2
         for k in self.timeline.keys:
             sel = k.time_s in self.selected
-            x = self.x_of(k.time_s + (shift if sel else 0.0))
+            x = self.x_of(self._shown_time(k.time_s))
             colour = _MODE_COLOURS[k.interpolation]
             p.setPen(QPen(QColor(255, 255, 255) if sel else QColor(20, 20, 20), 2 if sel else 1))
             p.setBrush(colour)
             p.drawPolygon(QPolygonF([QPointF(x, mid - 8), QPointF(x + 6, mid), QPointF(x, mid + 8),
                                      QPointF(x - 6, mid)]))
-            if math.isfinite(k.rms_px) and k.rms_px > 2.0:
+            if math.isfinite(k.rms_px) and k.rms_px > POOR_RMS_PX:
                 p.setBrush(QColor(230, 30, 30))
                 p.drawEllipse(QPointF(x, mid + 13), 3, 3)
+            if k.review:  # an orange flag above the key: look at this one
+                p.setBrush(QColor(255, 150, 0))
+                p.drawPolygon(QPolygonF([QPointF(x - 4, mid - 19), QPointF(x + 4, mid - 19), QPointF(x, mid - 11)]))
         x = self.x_of(self.playhead)
         p.setPen(QPen(QColor(255, 80, 80), 2))
         p.drawLine(QPointF(x, 0), QPointF(x, h))

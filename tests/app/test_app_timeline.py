@@ -3,13 +3,14 @@
 import math
 
 import pytest
+from PyQt6.QtCore import Qt
 from PyQt6.QtGui import QUndoStack
 
 from app import commands
 from app.timeline_widget import TimelineWidget
 from app_helpers import mouse, wheel
 from puppetcam.model import default_puppet, rest_pose
-from puppetcam.timeline import InsertKeys, Timeline, keyframe_from_pose
+from puppetcam.timeline import InsertKeys, ReplaceKey, Timeline, keyframe_from_pose
 
 
 @pytest.fixture
@@ -125,3 +126,54 @@ def test_an_insert_from_elsewhere_repaints_and_keeps_selection_valid(qtbot, benc
     stack.undo()
     stack.undo()  # nothing more on the stack: a no-op in Qt
     assert len(tl) == 3
+
+
+def test_ctrl_drag_stretches_the_selection_about_its_first_key_with_one_command(qtbot, bench):
+    widget, tl, stack = bench
+    tl_before = tl.keys
+    mouse(widget, "press", widget.x_of(0.0), 50)
+    mouse(widget, "press", widget.x_of(1.0), 50, modifiers=Qt.KeyboardModifier.ShiftModifier)
+    mouse(widget, "release", widget.x_of(1.0), 50)
+    assert widget.selected == {0.0, 1.0}
+    ctrl = Qt.KeyboardModifier.ControlModifier
+    mouse(widget, "press", widget.x_of(1.0), 50, modifiers=ctrl)
+    mouse(widget, "move", widget.x_of(1.5), 50, modifiers=ctrl)
+    assert list(tl.times) == [0.0, 1.0, 2.0]  # untouched while dragging
+    assert widget._shown_time(2.0) == pytest.approx(2.5, abs=1 / 30)  # the key after the span is shown moving
+    mouse(widget, "release", widget.x_of(1.5), 50, modifiers=ctrl)
+    # the span 0-1 s became 0-1.5 s; the key after it keeps its distance from the span's end
+    assert list(tl.times) == pytest.approx([0.0, 1.5, 2.5], abs=1e-9)
+    assert stack.count() == 1 and stack.text(0).startswith("scale")
+    assert widget.selected == {0.0, tl.times[1]}  # the selection follows the scaled keys
+    stack.undo()
+    assert tl.same_keys(tl_before)
+
+
+def test_scale_selected_squeezes_and_needs_two_keys(qtbot, bench):
+    widget, tl, stack = bench
+    said = []
+    widget.message.connect(said.append)
+    widget.select([2.0])
+    assert not widget.scale_selected(0.5)
+    assert "two keys" in said[-1] and stack.count() == 0
+    widget.select([1.0, 2.0])
+    assert widget.scale_selected(0.5)
+    assert list(tl.times) == pytest.approx([0.0, 1.0, 1.5])
+    widget.select([0.0, 1.0, 1.5])
+    assert widget.scale_selected(1e-6)  # clamped: the keys never collapse onto each other
+    assert len(tl) == 3 and tl.times[1] == pytest.approx(0.05) and tl.times[2] == pytest.approx(0.075)
+
+
+def test_a_key_with_a_review_note_is_flagged_and_can_be_marked_reviewed(qtbot, bench):
+    widget, tl, stack = bench
+    widget.select([1.0])
+    plain = widget.grab().toImage()
+    commands.push(stack, tl, ReplaceKey(1, tl[1].replace(review="markers missing in cam1: l_wrist")))
+    flagged = widget.grab().toImage()
+    assert flagged != plain  # the orange flag is drawn
+    assert "review: markers missing in cam1" in widget.describe_key(1)
+    assert "RMS" not in widget.describe_key(0) and "hand-made" in widget.describe_key(0)
+    assert widget.mark_reviewed() == 1
+    assert tl[1].review == "" and widget.grab().toImage() == plain
+    stack.undo()
+    assert tl[1].review.startswith("markers missing")
