@@ -6,7 +6,8 @@ advancing by the "advance" step).
 HoldKeys names a hold by its best-fitting frame (``source_frames``); the key is built from that frame's FrameFit
 (the last :data:`KEEP` fits are kept here, without their frames), in the project's world frame and with the chosen hypothesis, like a
 captured key. A failed fit is never keyed: HoldKeys skips failed frames, and a key whose frame fails the fit
-check (:func:`app.fit_check.assess` says BAD) is dropped with a message.
+check (:func:`app.fit_check.assess` says BAD) is dropped with a message. A doubtful fit (WARN) is keyed, since
+nobody is there to ask, with the check's text as the key's review note: the timeline flags it.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from collections import deque
 from puppetcam.pipeline import HoldKeys
 
 from .capture_ops import capture_command, key_from_fit
-from .fit_check import BAD, assess
+from .fit_check import BAD, WARN, assess
 
 KEEP = 900  # fits kept to find a hold's best frame (30 s at 30 fps; a longer hold is keyed from a later frame)
 
@@ -79,14 +80,18 @@ class AutoKeys:
             w.show_message(f"auto key: frame {index} of the hold is no longer kept, no key")
             return None
         fit, camera_ids = kept
-        if fit.failed or assess(fit, w.document.project.puppet).level == BAD:
+        verdict = assess(fit, w.document.project.puppet)
+        if fit.failed or verdict.level == BAD:
             w.show_message(f"auto key: the fit of frame {index} is not usable, no key")
             return None
         t = w.timeline.playhead
         key = key_from_fit(fit, t, w.document.project.world, camera_ids, hypothesis=w.status_panel.chosen)
+        if verdict.level == WARN:  # nobody is there to ask: key it, flagged for review on the timeline
+            key = key.replace(review=verdict.text)
         w.document.push(capture_command(w.document.project.timeline, key))
         w.timeline.select([key.time_s])
         w.timeline.set_playhead(w.timeline.snap(t + w.step_box.value()))
         self.keys_made += 1
-        w.show_message(f"auto key at {t:.2f} s from held frame {index} (RMS {key.rms_px:.2f} px)")
+        doubt = f"; flagged for review: {verdict.text.splitlines()[0]}" if key.review else ""
+        w.show_message(f"auto key at {t:.2f} s from held frame {index} (RMS {key.rms_px:.2f} px){doubt}")
         return key

@@ -15,10 +15,11 @@ from PyQt6.QtCore import QPointF, Qt, pyqtSignal
 from PyQt6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QFileDialog, QHBoxLayout, QLabel, QListWidget,
                              QPushButton, QVBoxLayout)
 
-from puppetcam.markers import MarkerDetector, learn_profile, save_profile
+from puppetcam.markers import MarkerDetector, default_profile, learn_profile, save_profile
 
 from .camera_view import CameraView
 from .overlay import to_qimage
+from .project_settings import use_profile
 
 
 def widget_to_image(view, pos):
@@ -254,7 +255,7 @@ def calibrate_colours(window, *, dialog_hook=None):
         return None
     images = dict(zip(packet.camera_ids, packet.images))
     puppet = window.document.project.puppet
-    base = window.worker.profile if window.worker is not None else window.profile
+    base = window.worker.profile if window.worker is not None else (window.profile or default_profile(puppet))
     dialog = ColourCalibrationDialog(images, puppet, base, inform=window.inform, parent=window)
     if dialog_hook is not None:
         dialog_hook(dialog)
@@ -263,9 +264,7 @@ def calibrate_colours(window, *, dialog_hook=None):
     if dialog.result() != QDialog.DialogCode.Accepted.value:
         window.show_message("colour calibration cancelled")
         return None
-    window.profile = dialog.profile
-    if window.worker is not None:
-        window.worker.set_profile(dialog.profile)
+    use_profile(window, dialog.profile, f"learned colours ({dialog.camera_id})")  # undoable, saved with the project
     window.show_message(f"tracking with the learned colours ({int(dialog.detection.found.sum())} of "
                         f"{len(dialog.joints)} markers found in {dialog.camera_id})")
     return dialog.profile

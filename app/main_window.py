@@ -11,10 +11,12 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 from PyQt6.QtCore import Qt, QTimer, pyqtSignal
 from PyQt6.QtGui import QAction, QKeySequence
 from PyQt6.QtWidgets import QDockWidget, QDoubleSpinBox, QFileDialog, QLabel, QMainWindow, QMessageBox, QWidget
 
+from puppetcam.markers import default_profile
 from puppetcam.model import default_puppet
 from puppetcam.project import SUFFIX, CameraEntry, Project
 from puppetcam.timeline import INTERPOLATIONS
@@ -24,12 +26,33 @@ from .capture_ops import capture_command, key_from_fit
 from .fit_check import BAD, WARN, assess
 from .sources import SourceSpec
 from .status_panel import StatusPanel
-from . import tools
+from . import layout, project_settings, tools
 from .timeline_widget import TimelineWidget
 from .view3d import View3D
 from .worker import CaptureWorker
 
 log = logging.getLogger(__name__)
+
+
+def current_cameras(project, packet, spec):
+    """The project's cameras as the capture has them now: the live intrinsics, the calibration file each came from
+    (when the source was given one), and the rig pose the project already had for that camera."""
+    before = {c.camera_id: c for c in project.cameras}
+    files = list(spec.calibrations) if spec is not None else []
+    out = []
+    for c, (cid, cam) in enumerate(zip(packet.camera_ids, packet.cameras)):
+        old = before.get(cid)
+        R, t = (old.R_cam_from_rig, old.t_cam_from_rig) if old is not None else (None, None)
+        path = files[c] if c < len(files) and isinstance(files[c], str) else None
+        if path is None and old is not None and _same_intrinsics(old.intrinsics, cam):
+            path = old.calibration_file
+        out.append(CameraEntry(cid, cam, R, t, None if path is None else str(Path(path).resolve())))
+    return tuple(out)
+
+
+def _same_intrinsics(a, b):
+    return ((a.width, a.height) == (b.width, b.height) and np.array_equal(a.K, b.K)
+            and np.array_equal(a.dist, b.dist))
 
 
 def _ask(parent, title, text):
@@ -43,25 +66,26 @@ def _tell(parent, title, text):
 
 class MainWindow(QMainWindow):
     """document : the Document; confirm(title, text) -> bool and inform(title, text) are the questions and
-    warnings shown to the user (message boxes by default; tests answer them). fps : the project's frame rate
-    for playback and export; pace : play files at their real rate; isolate : solve in a separate process (the
-    solver's kernels hold the GIL, which would stall the GUI thread). ``packet_shown(Packet)`` per frame shown."""
+    warnings shown to the user (message boxes by default; tests answer them). fps : the frame rate of the
+    document's project when given (a project keeps its own); pace : play files at their real rate; isolate :
+    solve in a separate process; settings : a QSettings where the window layout is kept (None: not kept).
+    ``packet_shown(Packet)`` per frame shown."""
 
     packet_shown = pyqtSignal(object)
 
-    def __init__(self, document, *, confirm=None, inform=None, fps=30.0, autosave_ms=30000, pace=True,
-                 isolate=True):
+    def __init__(self, document, *, confirm=None, inform=None, fps=None, autosave_ms=30000, pace=True,
+                 isolate=True, settings=None):
         super().__init__()
         self.document = document
         self.confirm = confirm or (lambda title, text: _ask(self, title, text))
         self.inform = inform or (lambda title, text: _tell(self, title, text))
-        self.fps = float(fps)
+        if fps is not None:
+            document.project.fps = fps
         self.pace = pace
         self.isolate = isolate
         self.worker = None
         self.spec = None
         self.packet = None
-        self.profile = None  # the marker colour profile (None: the puppet's colours) for the next capture
         self.hypothesis = 0
         self._text_shown_at = 0.0
         self.messages = []  # everything shown in the status bar, for the record
@@ -72,6 +96,8 @@ class MainWindow(QMainWindow):
         self._make_docks()
         self._make_actions()
         tools.install(self)
+        project_settings.install(self)
+        self.layout_keeper = layout.LayoutKeeper(self, settings)
         self._bind(document.project)
         document.replaced.connect(self._bind)
         document.dirty_changed.connect(self._update_title)
@@ -82,6 +108,20 @@ class MainWindow(QMainWindow):
         self.fps_label = QLabel("")
         self.statusBar().addPermanentWidget(self.fps_label)
         self._update_title()
+
+    @property
+    def fps(self):
+        """The project's frame rate (playback, snapping, export)."""
+        return self.document.project.fps
+
+    @property
+    def profile(self):
+        """The marker colours the capture tracks with (the project's; None: the puppet's own colours)."""
+        return self.document.project.colour_profile
+
+    @profile.setter
+    def profile(self, value):
+        self.document.project.colour_profile = value
 
     # --- layout --------------------------------------------------------------------------------------------------
     def _dock(self, title, widget, area):
@@ -104,7 +144,7 @@ class MainWindow(QMainWindow):
                 dock.widget().detach()
         self.view3d = View3D(project)
         self.status_panel = StatusPanel(project.puppet)
-        self.timeline = TimelineWidget(project.timeline, self.document.push, fps=self.fps)
+        self.timeline = TimelineWidget(project.timeline, self.document.push, fps=project.fps)
         self.view3d_dock.setWidget(self.view3d)
         self.status_dock.setWidget(self.status_panel)
         self.timeline_dock.setWidget(self.timeline)
@@ -112,6 +152,8 @@ class MainWindow(QMainWindow):
         self.timeline.message.connect(self.show_message)
         self.status_panel.hypothesis_chosen.connect(self._choose_hypothesis)
         self.view3d.set_time(self.timeline.playhead)
+        if self.worker is not None:  # the opened project's colours take over from the next frame
+            self.worker.set_profile(project.colour_profile or default_profile(project.puppet))
         self._update_title()
 
     def _camera_view(self, camera_id):
@@ -122,7 +164,8 @@ class MainWindow(QMainWindow):
             if self._camera_docks:
                 self.splitDockWidget(list(self._camera_docks.values())[-1], dock, Qt.Orientation.Horizontal)
             self._camera_docks[camera_id] = dock
-            QTimer.singleShot(0, self.arrange_docks)
+            if not self.layout_keeper.restore_dock(dock):
+                QTimer.singleShot(0, self.arrange_docks)
         return view
 
     def arrange_docks(self):
@@ -272,8 +315,9 @@ class MainWindow(QMainWindow):
                                                       f"{verb.capitalize()} the key anyway?"):
             self.show_message("key not captured")
             return None
-        return key_from_fit(fit, time_s, self.document.project.world, self.packet.camera_ids,
-                            hypothesis=self.status_panel.chosen)
+        key = key_from_fit(fit, time_s, self.document.project.world, self.packet.camera_ids,
+                           hypothesis=self.status_panel.chosen)
+        return key.replace(review=verdict.text) if verdict.level == WARN else key
 
     def capture_key(self):
         """Key the live fit at the playhead, then advance the playhead."""
@@ -358,9 +402,8 @@ class MainWindow(QMainWindow):
 
     def _save(self, path):
         project = self.document.project
-        if self.packet is not None and not project.cameras:
-            project.cameras = tuple(CameraEntry(cid, cam) for cid, cam in
-                                    zip(self.packet.camera_ids, self.packet.cameras))
+        if self.packet is not None:
+            project.cameras = current_cameras(project, self.packet, self.spec)
         if self.spec is not None and not project.sources:
             project.sources = self.spec.entries()
         try:
@@ -401,6 +444,7 @@ class MainWindow(QMainWindow):
             event.ignore()
             return
         self.autosave_timer.stop()
+        self.layout_keeper.save()
         self.stop_capture()
         self.timeline.set_playing(False)
         event.accept()

@@ -79,3 +79,5 @@ def test_a_doubtful_fit_asks_first_and_no_means_no_key(qtbot, tmp_path):
     window.answers.yes = True
     assert window.capture_key()
     assert len(window.document.project.timeline) == 1
+    key = window.document.project.timeline[0]  # keyed on the animator's word, and flagged on the timeline
+    assert key.review == assess(window.packet.fit, window.document.project.puppet).text and key.review

@@ -178,6 +178,28 @@ def test_auto_key_never_keys_a_failed_fit(qtbot, tmp_path):
     assert len(window.document.project.timeline) == 1
 
 
+def test_auto_key_flags_a_doubtful_hold_for_review(qtbot, tmp_path):
+    from app.fit_check import WARN, assess
+
+    window = make_window(qtbot, tmp_path)
+    wait_for_fit(qtbot, window)
+    puppet = window.document.project.puppet
+
+    def doubtful():
+        assert assess(window.packet.fit, puppet).level == WARN
+    qtbot.waitUntil(doubtful, timeout=15000)  # the sample has occluded markers in many frames
+    packet = window.packet
+    window.stop_capture()
+    window.auto_keys.set_enabled(True)
+    for i in range(40):  # the same doubtful fit held for 40 frames
+        fit = dataclasses.replace(packet.fit, index=i, time_s=i / 30.0)
+        window.auto_keys.feed(dataclasses.replace(packet, fit=fit, index=i))
+    window.auto_keys.feed(dataclasses.replace(packet, loops=packet.loops + 1))
+    tl = window.document.project.timeline
+    assert len(tl) == 1 and tl[0].review == assess(packet.fit, puppet).text
+    assert "flagged for review" in window.messages[-1]
+
+
 def test_loading_a_camera_calibration_restarts_with_it(qtbot, tmp_path):
     window = make_window(qtbot, tmp_path)
     wait_for_fit(qtbot, window)
