@@ -7,6 +7,8 @@ import logging
 import sys
 from pathlib import Path
 
+from puppetcam.cli.app import add_mode_arguments
+
 
 def build_parser(parser=None):
     parser = parser or argparse.ArgumentParser(prog="puppetcam-app",
@@ -14,6 +16,7 @@ def build_parser(parser=None):
     parser.add_argument("--project", metavar="FILE", help="open this project file")
     parser.add_argument("--camera", action="append", default=[], metavar="N",
                         help="a live camera (index or device path); repeat for more cameras")
+    add_mode_arguments(parser)
     parser.add_argument("--video", action="append", default=[], metavar="FILE",
                         help="a video file (one per camera), or a recorded session folder; repeatable")
     parser.add_argument("--calibration", action="append", default=[], metavar="YAML",
@@ -32,8 +35,16 @@ def source_spec(args):
     from .sources import SourceSpec
     if args.camera and args.video:
         raise ValueError("give --camera or --video, not both")
+    size, rate = getattr(args, "size", None), getattr(args, "camera_fps", None)
+    if (size or rate) and not args.camera:
+        raise ValueError("--size and --camera-fps apply to live cameras: give them with --camera")
     if args.camera:
-        return SourceSpec(devices=tuple(int(c) if str(c).isdigit() else c for c in args.camera))
+        devices = tuple(int(c) if str(c).isdigit() else c for c in args.camera)
+        if size is None and rate is None:
+            return SourceSpec(devices=devices)
+        from puppetcam.capture import DeviceMode
+        width, height = size or (None, None)
+        return SourceSpec(devices=devices, modes=(DeviceMode(width, height, rate),))
     if args.video:
         return SourceSpec(paths=tuple(args.video), calibrations=tuple(args.calibration))
     return None

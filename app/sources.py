@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from puppetcam.capture import MultiCapture, source_from_spec
+from puppetcam.capture import DeviceMode, MultiCapture, source_from_spec
 from puppetcam.calibration.yaml_io import load_intrinsics
 from puppetcam.capture.session import MANIFEST_NAME
 from puppetcam.cli.demo import SAMPLES_DIR
@@ -18,15 +18,33 @@ DEFAULT_SAMPLE = "keyframes"
 @dataclass(frozen=True)
 class SourceSpec:
     """paths : one session folder or one video per camera; devices : camera indices or device paths (live);
-    calibrations : per camera an intrinsics YAML or None (default: the session's or a guess)."""
+    calibrations : per camera an intrinsics YAML or None (default: the session's or a guess);
+    modes : the live cameras' requested DeviceMode, one shared by all or one per device (default: the
+    driver's size and rate in MJPG)."""
 
     paths: tuple = ()
     devices: tuple = ()
     calibrations: tuple = ()
+    modes: tuple = ()
 
     def __post_init__(self):
         if bool(self.paths) == bool(self.devices):
             raise ValueError("give either files (a session folder or videos) or live cameras, not both or neither")
+        object.__setattr__(self, "modes", tuple(self.modes))
+        if self.modes and not self.devices:
+            raise ValueError("modes (size, fps, pixel format) apply to live cameras only, not to files")
+        if self.modes and len(self.modes) not in (1, len(self.devices)):
+            raise ValueError(f"modes needs one DeviceMode for all cameras or one per camera "
+                             f"({len(self.devices)}), got {len(self.modes)}")
+        bad = [m for m in self.modes if not isinstance(m, DeviceMode)]
+        if bad:
+            raise ValueError(f"modes must be DeviceMode values, got {bad[0]!r}")
+
+    def mode(self, c):
+        """The DeviceMode requested for live camera ``c`` (the driver's mode when none was given)."""
+        if not self.modes:
+            return DeviceMode()
+        return self.modes[0] if len(self.modes) == 1 else self.modes[c]
 
     @classmethod
     def sample(cls, name=DEFAULT_SAMPLE):
@@ -41,7 +59,8 @@ class SourceSpec:
         """(MultiCapture not yet open, Intrinsics or None per camera, camera ids): the worker's opener."""
         if self.paths:
             return open_sources(self.paths, calibrations=list(self.calibrations) or None)
-        sources = [source_from_spec(d, camera_id=f"cam{c}") for c, d in enumerate(self.devices)]
+        sources = [source_from_spec(d, camera_id=f"cam{c}", **self.mode(c).options())
+                   for c, d in enumerate(self.devices)]
         multi = MultiCapture(sources, allow_missing=True)
         given = list(self.calibrations) or [None] * len(sources)
         cams = [None if c is None else load_intrinsics(c) for c in given]
@@ -62,4 +81,6 @@ class SourceSpec:
         return cls(paths=paths[:1] if entries[0].kind == "session" else paths)
 
     def describe(self):
-        return ", ".join(str(p) for p in (self.paths or self.devices))
+        text = ", ".join(str(p) for p in (self.paths or self.devices))
+        modes = sorted({str(m) for m in self.modes})
+        return f"{text} ({'; '.join(modes)})" if modes else text

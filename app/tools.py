@@ -14,6 +14,7 @@ from puppetcam.calibration.yaml_io import load_intrinsics
 
 from .auto_keys import AutoKeys
 from .colour_calibration import calibrate_colours
+from .sources_dialog import install_sources
 
 
 def _menu(window, title):
@@ -45,6 +46,7 @@ def install(window):
     file_menu = _menu(window, "&File")
     file_menu.insertAction(window.actions["quit"], load)
     window.actions["load_calibration"] = load
+    install_sources(window)
 
 
 def load_camera_calibration(window, camera_id=None, path=None):

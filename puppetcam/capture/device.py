@@ -1,12 +1,15 @@
-"""Frames from a USB camera through OpenCV (the V4L2 backend on Linux, the default backend elsewhere)."""
+"""Frames from a USB camera through OpenCV (the V4L2 backend on Linux, the default backend elsewhere), and the
+:class:`DeviceMode` a camera is asked for."""
 
 from __future__ import annotations
 
 import logging
 import os
+import re
 import stat
 import sys
 import time
+from dataclasses import dataclass
 
 import cv2
 
@@ -34,6 +37,60 @@ def _check_positive(name, value, kind=float):
     if not isinstance(value, (int, float)) or isinstance(value, bool) or value <= 0:
         raise ValueError(f"{name} must be a positive number, got {value!r}")
     return kind(value)
+
+
+def _check_count(name, value):
+    """A positive whole number (an int, or a float with no fraction), or None."""
+    if value is None:
+        return None
+    integral = isinstance(value, int) or (isinstance(value, float) and value.is_integer())
+    if isinstance(value, bool) or not integral or value <= 0:
+        raise ValueError(f"{name} must be a positive whole number of pixels, got {value!r}")
+    return int(value)
+
+
+def parse_size(text):
+    """``"1280x720"`` -> ``(1280, 720)``; raises ValueError naming what was received otherwise."""
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(text))
+    if match is None or not all(int(g) > 0 for g in match.groups()):
+        raise ValueError(f"size must be WIDTHxHEIGHT in pixels such as 1280x720, got {text!r}")
+    return int(match.group(1)), int(match.group(2))
+
+
+@dataclass(frozen=True)
+class DeviceMode:
+    """The mode a live camera is asked for: ``width`` x ``height`` pixels at ``fps`` frames per second in the
+    pixel format ``fourcc`` ("MJPG" by default, see :class:`DeviceSource`). None in a field keeps the driver's
+    choice; width and height go together. The driver may still pick another mode (DeviceSource logs it)."""
+
+    width: int | None = None
+    height: int | None = None
+    fps: float | None = None
+    fourcc: str | None = "MJPG"
+
+    def __post_init__(self):
+        object.__setattr__(self, "width", _check_count("width", self.width))
+        object.__setattr__(self, "height", _check_count("height", self.height))
+        if (self.width is None) != (self.height is None):
+            raise ValueError(f"give both width and height or neither, got {self.width!r} x {self.height!r}")
+        object.__setattr__(self, "fps", _check_positive("fps", self.fps))
+        _check_fourcc(self.fourcc)
+
+    @property
+    def size(self):
+        """(width, height) or None."""
+        return None if self.width is None else (self.width, self.height)
+
+    def options(self):
+        """The keyword options of :class:`DeviceSource` (and ``source_from_spec``) for this mode."""
+        return {"width": self.width, "height": self.height, "fps": self.fps, "fourcc": self.fourcc}
+
+    def __str__(self):
+        parts = [f"{self.width}x{self.height}" if self.size else "default size"]
+        if self.fps is not None:
+            parts.append(f"{self.fps:g} fps")
+        parts.append(self.fourcc or "driver's format")
+        return " ".join(parts)
 
 
 class DeviceSource(FrameSource):
