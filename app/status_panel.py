@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 from PyQt6.QtCore import pyqtSignal
-from PyQt6.QtWidgets import (QLabel, QListWidget, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget)
+from PyQt6.QtWidgets import QLabel, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget
 
+from .alternatives import AlternativesView
 from .fit_check import BAD, GOOD, assess
 
 _STYLE = {GOOD: "color: #1a7f1a;", "warn": "color: #b36b00; font-weight: bold;",
@@ -39,13 +40,18 @@ class StatusPanel(QWidget):
         self.joints.setVerticalHeaderLabels([j.name for j in puppet.joints])
         for i in range(len(puppet.joints)):
             self.joints.setItem(i, 0, QTableWidgetItem("-"))
-        self.hypotheses = QListWidget()
-        self.hypotheses.setToolTip("one camera: the solver's alternative (mirrored) poses, best first")
-        self.hypotheses.currentRowChanged.connect(self._row_changed)
-        self.chosen = 0
+        self.alternatives_label = QLabel("alternative poses (one camera)")
+        self.alternatives = AlternativesView(puppet)
+        self.alternatives.picked.connect(self.hypothesis_chosen)
         for w in (self.summary, self.warning, self.cameras, QLabel("per-joint uncertainty"), self.joints,
-                  QLabel("alternative poses (one camera)"), self.hypotheses):
+                  self.alternatives_label, self.alternatives):
             layout.addWidget(w)
+        self._show_hypotheses(())
+
+    @property
+    def chosen(self):
+        """The picked hypothesis (what Capture keys)."""
+        return self.alternatives.chosen
 
     def show_packet(self, packet, *, fps=math.nan):
         fit = packet.fit
@@ -79,20 +85,12 @@ class StatusPanel(QWidget):
         self.cameras.setStyleSheet(_STYLE[BAD] if bad else "")
 
     def _show_hypotheses(self, hypotheses):
-        texts = [f"{k + 1}: RMS {h.rms_px:.2f} px" + (" (best)" if k == 0 else "") for k, h in enumerate(hypotheses)]
-        current = [self.hypotheses.item(i).text() for i in range(self.hypotheses.count())]
-        if texts == current:
-            return
-        self.hypotheses.blockSignals(True)  # updated by code: no hypothesis_chosen
-        self.hypotheses.clear()
-        self.hypotheses.addItems(texts)
-        if self.chosen >= len(texts):
-            self.chosen = 0
-        if texts:
-            self.hypotheses.setCurrentRow(self.chosen)
-        self.hypotheses.blockSignals(False)
-
-    def _row_changed(self, row):
-        if row >= 0:
-            self.chosen = row
-            self.hypothesis_chosen.emit(row)
+        self.alternatives.set_hypotheses(hypotheses)
+        several = len(self.alternatives.joints) > 1  # one hypothesis (two cameras seeing it all): nothing to pick
+        if several:
+            one = len(hypotheses[0].views) == 1
+            self.alternatives_label.setText("alternative poses (one camera)" if one else
+                                            "alternative poses (limbs only one camera sees)")
+        if several != self.alternatives.isVisibleTo(self) or several != self.alternatives_label.isVisibleTo(self):
+            self.alternatives_label.setVisible(several)
+            self.alternatives.setVisible(several)

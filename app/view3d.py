@@ -7,8 +7,6 @@ double-click re-frames. World frame: y up (see :mod:`puppetcam.timeline.keyframe
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from PyQt6.QtCore import QPointF, Qt
 from PyQt6.QtGui import QColor, QPainter, QPen
@@ -17,6 +15,8 @@ from PyQt6.QtWidgets import QWidget
 from puppetcam.model import Skeleton
 from puppetcam.timeline import root_placement_from_view
 
+from .figure3d import Projection, draw_figure, orbit_matrix  # noqa: F401  (orbit_matrix: re-exported)
+
 
 def world_joints(skeleton, pose, R_world_from_root, t_world_from_root):
     """(N, 3) joint centres in the world."""
@@ -24,25 +24,27 @@ def world_joints(skeleton, pose, R_world_from_root, t_world_from_root):
     return origin @ np.asarray(R_world_from_root).T + np.asarray(t_world_from_root)
 
 
-def live_joints(skeleton, fit, world, reference=0):
-    """World joints of a FrameFit's pose through camera ``reference``'s view (None when there is none)."""
-    r = None if fit is None else fit.result
-    if fit is None or fit.failed or r is None or r.pose is None:
+def result_joints(skeleton, result, *, reference=0, R_world_from_cam=None, t_world_from_cam=None):
+    """World joints (N, 3) of a SolveResult's pose placed through camera ``reference``'s view (the first camera
+    with a view when that one has none; None when there is none). The world defaults to that camera's frame
+    with y up (see :func:`puppetcam.timeline.root_placement_from_view`)."""
+    if result is None or result.pose is None:
         return None
-    ref = reference if r.views[reference] is not None else next((c for c, v in enumerate(r.views) if v), None)
+    ref = reference if result.views[reference] is not None else next((c for c, v in enumerate(result.views) if v),
+                                                                      None)
     if ref is None:
         return None
-    R, t = root_placement_from_view(r.views[ref], R_world_from_cam=world.R_world_from_cam,
-                                    t_world_from_cam=world.t_world_from_cam)
-    return world_joints(skeleton, r.pose, R, t)
+    R, t = root_placement_from_view(result.views[ref], R_world_from_cam=R_world_from_cam,
+                                    t_world_from_cam=t_world_from_cam)
+    return world_joints(skeleton, result.pose, R, t)
 
 
-def orbit_matrix(yaw, pitch):
-    """View rotation: turn the world by ``yaw`` about y, then tilt by ``pitch`` about x (radians)."""
-    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-    R_yaw = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    R_pitch = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
-    return R_pitch @ R_yaw
+def live_joints(skeleton, fit, world, reference=0):
+    """World joints of a FrameFit's pose through camera ``reference``'s view (None when there is none)."""
+    if fit is None or fit.failed:
+        return None
+    return result_joints(skeleton, fit.result, reference=reference, R_world_from_cam=world.R_world_from_cam,
+                         t_world_from_cam=world.t_world_from_cam)
 
 
 class View3D(QWidget):
@@ -109,19 +111,15 @@ class View3D(QWidget):
         self.update()
 
     # --- projection ----------------------------------------------------------------------------------------------
+    def projection(self):
+        """The view's current :class:`~app.figure3d.Projection` of world points into the widget."""
+        target = np.zeros(3) if self.target is None else self.target
+        return Projection(self.width(), self.height(), target, orbit_matrix(self.yaw, self.pitch), self.distance,
+                          self.perspective)
+
     def project_points(self, P):
         """(K, 3) world points -> (K, 2) widget pixels, NaN behind the eye."""
-        target = np.zeros(3) if self.target is None else self.target
-        X = (np.asarray(P, dtype=float) - target) @ orbit_matrix(self.yaw, self.pitch).T
-        scale = 0.45 * min(self.width(), self.height())
-        if self.perspective:
-            depth = self.distance - X[:, 2]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                f = np.where(depth > 1e-3, self.distance / depth, np.nan)
-        else:
-            f = np.ones(len(X))
-        k = scale / (0.6 * self.distance)
-        return np.stack([self.width() / 2 + X[:, 0] * f * k, self.height() / 2 - X[:, 1] * f * k], axis=1)
+        return self.projection()(P)
 
     # --- painting ------------------------------------------------------------------------------------------------
     def paintEvent(self, event):
@@ -157,16 +155,7 @@ class View3D(QWidget):
                     p.drawLine(QPointF(*seg[0]), QPointF(*seg[1]))
 
     def _paint_figure(self, p, joints, colour, width):
-        px = self.project_points(joints)
-        p.setPen(QPen(colour, width))
-        for i, parent in enumerate(self.parents):
-            if parent >= 0 and np.isfinite(px[[i, parent]]).all():
-                p.drawLine(QPointF(*px[parent]), QPointF(*px[i]))
-        p.setBrush(colour)
-        for q in px:
-            if np.isfinite(q).all():
-                p.drawEllipse(QPointF(*q), width + 1, width + 1)
-        p.setBrush(Qt.BrushStyle.NoBrush)
+        draw_figure(p, self.projection(), joints, self.parents, colour, width)
 
     # --- interaction ---------------------------------------------------------------------------------------------
     def mousePressEvent(self, event):

@@ -3,7 +3,7 @@
 Run under a virtual screen:  xvfb-run -a .venv/bin/python scripts/screenshots.py [--bench SECONDS]
 
 - opens the app on the bundled sample session, captures a few keys as the puppet moves, and saves PNGs of the
-  main window to docs/screenshots/;
+  main window to docs/screenshots/, and one of the one-camera alternatives picture (a synthetic figure);
 - with --bench: plays two file-backed cameras (the 'walk' sample's 640x480 videos, each with its calibration)
   live at their real rate with detection and solving on, and reports the camera views' refresh rate and the
   longest stretch the GUI thread was busy: the longest GUI-thread handler of a frame or paint, and a 5 ms
@@ -78,6 +78,36 @@ def screenshots(app, out_dir, autosave_dir):
     window.document.undo.setClean()
     window.close()
     return paths
+
+
+def alternatives_shot(app, out_dir):
+    """The status panel's one-camera alternatives: a posed synthetic figure (left forearm bent toward the camera,
+    right arm raised away from it) seen by one camera, solved, its hypotheses side by side, the second picked."""
+    import numpy as np
+
+    from app.alternatives import AlternativesView
+    from puppetcam.model import default_puppet
+    from puppetcam.model.kinematics import pose_from_angles
+    from puppetcam.solve import solve
+    from puppetcam.synth.problems import look_at, pinhole, project_points
+
+    puppet = default_puppet()
+    angles = np.zeros(puppet.n_internal)
+    angles[3], angles[5], angles[15] = 1.2, -0.9, 1.0  # l_elbow, r_shoulder, r_knee
+    h = puppet.height_m
+    view, cam = look_at([0.25 * h, 0.3 * h, 4 * h], [0.0, 0.0, 0.0]), pinhole()
+    px = project_points(puppet, pose_from_angles(puppet, angles), [view], [cam])
+    result = solve(puppet, px + np.random.default_rng(1).normal(0.0, 0.3, px.shape), [cam])
+    widget = AlternativesView(puppet)
+    widget.resize(440, 100)
+    widget.set_hypotheses(result.hypotheses)
+    widget.pick(1)
+    widget.show()
+    pump(app, 0.3)
+    path = out_dir / "alternatives.png"
+    widget.grab().save(str(path))
+    widget.close()
+    return path
 
 
 def run_for(app, seconds):
@@ -186,6 +216,7 @@ def main(argv=None):
         if not args.no_shots:
             for p in screenshots(app, Path(args.out), Path(tmp)):
                 print(f"wrote {p}")
+            print(f"wrote {alternatives_shot(app, Path(args.out))}")
         if args.bench > 0:
             for k, v in bench(app, args.bench, Path(tmp), isolate=not args.thread).items():
                 print(f"{k:24s} {v:.2f}" if isinstance(v, float) else f"{k:24s} {v}")

@@ -110,7 +110,7 @@ def test_fit_verdicts(one_camera_fit):
     assert poor.level == WARN and "RMS 5.00" in poor.text
 
 
-def test_one_camera_alternatives_are_listed_and_the_pick_is_keyed(qtbot, one_camera_fit):
+def test_one_camera_alternatives_are_shown_and_the_pick_is_keyed(qtbot, one_camera_fit):
     puppet, cam, fit = one_camera_fit
     assert len(fit.result.hypotheses) > 1  # one camera: mirror twins
     panel = StatusPanel(puppet)
@@ -119,12 +119,12 @@ def test_one_camera_alternatives_are_listed_and_the_pick_is_keyed(qtbot, one_cam
     picked = []
     panel.hypothesis_chosen.connect(picked.append)
     panel.show_packet(packet)
-    assert panel.hypotheses.count() == len(fit.result.hypotheses)
+    assert len(panel.alternatives.joints) == len(fit.result.hypotheses)
     assert picked == []  # filled by code: no signal
-    panel.hypotheses.setCurrentRow(1)
+    panel.alternatives.pick(1)
     assert picked == [1] and panel.chosen == 1
     panel.show_packet(packet)
-    assert panel.hypotheses.currentRow() == 1  # the pick survives the next frame
+    assert panel.chosen == 1 and panel.alternatives.chosen == 1  # the pick survives the next frame
     assert chosen_result(fit, 1) is fit.result.hypotheses[1]
     world = Project.for_puppet(puppet).world
     k0 = key_from_fit(fit, 1.0, world, ("cam0",), hypothesis=0)
