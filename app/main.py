@@ -7,27 +7,13 @@ import logging
 import sys
 from pathlib import Path
 
-from puppetcam.cli.app import add_mode_arguments
+from puppetcam.cli.app import add_arguments
 
 
 def build_parser(parser=None):
     parser = parser or argparse.ArgumentParser(prog="puppetcam-app",
                                                description="The puppetcam keyframing studio (PyQt6).")
-    parser.add_argument("--project", metavar="FILE", help="open this project file")
-    parser.add_argument("--camera", action="append", default=[], metavar="N",
-                        help="a live camera (index or device path); repeat for more cameras")
-    add_mode_arguments(parser)
-    parser.add_argument("--video", action="append", default=[], metavar="FILE",
-                        help="a video file (one per camera), or a recorded session folder; repeatable")
-    parser.add_argument("--calibration", action="append", default=[], metavar="YAML",
-                        help="intrinsics YAML per --video, in order")
-    parser.add_argument("--sample", default="keyframes",
-                        help="bundled sample session opened when no camera, video or project is given "
-                             "(default: keyframes; 'none' for no source)")
-    parser.add_argument("--fps", type=float, default=30.0, help="project frame rate for playback and export")
-    parser.add_argument("--autosave-dir", default=None,
-                        help="where an untitled project autosaves (default: ~/.local/share/puppetcam)")
-    return parser
+    return add_arguments(parser)
 
 
 def source_spec(args):
@@ -58,7 +44,11 @@ def make_window(args):
 
     autosave_dir = Path(args.autosave_dir) if args.autosave_dir else Path.home() / ".local/share/puppetcam"
     doc = Document(autosave_dir=autosave_dir)
-    window = MainWindow(doc, fps=args.fps)
+    settings = None
+    if not getattr(args, "no_layout", False):
+        from PyQt6.QtCore import QSettings
+        settings = QSettings("puppetcam", "puppetcam")  # the platform's place (~/.config/puppetcam on Linux)
+    window = MainWindow(doc, fps=args.fps, settings=settings)
     spec = source_spec(args)
     if args.project:
         window.open_project(args.project)

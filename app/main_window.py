@@ -382,7 +382,7 @@ class MainWindow(QMainWindow):
         except (ValueError, OSError) as exc:
             self.inform("Cannot open", str(exc))
             return False
-        spec = SourceSpec.from_entries(self.document.project.sources)
+        spec = SourceSpec.from_project(self.document.project)
         if spec is not None:
             self.start_capture(spec)
         self.show_message(f"opened {path}")

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from puppetcam.capture import DeviceMode, MultiCapture, source_from_spec
 from puppetcam.calibration.yaml_io import load_intrinsics
-from puppetcam.capture.session import MANIFEST_NAME
+from puppetcam.capture.session import MANIFEST_NAME, load_session
+from puppetcam.model import Intrinsics
 from puppetcam.cli.demo import SAMPLES_DIR
 from puppetcam.project import SourceEntry
 from puppetcam.pipeline import open_sources
@@ -18,7 +19,8 @@ DEFAULT_SAMPLE = "keyframes"
 @dataclass(frozen=True)
 class SourceSpec:
     """paths : one session folder or one video per camera; devices : camera indices or device paths (live);
-    calibrations : per camera an intrinsics YAML or None (default: the session's or a guess);
+    calibrations : per camera an intrinsics YAML, an Intrinsics value (a project's own) or None (default: the
+    session's or a guess);
     modes : the live cameras' requested DeviceMode, one shared by all or one per device (default: the
     driver's size and rate in MJPG)."""
 
@@ -58,12 +60,15 @@ class SourceSpec:
     def open(self):
         """(MultiCapture not yet open, Intrinsics or None per camera, camera ids): the worker's opener."""
         if self.paths:
-            return open_sources(self.paths, calibrations=list(self.calibrations) or None)
+            files = [c if isinstance(c, (str, Path)) else None for c in self.calibrations]
+            multi, cams, ids = open_sources(self.paths, calibrations=files or None)
+            given = [c if isinstance(c, Intrinsics) else None for c in self.calibrations]
+            return multi, [g or c for g, c in zip(given, cams)] if given else cams, ids
         sources = [source_from_spec(d, camera_id=f"cam{c}", **self.mode(c).options())
                    for c, d in enumerate(self.devices)]
         multi = MultiCapture(sources, allow_missing=True)
         given = list(self.calibrations) or [None] * len(sources)
-        cams = [None if c is None else load_intrinsics(c) for c in given]
+        cams = [c if c is None or isinstance(c, Intrinsics) else load_intrinsics(c) for c in given]
         return multi, cams, tuple(s.camera_id for s in sources)
 
     def entries(self):
@@ -79,6 +84,22 @@ class SourceSpec:
         if not paths or not all(Path(p).exists() for p in paths):
             return None
         return cls(paths=paths[:1] if entries[0].kind == "session" else paths)
+
+    @classmethod
+    def from_project(cls, project):
+        """The spec that plays a project's recordings again with the project's own camera intrinsics (what its
+        keys were made with, even where the calibration files are gone), or None when its recordings are gone."""
+        spec = cls.from_entries(project.sources)
+        if spec is None or not project.cameras:
+            return spec
+        if spec.is_session:
+            ids = load_session(spec.paths[0]).camera_ids
+        else:
+            ids = tuple(f"cam{c}" for c in range(len(spec.paths)))
+        by_id = {c.camera_id: c.intrinsics for c in project.cameras}
+        if not set(ids) <= set(by_id):
+            return spec
+        return replace(spec, calibrations=tuple(by_id[i] for i in ids))
 
     def describe(self):
         text = ", ".join(str(p) for p in (self.paths or self.devices))

@@ -182,7 +182,9 @@ class SourcesDialog(QDialog):
 
     def show_spec(self, spec):
         """Start from ``spec`` (the window's current sources): its tab, files or ticked cameras and mode."""
-        calibrations = list(spec.calibrations) or [None] * len(spec.paths or spec.devices)
+        # calibration files only: a project's own intrinsics (no file) are not offered again
+        calibrations = [c if isinstance(c, (str, Path)) else None for c in spec.calibrations] or \
+            [None] * len(spec.paths or spec.devices)
         if spec.devices:
             self.tabs.setCurrentIndex(TABS.index("cameras"))
             rows = {self._row_key(self.camera_table, r): r for r in range(self.camera_table.rowCount())}

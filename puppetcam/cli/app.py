@@ -32,19 +32,45 @@ def add_mode_arguments(parser):
                         help="frame rate asked of the --camera devices (default: the driver's)")
 
 
+def _fps(text):
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value <= 1000:
+        raise argparse.ArgumentTypeError(f"the project frame rate must be a number in (0, 1000], got {text!r}")
+    return value
+
+
+def add_arguments(parser):
+    """The app's options, shared by ``puppetcam app`` and ``puppetcam-app`` (one definition for both)."""
+    parser.add_argument("--project", metavar="FILE", help="open this project file")
+    parser.add_argument("--camera", action="append", default=[], metavar="N",
+                        help="a live camera (index or device path); repeat for more cameras")
+    add_mode_arguments(parser)
+    parser.add_argument("--video", action="append", default=[], metavar="FILE",
+                        help="a video file (one per camera), or a recorded session folder; repeatable")
+    parser.add_argument("--calibration", action="append", default=[], metavar="YAML",
+                        help="intrinsics YAML per --video, in order")
+    parser.add_argument("--sample", default="keyframes",
+                        help="bundled sample session opened when no camera, video or project is given "
+                             "(default: keyframes; 'none' for no source)")
+    parser.add_argument("--fps", type=_fps, default=None,
+                        help="frame rate of a new project for playback, snapping and export (default 30; an "
+                             "opened project keeps its own; Play > Frame rate changes it)")
+    parser.add_argument("--autosave-dir", default=None,
+                        help="where an untitled project autosaves (default: ~/.local/share/puppetcam)")
+    parser.add_argument("--no-layout", action="store_true",
+                        help="start with the default window layout and do not save it (the layout is kept "
+                             "between runs otherwise)")
+    return parser
+
+
 def register(subparsers):
     p = subparsers.add_parser("app", help="the desktop keyframing studio (PyQt6)",
                               description="Open the desktop app: camera views with the fit overlay, 3D view, "
                                           "timeline. With no camera or video it opens a bundled sample session.")
-    p.add_argument("--project", metavar="FILE", help="open this project file")
-    p.add_argument("--camera", action="append", default=[], metavar="N", help="a live camera; repeatable")
-    add_mode_arguments(p)
-    p.add_argument("--video", action="append", default=[], metavar="FILE",
-                   help="a video file per camera, or a session folder; repeatable")
-    p.add_argument("--calibration", action="append", default=[], metavar="YAML", help="intrinsics per --video")
-    p.add_argument("--sample", default="keyframes", help="sample session to open when no source is given")
-    p.add_argument("--fps", type=float, default=30.0, help="project frame rate")
-    p.add_argument("--autosave-dir", default=None, help="where an untitled project autosaves")
+    add_arguments(p)
     p.set_defaults(func=run)
 
 

@@ -96,6 +96,12 @@ def test_the_cameras_calibration_files_are_recorded_when_saving(qtbot, tmp_path)
     cams = load_project(tmp_path / "calibrated.puppetcam").cameras
     assert cams[1].calibration_file == str(path.resolve()) and cams[1].intrinsics.K[0, 0] == K[0, 0]
     assert cams[0].calibration_file is None or "cam0" in cams[0].calibration_file
+    path.unlink()  # reopened where the file is gone: the project's own intrinsics are used
+    other = make_window(qtbot, tmp_path, start=False)
+    assert other.open_project(tmp_path / "calibrated.puppetcam")
+    qtbot.waitUntil(lambda: other.packet is not None and other.packet.cameras[1].K[0, 0] == K[0, 0],
+                    timeout=15000)
+    wait_for_fit(qtbot, other)
 
 
 def test_the_window_layout_is_kept_between_runs(qtbot, tmp_path):

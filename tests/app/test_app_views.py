@@ -142,12 +142,19 @@ def test_cli_has_the_app_command_without_importing_qt_at_import():
     assert source_spec(app_parser().parse_args(["--camera", "0"])).devices == (0,)
     with pytest.raises(ValueError):
         source_spec(app_parser().parse_args(["--camera", "0", "--video", "a.avi"]))
+    # one definition of the options for both commands
+    app_sub = build_parser()._subparsers._group_actions[0].choices["app"]
+    assert sorted(a.dest for a in app_sub._actions if a.dest not in ("help", "func")) == \
+        sorted(a.dest for a in app_parser()._actions if a.dest != "help")
+    with pytest.raises(SystemExit):
+        app_parser().parse_args(["--fps", "0"])
 
 
 def test_the_app_opens_the_bundled_sample_when_given_no_source(qtbot, tmp_path):
     from app.main import build_parser as app_parser, make_window
-    window = make_window(app_parser().parse_args(["--autosave-dir", str(tmp_path)]))
+    window = make_window(app_parser().parse_args(["--autosave-dir", str(tmp_path), "--no-layout", "--fps", "24"]))
     qtbot.addWidget(window, before_close_func=lambda w: w.stop_capture())
     assert window.spec is not None and window.spec.is_session
     assert window.spec.paths[0].endswith("keyframes")
+    assert window.fps == 24.0 and window.layout_keeper.settings is None
     qtbot.waitUntil(lambda: window.packet is not None, timeout=15000)
