@@ -41,6 +41,7 @@ def make_window(args):
     from .document import Document
     from .main_window import MainWindow
     from .sources import SourceSpec
+    from .sources_dialog import start_sources
 
     autosave_dir = Path(args.autosave_dir) if args.autosave_dir else Path.home() / ".local/share/puppetcam"
     doc = Document(autosave_dir=autosave_dir)
@@ -58,7 +59,7 @@ def make_window(args):
     if spec is None and window.worker is None and args.sample.lower() != "none":
         spec = SourceSpec.sample(args.sample)
     if spec is not None:
-        window.start_capture(spec)
+        start_sources(window, spec)  # live cameras that do not open are reported by name
     return window
 
 

@@ -13,8 +13,9 @@ from PyQt6.QtWidgets import QFileDialog, QInputDialog
 from puppetcam.calibration.yaml_io import load_intrinsics
 
 from .auto_keys import AutoKeys
+from .camera_calibration import install_camera_calibration
 from .colour_calibration import calibrate_colours
-from .sources_dialog import install_sources
+from .sources_dialog import install_sources, start_sources
 
 
 def _menu(window, title):
@@ -33,6 +34,7 @@ def install(window):
     calib.triggered.connect(lambda checked=False: calibrate_colours(window))
     _menu(window, "&Tools").addAction(calib)
     window.actions["calibrate_colours"] = calib
+    install_camera_calibration(window, _menu(window, "&Tools"))
 
     auto = QAction("Auto key on hold", window)
     auto.setCheckable(True)
@@ -88,7 +90,7 @@ def load_camera_calibration(window, camera_id=None, path=None):
             return False
     calibrations = list(spec.calibrations) or [None] * len(ids)
     calibrations[c] = str(path)
-    window.start_capture(dataclasses.replace(spec, calibrations=tuple(calibrations)))
+    start_sources(window, dataclasses.replace(spec, calibrations=tuple(calibrations)))
     window.show_message(f"{camera_id} calibrated from {Path(path).name}; tracking restarted")
     return True
 

@@ -128,7 +128,7 @@ def collect_views(frames, spec, *, step=1, max_frames=None, progress=None):
 
 
 # -- how varied the views are -------------------------------------------------------------------------------------
-def _view_features(views, size):
+def view_features(views, size):
     """Per view: centre (x, y) and scale as fractions of the image, and the board normal's (x, y) under a
     default-intrinsics pose. ndarray, shape (V, 5)."""
     w, h = size
@@ -154,7 +154,7 @@ def select_views(views, size, *, max_views=40):
         raise ValueError(f"max_views must be >= {MIN_VIEWS}, got {max_views!r}")
     if len(views) <= max_views:
         return list(views)
-    feats = _view_features(views, size)
+    feats = view_features(views, size)
     counts = np.array([v.n for v in views], float)
     chosen = [int(np.argmax(counts))]
     dist = np.linalg.norm(feats - feats[chosen[0]], axis=1)
@@ -166,15 +166,20 @@ def select_views(views, size, *, max_views=40):
     return [views[k] for k in sorted(chosen)]
 
 
-def coverage(views, size, grid=COVERAGE_GRID):
-    """Fraction of a ``grid`` (columns, rows) of image cells holding at least one detected corner."""
+def coverage_grid(views, size, grid=COVERAGE_GRID):
+    """Which cells of a ``grid`` (columns, rows) of the image hold a detected corner: bool, shape (rows, columns)."""
     w, h = size
     hit = np.zeros((grid[1], grid[0]), bool)
     for v in views:
         cx = np.clip((v.image_points[:, 0] / w * grid[0]).astype(int), 0, grid[0] - 1)
         cy = np.clip((v.image_points[:, 1] / h * grid[1]).astype(int), 0, grid[1] - 1)
         hit[cy, cx] = True
-    return float(hit.mean())
+    return hit
+
+
+def coverage(views, size, grid=COVERAGE_GRID):
+    """Fraction of a ``grid`` (columns, rows) of image cells holding at least one detected corner."""
+    return float(coverage_grid(views, size, grid).mean())
 
 
 # -- calibration ----------------------------------------------------------------------------------------------------
