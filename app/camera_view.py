@@ -19,6 +19,7 @@ class CameraView(QWidget):
         self.image = None
         self.caption = f"{camera_id}: waiting for frames"
         self.fault = ""
+        self.source_size = None  # (width, height) of the camera's frames
         self.zoom = 1.0
         self.pan = QPointF(0.0, 0.0)
         self._drag_from = None
@@ -26,10 +27,12 @@ class CameraView(QWidget):
         self.setMinimumSize(160, 120)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
 
-    def set_picture(self, image, status=None, skew_s=math.nan):
-        """Show ``image`` (a QImage, or None when this camera had no frame) with its CameraStatus."""
+    def set_picture(self, image, status=None, skew_s=math.nan, source_size=None):
+        """Show ``image`` (a QImage, or None when this camera had no frame) with its CameraStatus; source_size :
+        the camera's frame size (width, height), when the picture was scaled to :meth:`display_size`."""
         if image is not None:
             self.image = image
+            self.source_size = tuple(source_size) if source_size is not None else (image.width(), image.height())
         if status is not None:
             self.fault = "" if status.state == "ok" else f"{status.state}: {status.reason}"
             skew = f"  skew {skew_s * 1000:.1f} ms" if math.isfinite(skew_s) else ""
@@ -41,17 +44,31 @@ class CameraView(QWidget):
         """Where the image is drawn, in widget coordinates."""
         if self.image is None:
             return QRectF()
+        sw, sh = self.source_size or (self.image.width(), self.image.height())
         w, h = self.width(), max(1, self.height() - 18)
-        s = min(w / self.image.width(), h / self.image.height()) * self.zoom
-        iw, ih = self.image.width() * s, self.image.height() * s
+        s = min(w / sw, h / sh) * self.zoom
+        iw, ih = sw * s, sh * s
         return QRectF((w - iw) / 2 + self.pan.x(), (h - ih) / 2 + self.pan.y(), iw, ih)
+
+    def display_size(self, source_size):
+        """The (width, height) the picture of a ``source_size`` frame is drawn at, unzoomed; None when zoomed
+        (a zoomed view wants every pixel of the frame)."""
+        if self.zoom != 1.0:
+            return None
+        sw, sh = source_size
+        s = min(self.width() / sw, max(1, self.height() - 18) / sh)
+        return max(1, round(sw * s)), max(1, round(sh * s))
 
     def paintEvent(self, event):
         p = QPainter(self)
         p.fillRect(self.rect(), QColor(20, 20, 20))
         if self.image is not None:
-            p.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, self.zoom < 2.0)
-            p.drawImage(self.image_rect(), self.image)
+            rect = self.image_rect()
+            if abs(rect.width() - self.image.width()) < 1.5 and abs(rect.height() - self.image.height()) < 1.5:
+                p.drawImage(QPointF(round(rect.x()), round(rect.y())), self.image)  # already at its size: a copy
+            else:
+                p.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, self.zoom < 2.0)
+                p.drawImage(rect, self.image)
         bar = QRectF(0, self.height() - 18, self.width(), 18)
         p.fillRect(bar, QColor(0, 0, 0, 200))
         p.setPen(QColor(230, 230, 230))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import sys
 from pathlib import Path
@@ -63,12 +64,21 @@ def make_window(args):
     return window
 
 
+def calm_garbage_collector():
+    """Move everything alive now (Qt bindings, numpy, the puppet, the window) out of the garbage collector's way:
+    a full collection then only scans what was made since, instead of pausing the GUI thread for tens of
+    milliseconds (36 ms was measured in the middle of a paint) each time it runs."""
+    gc.collect()
+    gc.freeze()
+
+
 def run(args):
     from PyQt6.QtWidgets import QApplication
     app = QApplication.instance() or QApplication(sys.argv[:1])
     app.setApplicationName("puppetcam")
     window = make_window(args)
     window.show()
+    calm_garbage_collector()
     return app.exec()
 
 

@@ -278,8 +278,14 @@ class MainWindow(QMainWindow):
         if packet is None:
             return
         self.packet = packet
+        sizes = []
         for c, cid in enumerate(packet.camera_ids):
-            self._camera_view(cid).set_picture(packet.pictures[c], packet.status[c], packet.skew_s)
+            view = self._camera_view(cid)
+            frame = packet.images[c] if c < len(packet.images) else None
+            source = None if frame is None else (frame.shape[1], frame.shape[0])
+            view.set_picture(packet.pictures[c], packet.status[c], packet.skew_s, source_size=source)
+            sizes.append(None if source is None else view.display_size(source))
+        self.worker.set_display_sizes(sizes)  # the next pictures come at the views' sizes
         self.view3d.set_live(packet.fit)
         self.packet_shown.emit(packet)
         now = time.monotonic()

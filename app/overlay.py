@@ -48,9 +48,19 @@ def overlay_image(image, puppet, camera, fit, c, camera_id):
     return img
 
 
+def fit_picture(bgr, size):
+    """``bgr`` resized to ``size`` (width, height), or as it is when ``size`` is None or already its size."""
+    if size is None or (bgr.shape[1], bgr.shape[0]) == tuple(size) or min(size) < 1:
+        return bgr
+    shrink = size[0] < bgr.shape[1]
+    return cv2.resize(bgr, tuple(int(v) for v in size), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+
+
 def to_qimage(bgr):
-    """A QImage owning a copy of a BGR uint8 image (H, W, 3)."""
+    """A QImage owning a copy of a BGR uint8 image (H, W, 3), in Qt's native 32-bit RGB format: painting it needs
+    no conversion, so the GUI thread's paint is a plain (scaled) blit. The conversion happens here, off the GUI
+    thread, by OpenCV (which releases the GIL)."""
     from PyQt6.QtGui import QImage
-    bgr = np.ascontiguousarray(bgr, dtype=np.uint8)
-    h, w = bgr.shape[:2]
-    return QImage(bgr.data, w, h, 3 * w, QImage.Format.Format_BGR888).copy()
+    bgra = cv2.cvtColor(np.ascontiguousarray(bgr, dtype=np.uint8), cv2.COLOR_BGR2BGRA)
+    h, w = bgra.shape[:2]
+    return QImage(bgra.data, w, h, 4 * w, QImage.Format.Format_RGB32).copy()  # owns its pixels

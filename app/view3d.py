@@ -8,7 +8,7 @@ double-click re-frames. World frame: y up (see :mod:`puppetcam.timeline.keyframe
 from __future__ import annotations
 
 import numpy as np
-from PyQt6.QtCore import QPointF, Qt
+from PyQt6.QtCore import QLineF, Qt
 from PyQt6.QtGui import QColor, QPainter, QPen
 from PyQt6.QtWidgets import QWidget
 
@@ -141,18 +141,20 @@ class View3D(QWidget):
     def _paint_grid(self, p):
         if self.target is None:
             return
-        h = self.project.puppet.height_m
-        step = h / 4
+        step = self.project.puppet.height_m / 4
         n = 8
         y = getattr(self, "ground_y", 0.0)
         cx, cz = self.target[0], self.target[2]
+        ticks = np.arange(-n, n + 1) * step
+        far = np.full_like(ticks, n * step)
+        # both ends of every grid line, projected in one call: (2 (2n + 1), 2 ends, 3)
+        ends = np.concatenate([np.stack([np.stack([cx + ticks, np.full_like(ticks, y), cz - far], 1),
+                                         np.stack([cx + ticks, np.full_like(ticks, y), cz + far], 1)], 1),
+                               np.stack([np.stack([cx - far, np.full_like(ticks, y), cz + ticks], 1),
+                                         np.stack([cx + far, np.full_like(ticks, y), cz + ticks], 1)], 1)])
+        px = self.projection()(ends.reshape(-1, 3)).reshape(-1, 2, 2)
         p.setPen(QPen(QColor(80, 84, 92), 1))
-        for i in range(-n, n + 1):
-            a = self.project_points([[cx + i * step, y, cz - n * step], [cx + i * step, y, cz + n * step]])
-            b = self.project_points([[cx - n * step, y, cz + i * step], [cx + n * step, y, cz + i * step]])
-            for seg in (a, b):
-                if np.isfinite(seg).all():
-                    p.drawLine(QPointF(*seg[0]), QPointF(*seg[1]))
+        p.drawLines([QLineF(*seg[0], *seg[1]) for seg in px if np.isfinite(seg).all()])
 
     def _paint_figure(self, p, joints, colour, width):
         draw_figure(p, self.projection(), joints, self.parents, colour, width)

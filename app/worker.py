@@ -21,7 +21,7 @@ from puppetcam.markers import default_profile
 from puppetcam.model import default_intrinsics
 from puppetcam.pipeline import FrameFit
 
-from .overlay import to_qimage
+from .overlay import fit_picture, to_qimage
 from .solver import Cancelled, LocalSolver, SolverProcess
 
 log = logging.getLogger(__name__)
@@ -80,6 +80,7 @@ class CaptureWorker(QThread):
         self._step_once = False
         self._reset = False
         self._new_profile = None
+        self._display_sizes = ()  # per camera (width, height) the view shows its picture at, or None
         self.frames_done = 0
         self.fps = float("nan")
 
@@ -117,6 +118,12 @@ class CaptureWorker(QThread):
         with self._lock:
             self.profile = profile
             self._new_profile = profile
+
+    def set_display_sizes(self, sizes):
+        """Per camera the (width, height) its view draws the picture at (None: full size). The pictures are
+        scaled to it here, so the GUI thread's paint is a plain copy of pixels instead of a smooth scaling."""
+        with self._lock:
+            self._display_sizes = tuple(sizes)
 
     def take_latest(self):
         """The newest Packet (None before the first); allows the next frame_ready."""
@@ -206,7 +213,10 @@ class CaptureWorker(QThread):
             times = [f.timestamp_s for f in fs.frames if f is not None]
             time_s = float(min(times)) if times else 0.0
             fit, overlays = self._solver.step(images, fs.index, time_s)
-            pictures = tuple(None if o is None else to_qimage(o) for o in overlays)
+            with self._lock:
+                sizes = self._display_sizes
+            pictures = tuple(None if o is None else to_qimage(fit_picture(o, sizes[c] if c < len(sizes) else None))
+                             for c, o in enumerate(overlays))
             packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops,
                             tuple(images))
             self._publish(packet)
