@@ -27,6 +27,9 @@ from .solver import Cancelled, LocalSolver, SolverProcess
 log = logging.getLogger(__name__)
 
 
+CATCH_UP_PERIODS = 4  # a file source this many frames late is caught up; further behind, its clock restarts
+
+
 @dataclass(frozen=True)
 class Packet:
     """One processed frame-set: index, source time, the cameras' pictures (QImage or None), the FrameFit,
@@ -229,8 +232,10 @@ class CaptureWorker(QThread):
                 delay = next_t - time.monotonic()
                 if delay > 0:
                     self._stop.wait(delay)
-                elif delay < -period:
-                    next_t = time.monotonic()  # fell behind: do not try to catch up in a burst
+                elif delay < -CATCH_UP_PERIODS * period:
+                    # far behind (a stall, a seek): start the clock again rather than rush through frames;
+                    # a few frames late are caught up, so a file plays at its real rate on average
+                    next_t = time.monotonic()
         return "stop"
 
     def _publish(self, packet):
