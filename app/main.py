@@ -85,8 +85,9 @@ def run(args):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from puppetcam.cli.app import run as checked_run  # checks for a display first, as `puppetcam app` does
     try:
-        return run(args)
+        return checked_run(args)
     except (ValueError, OSError) as exc:
         print(f"puppetcam-app: error: {exc}", file=sys.stderr)
         return 2

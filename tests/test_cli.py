@@ -44,3 +44,35 @@ def test_solve_command_round_trips_a_problem_file(tmp_path, capsys):
     problem.write_text("{}")
     assert main(["solve", "--problem", str(problem)]) == 2
     assert "format" in capsys.readouterr().err
+
+
+def test_the_app_command_knows_when_no_window_can_open():
+    from puppetcam.cli.app import display_problem
+
+    def have(name):
+        return f"lib{name}.so.0"
+
+    def lack(name):
+        return None
+    assert display_problem({}, "linux", have).startswith("there is no display")
+    assert display_problem({"DISPLAY": ":0"}, "linux", have) is None
+    assert "libxcb-cursor0" in display_problem({"DISPLAY": ":0"}, "linux", lack)
+    assert display_problem({"WAYLAND_DISPLAY": "wayland-0"}, "linux", lack) is None  # Qt's Wayland plugin
+    assert display_problem({"QT_QPA_PLATFORM": "offscreen"}, "linux", lack) is None
+    assert display_problem({}, "darwin", lack) is None
+
+
+def test_the_app_without_a_display_runs_the_demo_instead_or_says_why(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
+    out = subprocess.run([sys.executable, "-m", "puppetcam", "app"], cwd=tmp_path, env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "cannot open a window: there is no display" in out.stderr and "headless demo" in out.stderr
+    assert (tmp_path / "out" / "demo" / "keyframes.bvh").is_file()
+    out = subprocess.run([sys.executable, "-m", "puppetcam", "app", "--video", "cam0.avi"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "cannot open the app's window" in out.stderr and "Traceback" not in out.stderr

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
 
 
 def _size(text):
@@ -74,6 +76,39 @@ def register(subparsers):
     p.set_defaults(func=run)
 
 
+def display_problem(environ=None, platform=None, find_library=None):
+    """Why the app's window cannot open on this machine, or None. Checked before Qt is loaded, because Qt ends
+    the process when its platform plugin cannot start. Only Linux is checked (elsewhere Qt has its own)."""
+    import ctypes.util
+    env = os.environ if environ is None else environ
+    find = find_library or ctypes.util.find_library
+    if env.get("QT_QPA_PLATFORM") or (platform or sys.platform) != "linux":
+        return None  # a platform the user chose (offscreen, vnc, ...), or not Linux
+    if not env.get("DISPLAY") and not env.get("WAYLAND_DISPLAY"):
+        return "there is no display here (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+    if not env.get("WAYLAND_DISPLAY") and find("xcb-cursor") is None:
+        return ("Qt's X11 plugin needs the system library libxcb-cursor0, which is not installed "
+                "(Debian/Ubuntu: sudo apt install libxcb-cursor0)")
+    return None
+
+
 def run(args):
+    problem = display_problem()
+    if problem is not None:
+        asked = args.project or args.camera or args.video
+        if asked:
+            raise OSError(f"cannot open the app's window: {problem}")
+        return _demo_instead(args, problem)
     from app.main import run as run_app  # Qt is imported here, when the command runs
     return run_app(args)
+
+
+def _demo_instead(args, problem):
+    """No window possible and no source asked for: do the app's first job headless, the demo on its sample."""
+    from . import demo
+    sample = args.sample if args.sample in demo.KEYS else "keyframes"
+    print(f"puppetcam app: cannot open a window: {problem}.\n"
+          f"Running the headless demo on the bundled sample '{sample}' instead (what `puppetcam demo` does). "
+          f"On a desktop this command opens the app; here, `xvfb-run -a puppetcam app` runs it on a virtual "
+          f"screen.\n", file=sys.stderr)
+    return demo.run_sample(sample, out="out/demo")

@@ -25,17 +25,22 @@ def register(sub):
 
 
 def _run(args):
+    return run_sample(args.sample, out=args.out, quiet=args.quiet)
+
+
+def run_sample(sample, *, out="out/demo", quiet=False):
+    """Replay bundled sample ``sample`` into the folder ``out``; returns the exit code."""
     from . import replay
 
-    session = SAMPLES_DIR / args.sample
+    session = SAMPLES_DIR / sample
     if not (session / "session.json").is_file():
         raise FileNotFoundError(f"{session}: the bundled sample is not there; the samples live in the checkout's "
                                 "sample_videos/ (install with 'pip install -e .' from the checkout, or regenerate "
                                 "them with 'puppetcam synth --samples')")
-    opts = SimpleNamespace(sources=[str(session)], out=args.out, keys=KEYS[args.sample], nth=10, calibration=None,
-                           colours=None, puppet=None, overlay=True, fps=30.0, height_m=None, quiet=args.quiet)
-    print(f"replaying the bundled sample '{args.sample}' ({session})")
-    code = replay.run(opts, name=args.sample)
-    print(f"\nopen {Path(args.out) / f'{args.sample}.bvh'} in Blender (File > Import > Motion Capture (.bvh)), "
-          f"or {Path(args.out) / f'overlay_cam0.avi'} to see the fit")
+    opts = SimpleNamespace(sources=[str(session)], out=out, keys=KEYS[sample], nth=10, calibration=None,
+                           colours=None, puppet=None, overlay=True, fps=30.0, height_m=None, quiet=quiet)
+    print(f"replaying the bundled sample '{sample}' ({session})")
+    code = replay.run(opts, name=sample)
+    print(f"\nopen {Path(out) / f'{sample}.bvh'} in Blender (File > Import > Motion Capture (.bvh)), "
+          f"or {Path(out) / 'overlay_cam0.avi'} to see the fit")
     return code
