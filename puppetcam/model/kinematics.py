@@ -128,7 +128,7 @@ class Skeleton:
         self.fixed = np.array([j.dof == "fixed" for j in puppet.joints])
         self.marker_joints = np.array(puppet.marker_joints)
         n = len(puppet.joints)
-        dof_joint, dof_axis, sigma, lo, hi = [], [], [], [], []
+        dof_joint, dof_axis, sigma = [], [], []
         for i, j in enumerate(puppet.joints):
             if j.dof == "ball":
                 dof_joint += [i, i, i]

@@ -12,7 +12,6 @@ from ..model.views import View
 from . import kernel
 from .limits import canonicalise
 from .lm import LMSettings, levenberg_marquardt
-from .residuals import Problem
 from .result import SolveResult, SolverOptions
 from .state import State, n_params, prior_weights
 

@@ -11,7 +11,6 @@ suggestion, which is why the app shows them side by side.
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -19,7 +18,6 @@ import numpy as np
 from ..model.kinematics import rest_pose
 from . import init
 from .fitter import failed_result
-from .limits import violations
 from .state import State
 
 LIMB_OPTIONS_MAX = 16
@@ -98,7 +96,7 @@ def _start_states(fitter, R, t, n_starts):
 
 def solve_single_view(fitter):
     """Ranked distinct hypotheses for a one-camera problem; the best is returned with all in ``hypotheses``."""
-    skel, problem, puppet = fitter.skel, fitter.problem, fitter.puppet
+    skel, problem = fitter.skel, fitter.problem
     rows = [m for m in skel.core_rows if problem.observed[0, m]]
     n_obs = int(problem.observed.sum())
     if len(rows) < init.MIN_PNP_POINTS:
