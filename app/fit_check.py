@@ -22,8 +22,12 @@ class FitVerdict:
         return "fit looks good" if not self.problems else "\n".join(self.problems)
 
 
-def assess(fit, puppet, *, max_rms_px=2.0, max_joint_std_deg=10.0):
-    """The verdict on a :class:`puppetcam.pipeline.FrameFit` (None: no frame yet)."""
+def assess(fit, puppet, *, max_rms_px=2.0, max_joint_std=0.03, max_joint_std_deg=10.0):
+    """The verdict on a :class:`puppetcam.pipeline.FrameFit` (None: no frame yet).
+
+    A joint is uncertain when its position (relative to the pelvis) is known to no better than ``max_joint_std``
+    of the figure's height (9 mm on the 30 cm mannequin); results without positions fall back to angles over
+    ``max_joint_std_deg`` (which also flag a straight limb's twist, that no image can fix)."""
     if fit is None:
         return FitVerdict(BAD, ("no frame yet",))
     r = fit.result
@@ -43,10 +47,13 @@ def assess(fit, puppet, *, max_rms_px=2.0, max_joint_std_deg=10.0):
     if r.ambiguous_markers:
         amb = ", ".join(names[m] if isinstance(m, (int, np.integer)) else str(m) for m in r.ambiguous_markers)
         problems.append(f"depth ambiguous (one camera only saw): {amb}")
-    std = np.asarray(r.joint_std_deg, dtype=float)
-    if std.size and np.isfinite(std).any() and np.nanmax(std) > max_joint_std_deg:
+    if r.joint_std_mm is not None:
+        std, limit, unit = np.asarray(r.joint_std_mm, dtype=float), 1000.0 * max_joint_std * puppet.height_m, "mm"
+    else:
+        std, limit, unit = np.asarray(r.joint_std_deg, dtype=float), max_joint_std_deg, "deg"
+    if std.size and np.isfinite(std).any() and np.nanmax(std) > limit:
         j = int(np.nanargmax(std))
-        problems.append(f"uncertain joint: {puppet.joints[j].name} +/- {std[j]:.1f} deg")
+        problems.append(f"uncertain joint: {puppet.joints[j].name} +/- {std[j]:.1f} {unit} (over {limit:.0f} {unit})")
     if len(r.hypotheses) > 1:
         problems.append(f"one camera: {len(r.hypotheses)} mirror poses fit; pick one in the status panel")
     return FitVerdict(WARN if problems else GOOD, tuple(problems))

@@ -33,13 +33,16 @@ class StatusPanel(QWidget):
         self.warning.setStyleSheet(_STYLE[BAD])
         self.cameras = QLabel("")
         self.cameras.setWordWrap(True)
-        self.joints = QTableWidget(len(puppet.joints), 1)
-        self.joints.setHorizontalHeaderLabels(["+/- deg"])
+        self.joints = QTableWidget(len(puppet.joints), 2)
+        self.joints.setHorizontalHeaderLabels(["+/- mm", "+/- deg"])
+        self.joints.setToolTip("how well each joint is known: its position relative to the pelvis (mm), and its "
+                               "angles (deg; a straight limb's twist shows large here, though nothing moves)")
         self.joints.horizontalHeader().setStretchLastSection(True)
         self.joints.verticalHeader().setDefaultSectionSize(20)
         self.joints.setVerticalHeaderLabels([j.name for j in puppet.joints])
         for i in range(len(puppet.joints)):
-            self.joints.setItem(i, 0, QTableWidgetItem("-"))
+            for col in range(2):
+                self.joints.setItem(i, col, QTableWidgetItem("-"))
         self.alternatives_label = QLabel("alternative poses (one camera)")
         self.alternatives = AlternativesView(puppet)
         self.alternatives.picked.connect(self.hypothesis_chosen)
@@ -65,12 +68,13 @@ class StatusPanel(QWidget):
         self.warning.setText(self.verdict.text)
         self.warning.setStyleSheet(_STYLE[self.verdict.level])
         self.show_status(packet.status, packet.skew_s)
-        std = None if r is None else np.asarray(r.joint_std_deg, dtype=float)
-        for i in range(len(self.puppet.joints)):
-            item = self.joints.item(i, 0)
-            text = "-" if std is None or not np.isfinite(std[i]) else f"{std[i]:.2f}"
-            if item.text() != text:
-                item.setText(text)
+        for col, values in enumerate((None if r is None else r.joint_std_mm, None if r is None else r.joint_std_deg)):
+            std = None if values is None else np.asarray(values, dtype=float)
+            for i in range(len(self.puppet.joints)):
+                item = self.joints.item(i, col)
+                text = "-" if std is None or not np.isfinite(std[i]) else f"{std[i]:.1f}"
+                if item.text() != text:
+                    item.setText(text)
         self._show_hypotheses(() if r is None else r.hypotheses)
 
     def show_status(self, status, skew_s=math.nan):

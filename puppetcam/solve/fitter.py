@@ -35,6 +35,19 @@ def failed_result(problem, message, n_obs, method):
                        np.zeros(0), np.zeros(0), n_obs, method=method)
 
 
+
+def joint_position_std(skel, state, covariance):
+    """Per joint, the standard deviation (metres, RMS over x, y, z) of its position in the root frame that the
+    internal DOFs' ``covariance`` (D, D) gives, through dp/dtheta = a x (p - o). A direction no image can see
+    (the twist of a straight limb) moves no joint, so it adds nothing here, unlike in the angles' deviations."""
+    if not np.all(np.isfinite(covariance)):
+        return np.full(len(skel.parent), np.nan)
+    R_world, origin = skel.forward(state.R_local)
+    var = kernel.joint_position_variance(R_world, origin, skel.dof_joint, skel.dof_axis, skel.descendant,
+                                         np.ascontiguousarray(covariance))
+    return np.sqrt(np.clip(var, 0.0, None))
+
+
 class Fitter:
     """Everything one solve shares: skeleton, problem, prior weights and settings."""
 
@@ -69,14 +82,19 @@ class Fitter:
         rms = math.nan
         n = n_params(skel, problem.n_blocks)
         std = np.full(n, np.nan)
+        position_std = np.full(len(skel.parent), np.nan)
         if outcome.residual_px is not None:
             r2 = np.einsum("mk,mk->m", outcome.residual_px, outcome.residual_px)
             per_marker[problem.obs_camera, problem.obs_marker] = np.sqrt(r2)
             rms = math.sqrt(r2.mean()) if n_obs else math.nan
             if 2 * n_obs > n:
-                # parameter covariance s^2 (J^T J + lambda^2 W^T W)^-1, s^2 the residual variance
+                # the posterior covariance of the fit with its prior: cost |e|^2 / s^2 + |W dx|^2, so
+                # s^2 (J^T J + s^2 W^T W)^-1, s^2 the residual variance. A DOF no marker constrains is then as
+                # uncertain as its prior says (not unbounded, as with the LM's own shrinking damping)
                 s2 = float(r2.sum()) / (2 * n_obs - n)
-                std = np.sqrt(np.clip(kernel.inverse_diagonal(outcome.jacobian, outcome.damping), 0, None) * s2)
+                diag, internal = kernel.inverse_parts(outcome.jacobian, s2 * self.w ** 2, skel.n_internal)
+                std = np.sqrt(np.clip(diag, 0, None) * s2)
+                position_std = joint_position_std(skel, state, internal * s2)
         counts = skel.dof_count
         var = np.bincount(skel.dof_joint, weights=std[:skel.n_internal] ** 2, minlength=len(counts))
         joint_std = np.degrees(np.sqrt(np.divide(var, counts, out=np.zeros(len(counts)), where=counts > 0)))
@@ -100,7 +118,7 @@ class Fitter:
         return SolveResult(ok, message, Pose(state.R_local, state.hinge), views, rms, per_marker,
                            outcome.iterations, outcome.converged, tuple(outcome.lambda_trace), std, joint_std,
                            n_obs, root_in_rig=root, flipped_joints=flipped, hypotheses=hypotheses, method=method,
-                           ambiguous_markers=ambiguous)
+                           ambiguous_markers=ambiguous, joint_std_mm=position_std * 1000.0)
 
     def camera_transforms(self, state):
         """Per-camera camera-from-root (C, 3, 3), (C, 3) of a state."""

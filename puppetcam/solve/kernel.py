@@ -260,13 +260,37 @@ def damped_step(J, e, damping):
 
 
 @njit(cache=True, nogil=True)
-def inverse_diagonal(J, damping):
-    """Diagonal of (J^T J + diag(damping))^-1, NaN when that matrix is not positive definite."""
+def inverse_parts(J, damping, k):
+    """Of A^-1, A = J^T J + diag(damping): the diagonal (n,) and the leading k x k block (the internal DOFs'
+    covariance, up to the residual variance); NaN when A is not positive definite."""
     n = J.shape[1]
     L, _, ok = _normal_cholesky(J, np.zeros(J.shape[0]), damping)
-    out = np.full(n, np.nan)
+    diag = np.full(n, np.nan)
+    block = np.full((k, k), np.nan)
     if not ok:
-        return out
+        return diag, block
+    # column i of L^-1 solves L y = e_i; (A^-1)_ab = sum_i (L^-1)_ia (L^-1)_ib
+    Linv = np.zeros((n, n))
+    for i in range(n):
+        Linv[i, i] = 1.0 / L[i, i]
+        for r in range(i + 1, n):
+            s = 0.0
+            for q in range(i, r):
+                s -= L[r, q] * Linv[q, i]
+            Linv[r, i] = s / L[r, r]
+    for j in range(n):
+        s = 0.0
+        for i in range(j, n):  # L^-1 is lower triangular
+            s += Linv[i, j] * Linv[i, j]
+        diag[j] = s
+    for a in range(k):
+        for b in range(a, k):
+            s = 0.0
+            for i in range(b, n):
+                s += Linv[i, a] * Linv[i, b]
+            block[a, b] = s
+            block[b, a] = s
+    return diag, block
     # column i of L^-1 solves L y = e_i; diag(A^-1)_j = sum_i (L^-1)_{ij}^2
     Linv = np.zeros((n, n))
     for i in range(n):
@@ -281,4 +305,38 @@ def inverse_diagonal(J, damping):
         for i in range(n):
             s += Linv[i, j] * Linv[i, j]
         out[j] = s
+    return out
+
+
+@njit(cache=True, nogil=True)
+def joint_position_variance(R_world, origin, dof_joint, dof_axis, descendant, C):
+    """Per joint, the variance (m^2, summed over x, y, z) of its root-frame position under the internal DOFs'
+    covariance ``C`` (D, D): J_k C J_k^T traced, with J_k[:, d] = a_d x (p_k - o_d) for the DOFs above joint k."""
+    N, D = origin.shape[0], dof_joint.shape[0]
+    axes = np.zeros((D, 3))
+    for d in range(D):
+        R = R_world[dof_joint[d]]
+        for i in range(3):
+            axes[d, i] = R[i, 0] * dof_axis[d, 0] + R[i, 1] * dof_axis[d, 1] + R[i, 2] * dof_axis[d, 2]
+    out = np.zeros(N)
+    Jk = np.zeros((D, 3))
+    for k in range(N):
+        for d in range(D):
+            j = dof_joint[d]
+            if descendant[j, k]:
+                lx = origin[k, 0] - origin[j, 0]
+                ly = origin[k, 1] - origin[j, 1]
+                lz = origin[k, 2] - origin[j, 2]
+                Jk[d, 0] = axes[d, 1] * lz - axes[d, 2] * ly
+                Jk[d, 1] = axes[d, 2] * lx - axes[d, 0] * lz
+                Jk[d, 2] = axes[d, 0] * ly - axes[d, 1] * lx
+            else:
+                Jk[d, 0] = Jk[d, 1] = Jk[d, 2] = 0.0
+        s = 0.0
+        for a in range(D):
+            if Jk[a, 0] == 0.0 and Jk[a, 1] == 0.0 and Jk[a, 2] == 0.0:
+                continue
+            for b in range(D):
+                s += C[a, b] * (Jk[a, 0] * Jk[b, 0] + Jk[a, 1] * Jk[b, 1] + Jk[a, 2] * Jk[b, 2])
+        out[k] = s
     return out

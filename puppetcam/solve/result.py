@@ -53,7 +53,10 @@ class SolveResult:
     root_in_rig : the root's pose in the rig frame (locked-rig mode only)
     residuals_px : (C, M) reprojection error per marker, NaN where unobserved
     param_std : (n,) standard deviations of the parameters (tangent layout of puppetcam.solve.state)
-    joint_std_deg : (N,) per joint, the RMS standard deviation of its DOFs in degrees (0 for fixed joints)
+    joint_std_deg : (N,) per joint, the RMS standard deviation of its DOFs in degrees (0 for fixed joints); it
+        includes a ball joint's twist, which no image fixes when the limb below it is straight
+    joint_std_mm : (N,) per joint, the standard deviation of its position relative to the root (pelvis) in mm,
+        from the same covariance: how well the pose is known where it shows (0 for the rigid torso)
     hypotheses : for one camera, the distinct candidate poses ranked best first (this result is the first)
     ambiguous_markers : limb markers only one of several cameras saw: their depth is a guess (mirror twin)
     """
@@ -75,6 +78,7 @@ class SolveResult:
     hypotheses: tuple = ()
     method: str = ""
     ambiguous_markers: tuple = ()
+    joint_std_mm: np.ndarray | None = None
 
     def __bool__(self):
         return bool(self.success)

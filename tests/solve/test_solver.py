@@ -71,6 +71,33 @@ def test_result_reports_fit_and_uncertainty(puppet, rng):
         solve(puppet, quiet.points_px, quiet.cameras).joint_std_deg.sum()
 
 
+def test_position_uncertainty_ignores_a_straight_limbs_twist_and_grows_with_a_missing_marker(puppet):
+    from puppetcam.synth.problems import look_at, pinhole, project_points
+
+    h = puppet.height_m
+    rest = pose_from_angles(puppet, np.zeros(puppet.n_internal))  # every limb straight
+    views = [look_at([0.3 * h, 0.2 * h, 3 * h], [0, 0, 0]), look_at([-2.5 * h, 0.1 * h, 1.5 * h], [0, 0, 0])]
+    cams = [pinhole(), pinhole()]
+    px = project_points(puppet, rest, views, cams) + np.random.default_rng(0).normal(0, 0.5, (2, 15, 2))
+    result = solve(puppet, px, cams)
+    names = puppet.joint_names
+    shoulder, elbow, wrist = (names.index(n) for n in ("l_shoulder", "l_elbow", "l_wrist"))
+    # the straight arm's twist about itself moves nothing: its angle is poorly known, no position is
+    assert result.joint_std_deg[shoulder] > 10.0
+    assert result.joint_std_mm[shoulder] == 0.0  # the shoulder sits on the rigid torso
+    assert 0.2 < result.joint_std_mm[elbow] < 5.0 and 0.2 < result.joint_std_mm[wrist] < 5.0
+    rigid = [names.index(n) for n in ("pelvis", "chest", "head")]
+    assert np.all(result.joint_std_mm[rigid] == 0.0)
+    # without the wrist's marker the forearm's hinge is known only from its prior: bounded, and large
+    missing = px.copy()
+    missing[:, puppet.marker_names.index("l_wrist")] = np.nan
+    blind = solve(puppet, missing, cams)
+    sigma_elbow = math.degrees(puppet.joints[elbow].sigma[0])
+    assert blind.joint_std_deg[elbow] == pytest.approx(sigma_elbow, rel=0.05)
+    assert blind.joint_std_mm[wrist] > 10 * result.joint_std_mm[wrist]
+    assert blind.joint_std_mm[wrist] < 1000 * h  # no more than the forearm could swing
+
+
 def test_two_pi_correction(puppet, rng):
     pr = make_problem(puppet, rng, noise_px=0.0)
     knee = puppet.index("l_knee")
@@ -311,3 +338,22 @@ def test_gimbal_configuration_is_no_special_case(puppet, rng):
         result = solve(puppet, pr.points_px, pr.cameras, start=start)
         assert result.rms_px < 1e-6
         assert joint_error_pct(puppet, result.pose, pose) < 1e-5
+
+
+def test_the_compiled_position_variance_matches_its_formula(puppet):
+    from puppetcam.solve.fitter import joint_position_std, skeleton
+    from puppetcam.solve.state import State
+
+    rng = np.random.default_rng(1)
+    skel = skeleton(puppet)
+    pose = pose_from_angles(puppet, rng.normal(0, 0.5, puppet.n_internal))
+    state = State(pose.R_local, pose.hinge_angle, np.eye(3)[None], np.zeros((1, 3)))
+    A = rng.normal(size=(skel.n_internal, skel.n_internal))
+    cov = A @ A.T * 1e-4
+    R_world, origin = skel.forward(state.R_local)
+    axes = np.einsum("dij,dj->di", R_world[skel.dof_joint], skel.dof_axis)
+    lever = origin[:, None, :] - origin[skel.dof_joint][None, :, :]
+    J = np.cross(axes[None], lever) * skel.descendant[skel.dof_joint].T[:, :, None]  # (N, D, 3)
+    expected = np.sqrt(np.einsum("kdi,de,kei->k", J, cov, J))
+    assert np.allclose(joint_position_std(skel, state, cov), expected, rtol=1e-12, atol=1e-15)
+    assert np.all(np.isnan(joint_position_std(skel, state, np.full_like(cov, np.nan))))
