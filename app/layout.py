@@ -21,9 +21,7 @@ class LayoutKeeper:
         self.restored = False
         reset = QAction("Reset layout", window)
         reset.triggered.connect(lambda checked=False: self.reset())
-        for action in window.menuBar().actions():
-            if action.menu() is not None and action.text() == "&View":
-                action.menu().addAction(reset)
+        window.menu("&View").addAction(reset)
         window.actions["reset_layout"] = reset
         self.restore()
 

@@ -181,7 +181,8 @@ class MainWindow(QMainWindow):
     def _make_actions(self):
         bar = self.addToolBar("Main")
         bar.setObjectName("main toolbar")
-        menus = {name: self.menuBar().addMenu(name) for name in ("&File", "&Edit", "&Key", "&Play", "&View")}
+        menus = self._menus = {name: self.menuBar().addMenu(name) for name in ("&File", "&Edit", "&Key", "&Play",
+                                                                               "&View")}
 
         def act(menu, text, slot, shortcut=None, toolbar=False):
             a = QAction(text, self)
@@ -233,6 +234,12 @@ class MainWindow(QMainWindow):
         A["next"] = act("&Play", "&Next key", lambda: self.timeline.jump_key(+1), "Right", True)
         A["pause_cameras"] = act("&Play", "Pause/resume cameras", self.toggle_cameras, "C")
         A["frame3d"] = act("&View", "Frame the figure in 3D", lambda: self.view3d.frame(), "F")
+
+    def menu(self, title):
+        """The menu called ``title`` (e.g. "&Tools"), added to the menu bar the first time it is asked for."""
+        if title not in self._menus:
+            self._menus[title] = self.menuBar().addMenu(title)
+        return self._menus[title]
 
     # --- messages ------------------------------------------------------------------------------------------------
     def show_message(self, text, timeout_ms=8000):

@@ -86,19 +86,12 @@ def scale_selection(window, percent=None):
     return window.timeline.scale_selected(percent / 100.0)
 
 
-def _menu(window, title):
-    for action in window.menuBar().actions():
-        if action.menu() is not None and action.text() == title:
-            return action.menu()
-    return window.menuBar().addMenu(title)
-
-
 def install(window):
     def add(menu, name, text, slot, tip=""):
         action = QAction(text, window)
         action.setToolTip(tip)
         action.triggered.connect(lambda checked=False: slot())
-        _menu(window, menu).addAction(action)
+        window.menu(menu).addAction(action)
         window.actions[name] = action
 
     add("&Edit", "scale_keys", "Scale selected keys...", lambda: scale_selection(window),

@@ -334,7 +334,7 @@ def install_sources(window, *, probe=None):
     window.sources_report.failed.connect(lambda failures: _report_failures(window, failures))
     action = QAction("Open &sources...", window)
     action.triggered.connect(lambda checked=False: open_sources_dialog(window))
-    file_menu = next(a.menu() for a in window.menuBar().actions() if a.text() == "&File")
+    file_menu = window.menu("&File")
     file_menu.insertAction(window.actions["save"], action)
     window.actions["open_sources"] = action
     return action

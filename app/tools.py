@@ -18,13 +18,6 @@ from .colour_calibration import calibrate_colours
 from .sources_dialog import install_sources, start_sources
 
 
-def _menu(window, title):
-    for action in window.menuBar().actions():
-        if action.menu() is not None and action.text() == title:
-            return action.menu()
-    return window.menuBar().addMenu(title)
-
-
 def install(window):
     """Add the tools' actions to ``window.actions`` and its menus; ``window.auto_keys`` feeds on its packets."""
     window.auto_keys = AutoKeys(window)
@@ -32,20 +25,20 @@ def install(window):
 
     calib = QAction("Calibrate &colours...", window)
     calib.triggered.connect(lambda checked=False: calibrate_colours(window))
-    _menu(window, "&Tools").addAction(calib)
+    window.menu("&Tools").addAction(calib)
     window.actions["calibrate_colours"] = calib
-    install_camera_calibration(window, _menu(window, "&Tools"))
+    install_camera_calibration(window, window.menu("&Tools"))
 
     auto = QAction("Auto key on hold", window)
     auto.setCheckable(True)
     auto.setToolTip("insert a key at the playhead each time the puppet holds still")
     auto.toggled.connect(window.auto_keys.set_enabled)
-    _menu(window, "&Key").addAction(auto)
+    window.menu("&Key").addAction(auto)
     window.actions["auto_key"] = auto
 
     load = QAction("Load camera &calibration...", window)
     load.triggered.connect(lambda checked=False: load_camera_calibration(window))
-    file_menu = _menu(window, "&File")
+    file_menu = window.menu("&File")
     file_menu.insertAction(window.actions["quit"], load)
     window.actions["load_calibration"] = load
     install_sources(window)

@@ -291,21 +291,6 @@ def inverse_parts(J, damping, k):
             block[a, b] = s
             block[b, a] = s
     return diag, block
-    # column i of L^-1 solves L y = e_i; diag(A^-1)_j = sum_i (L^-1)_{ij}^2
-    Linv = np.zeros((n, n))
-    for i in range(n):
-        Linv[i, i] = 1.0 / L[i, i]
-        for r in range(i + 1, n):
-            s = 0.0
-            for k in range(i, r):
-                s -= L[r, k] * Linv[k, i]
-            Linv[r, i] = s / L[r, r]
-    for j in range(n):
-        s = 0.0
-        for i in range(n):
-            s += Linv[i, j] * Linv[i, j]
-        out[j] = s
-    return out
 
 
 @njit(cache=True, nogil=True)
