@@ -1,5 +1,8 @@
+"""``python -m app``: the same as ``puppetcam-app``."""
+
 import sys
 
-from .main import main
+from .command import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not when the solver process (spawned) imports this module as its parent's main
+    sys.exit(main())

@@ -292,8 +292,30 @@ def write_json(report, path):
         json.dump(report, fh, indent=2)
 
 
+def register(kinds):
+    """Add ``puppetcam bench app`` (through the ``puppetcam.bench`` entry point)."""
+    import argparse
+    p = kinds.add_parser(
+        "app", help="the desktop app live: camera views' refresh rate, how long the GUI thread is busy",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Opens the app's main window on the 'walk' sample's two 640x480 videos playing at 30 fps "
+                    "with detection and solving on, and measures the frames shown per second and the GUI "
+                    "thread's busy stretches (every event timed in QApplication.notify, with the wait for a core "
+                    "taken out), also with the app idle for comparison. Run it under an X server "
+                    "(xvfb-run -a puppetcam bench app); without one it uses Qt's offscreen platform. See "
+                    "app/bench.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--seconds", type=float, default=15.0, help="how long the cameras play while measuring")
+    p.add_argument("--idle-seconds", type=float, default=5.0, help="how long the idle baseline is measured first")
+    p.add_argument("--thread", action="store_true",
+                   help="solve in the capture worker's thread instead of the solver process (the app's default)")
+    p.set_defaults(func=main)
+
+
 def main(args):
-    """``puppetcam bench app`` (args: seconds, thread, json)."""
+    """``puppetcam bench app`` (args: seconds, idle_seconds, thread, json)."""
+    if args.seconds <= 0 or args.idle_seconds <= 0:
+        raise ValueError(f"--seconds and --idle-seconds must be positive, got {args.seconds}, {args.idle_seconds}")
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     report = run(args.seconds, isolate=not args.thread, idle_seconds=args.idle_seconds)

@@ -27,6 +27,7 @@ from puppetcam.calibration.yaml_io import save_calibration_result
 
 from .board_feedback import BoardFeedback, ViewCollector
 from .board_picture import BoardPicture
+from .calibration_files import load_camera_calibration
 
 
 def default_calibration_path(window, camera_id):
@@ -300,7 +301,6 @@ class CameraCalibrationDialog(QDialog):
             target = self.save(target)
         if target is None:
             return False
-        from .tools import load_camera_calibration  # tools imports this module
         return load_camera_calibration(self.window_, self.result_camera, target)
 
     # --- closing -------------------------------------------------------------------------------------------------

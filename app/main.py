@@ -1,21 +1,11 @@
-"""Start the app: ``puppetcam-app`` or ``puppetcam app`` [--project FILE] [--camera N ...] [--video FILE ...]."""
+"""The app started from parsed command-line arguments (app/command.py parses them): the sources they ask for,
+the main window, the Qt event loop."""
 
 from __future__ import annotations
 
-import argparse
 import gc
-import logging
 import sys
 from pathlib import Path
-
-from puppetcam.cli.app import add_arguments
-
-
-def build_parser(parser=None):
-    parser = parser or argparse.ArgumentParser(prog="puppetcam-app",
-                                               description="The puppetcam keyframing studio (PyQt6).")
-    return add_arguments(parser)
-
 
 def source_spec(args):
     """The SourceSpec the arguments ask for, or None."""
@@ -80,18 +70,3 @@ def run(args):
     window.show()
     calm_garbage_collector()
     return app.exec()
-
-
-def main(argv=None):
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    from puppetcam.cli.app import run as checked_run  # checks for a display first, as `puppetcam app` does
-    try:
-        return checked_run(args)
-    except (ValueError, OSError) as exc:
-        print(f"puppetcam-app: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -15,3 +15,19 @@ def test_puppetcam_imports_without_qt():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_puppetcam_never_imports_the_app():
+    """The app depends on the core, never the reverse: the core's command line finds the app's commands through
+    entry points (puppetcam.cli.plugins), so no core module names the app package, not even lazily."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "puppetcam"
+    offenders = []
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
+            offenders += [f"{path.relative_to(root.parent)}: {n}" for n in names if n.split(".")[0] == "app"]
+    assert not offenders, offenders

@@ -1,7 +1,9 @@
 """The ``puppetcam`` console command: one subcommand module per job, each adding its own parser.
 
 A subcommand module defines ``register(subparsers)``, which adds its parser and sets ``func`` to a
-function taking the parsed arguments and returning an exit code.
+function taking the parsed arguments and returning an exit code. Packages built on puppetcam add commands the
+same way through entry points in the ``puppetcam.commands`` group (the desktop app adds ``puppetcam app``), so
+this package never imports them.
 """
 
 from __future__ import annotations
@@ -11,10 +13,12 @@ import logging
 import sys
 
 from .. import __version__
-from . import app, bench, calibrate, colours, demo, export, record, replay, solve, synth
+from . import bench, calibrate, colours, demo, export, record, replay, solve, synth
+from .plugins import COMMANDS as PLUGIN_COMMANDS, register_plugins
 
-# each module adds its subcommand; keep this list in the order --help shows them
-COMMANDS = [demo, app, record, calibrate, replay, solve, export, synth, colours, bench]
+# each module adds its subcommand; keep this list in the order --help shows them (the installed packages'
+# commands come right after demo)
+COMMANDS = [demo, record, calibrate, replay, solve, export, synth, colours, bench]
 
 
 def build_parser():
@@ -28,6 +32,8 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in COMMANDS:
         module.register(sub)
+        if module is demo:
+            register_plugins(sub, PLUGIN_COMMANDS)
     return parser
 
 

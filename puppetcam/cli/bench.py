@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..model.puppet import default_puppet_path, load_puppet
+from .plugins import BENCHMARKS, register_plugins
 
 
 def register(sub):
@@ -70,27 +71,7 @@ def register(sub):
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
     p.set_defaults(func=_replay)
 
-    p = kinds.add_parser(
-        "app", help="the desktop app live: camera views' refresh rate, how long the GUI thread is busy",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-        description="Opens the app's main window on the 'walk' sample's two 640x480 videos playing at 30 fps "
-                    "with detection and solving on, and measures the frames shown per second and the GUI "
-                    "thread's busy stretches (from Qt's event dispatcher), also with the app idle for "
-                    "comparison. Run it under an X server (xvfb-run -a puppetcam bench app); without one it uses "
-                    "Qt's offscreen platform. See app/bench.py.")
-    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
-    p.add_argument("--seconds", type=float, default=15.0, help="how long the cameras play while measuring")
-    p.add_argument("--idle-seconds", type=float, default=5.0, help="how long the idle baseline is measured first")
-    p.add_argument("--thread", action="store_true",
-                   help="solve in the capture worker's thread instead of the solver process (the app's default)")
-    p.set_defaults(func=_app)
-
-
-def _app(args):
-    if args.seconds <= 0 or args.idle_seconds <= 0:
-        raise ValueError(f"--seconds and --idle-seconds must be positive, got {args.seconds}, {args.idle_seconds}")
-    from app.bench import main  # Qt is imported here, when the command runs
-    return main(args)
+    register_plugins(kinds, BENCHMARKS)  # installed packages' benchmarks: the app adds `bench app`
 
 
 def _replay(args):

@@ -77,7 +77,7 @@ def test_loading_a_colour_profile_file_and_refusing_bad_ones(qtbot, tmp_path):
 
 
 def test_the_cameras_calibration_files_are_recorded_when_saving(qtbot, tmp_path):
-    from app.tools import load_camera_calibration
+    from app.calibration_files import load_camera_calibration
     from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
     from puppetcam.cli.demo import SAMPLES_DIR
 

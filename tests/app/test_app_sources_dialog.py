@@ -247,7 +247,8 @@ def test_a_mistake_is_reported_naming_the_file_and_the_capture_goes_on(qtbot, tm
 
 
 def test_command_line_size_and_camera_fps(capsys):
-    from app.main import build_parser, source_spec
+    from app.command import build_parser
+    from app.main import source_spec
     args = build_parser().parse_args(["--camera", "0", "--camera", "/dev/video2", "--size", "1280x720",
                                       "--camera-fps", "15"])
     assert source_spec(args) == SourceSpec(devices=(0, "/dev/video2"), modes=(DeviceMode(1280, 720, 15.0),))

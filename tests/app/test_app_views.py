@@ -136,7 +136,8 @@ def test_cli_has_the_app_command_without_importing_qt_at_import():
     from puppetcam.cli import build_parser
     args = build_parser().parse_args(["app", "--video", "a.avi", "--video", "b.avi", "--sample", "none"])
     assert args.video == ["a.avi", "b.avi"] and callable(args.func)
-    from app.main import build_parser as app_parser, source_spec
+    from app.command import build_parser as app_parser
+    from app.main import source_spec
     spec = source_spec(app_parser().parse_args(["--video", "a.avi", "--video", "b.avi"]))
     assert spec.paths == ("a.avi", "b.avi")
     assert source_spec(app_parser().parse_args(["--camera", "0"])).devices == (0,)
@@ -151,7 +152,8 @@ def test_cli_has_the_app_command_without_importing_qt_at_import():
 
 
 def test_the_app_opens_the_bundled_sample_when_given_no_source(qtbot, tmp_path):
-    from app.main import build_parser as app_parser, make_window
+    from app.command import build_parser as app_parser
+    from app.main import make_window
     window = make_window(app_parser().parse_args(["--autosave-dir", str(tmp_path), "--no-layout", "--fps", "24"]))
     qtbot.addWidget(window, before_close_func=lambda w: w.stop_capture())
     assert window.spec is not None and window.spec.is_session

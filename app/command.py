@@ -1,4 +1,7 @@
-"""``puppetcam app``: start the desktop app. Qt is imported only when the command runs, never at import."""
+"""The app's command line: the options ``puppetcam app`` and ``puppetcam-app`` share, the check that a window
+can open at all, and the ``app`` subcommand the app adds to ``puppetcam`` (an entry point in the
+``puppetcam.commands`` group, so the core command line finds the app without importing it). Qt is imported only
+when the app runs, never at import."""
 
 from __future__ import annotations
 
@@ -68,7 +71,27 @@ def add_arguments(parser):
     return parser
 
 
+def build_parser(parser=None):
+    """The ``puppetcam-app`` parser (or ``parser`` given the app's options)."""
+    parser = parser or argparse.ArgumentParser(prog="puppetcam-app",
+                                               description="The puppetcam keyframing studio (PyQt6).")
+    return add_arguments(parser)
+
+
+def main(argv=None):
+    """``puppetcam-app``."""
+    import logging
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return run(args)
+    except (ValueError, OSError) as exc:
+        print(f"puppetcam-app: error: {exc}", file=sys.stderr)
+        return 2
+
+
 def register(subparsers):
+    """Add ``puppetcam app`` (called by ``puppetcam.cli`` through the ``puppetcam.commands`` entry point)."""
     p = subparsers.add_parser("app", help="the desktop keyframing studio (PyQt6)",
                               description="Open the desktop app: camera views with the fit overlay, 3D view, "
                                           "timeline. With no camera or video it opens a bundled sample session.")
@@ -99,13 +122,13 @@ def run(args):
         if asked:
             raise OSError(f"cannot open the app's window: {problem}")
         return _demo_instead(args, problem)
-    from app.main import run as run_app  # Qt is imported here, when the command runs
+    from .main import run as run_app  # Qt is imported here, when the command runs
     return run_app(args)
 
 
 def _demo_instead(args, problem):
     """No window possible and no source asked for: do the app's first job headless, the demo on its sample."""
-    from . import demo
+    from puppetcam.cli import demo
     sample = args.sample if args.sample in demo.KEYS else "keyframes"
     print(f"puppetcam app: cannot open a window: {problem}.\n"
           f"Running the headless demo on the bundled sample '{sample}' instead (what `puppetcam demo` does). "
