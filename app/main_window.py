@@ -25,6 +25,7 @@ from .camera_view import CameraView
 from .capture_ops import capture_command, key_from_fit
 from .fit_check import BAD, WARN, assess
 from .sources import SourceSpec
+from .sources_dialog import start_sources
 from .status_panel import StatusPanel
 from . import layout, project_settings, tools
 from .timeline_widget import TimelineWidget
@@ -397,7 +398,7 @@ class MainWindow(QMainWindow):
             return False
         spec = SourceSpec.from_project(self.document.project)
         if spec is not None:
-            self.start_capture(spec)
+            start_sources(self, spec)  # live cameras that do not open are reported by name
         self.show_message(f"opened {path}")
         return True
 
@@ -417,7 +418,7 @@ class MainWindow(QMainWindow):
         project = self.document.project
         if self.packet is not None:
             project.cameras = current_cameras(project, self.packet, self.spec)
-        if self.spec is not None and not project.sources:
+        if self.spec is not None:  # what the project captures from when it is opened again
             project.sources = self.spec.entries()
         try:
             saved = self.document.save(path)

@@ -72,14 +72,23 @@ class SourceSpec:
         return multi, cams, tuple(s.camera_id for s in sources)
 
     def entries(self):
-        """The project's SourceEntry values for these files (live cameras are not recordings: none)."""
+        """The project's SourceEntry values for these sources: the session or videos, or the live cameras with
+        the mode each was asked for."""
+        if self.devices:
+            return tuple(SourceEntry("device", str(d), f"cam{c}", self.mode(c) if self.modes else None)
+                         for c, d in enumerate(self.devices))
         if self.is_session:
             return (SourceEntry("session", str(Path(self.paths[0]).resolve())),)
         return tuple(SourceEntry("video", str(Path(p).resolve()), f"cam{c}") for c, p in enumerate(self.paths))
 
     @classmethod
     def from_entries(cls, entries):
-        """The spec of a project's recorded sources, or None when it has none that still exist."""
+        """The spec of a project's sources: its live cameras, or its recordings (None when they are gone)."""
+        devices = [e for e in entries if e.kind == "device"]
+        if devices:
+            modes = tuple(e.mode or DeviceMode() for e in devices)
+            return cls(devices=tuple(int(e.path) if e.path.isdigit() else e.path for e in devices),
+                       modes=modes if any(e.mode is not None for e in devices) else ())
         paths = tuple(e.path for e in entries if e.kind in ("session", "video"))
         if not paths or not all(Path(p).exists() for p in paths):
             return None
@@ -87,19 +96,27 @@ class SourceSpec:
 
     @classmethod
     def from_project(cls, project):
-        """The spec that plays a project's recordings again with the project's own camera intrinsics (what its
-        keys were made with, even where the calibration files are gone), or None when its recordings are gone."""
+        """The spec that captures from a project's sources again with the project's own camera intrinsics (what
+        its keys were made with, even where the calibration files are gone), or None when its recordings are
+        gone. Live cameras get only calibrated intrinsics of the size they are asked for (a guess is made again
+        from their first frame, and a camera may come up at another size than it was calibrated at)."""
         spec = cls.from_entries(project.sources)
         if spec is None or not project.cameras:
             return spec
         if spec.is_session:
             ids = load_session(spec.paths[0]).camera_ids
         else:
-            ids = tuple(f"cam{c}" for c in range(len(spec.paths)))
+            ids = tuple(f"cam{c}" for c in range(len(spec.paths or spec.devices)))
         by_id = {c.camera_id: c.intrinsics for c in project.cameras}
         if not set(ids) <= set(by_id):
             return spec
-        return replace(spec, calibrations=tuple(by_id[i] for i in ids))
+        cams = [by_id[i] for i in ids]
+        if spec.devices:
+            cams = [k if k.calibrated and spec.mode(c).size in (None, (k.width, k.height)) else None
+                    for c, k in enumerate(cams)]
+            if not any(cams):
+                return spec
+        return replace(spec, calibrations=tuple(cams))
 
     def describe(self):
         text = ", ".join(str(p) for p in (self.paths or self.devices))

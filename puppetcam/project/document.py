@@ -15,12 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..capture.device import DeviceMode
 from ..markers import ColourProfile
 from ..model.camera import Intrinsics
 from ..model.puppet import Puppet, load_puppet, puppet_from_dict
 from ..timeline import R_WORLD_FROM_CAMERA_DEFAULT, Timeline
 
-SOURCE_KINDS = ("session", "video", "images")
+SOURCE_KINDS = ("session", "video", "images", "device")
 DEFAULT_FPS = 30.0
 MAX_FPS = 1000.0
 
@@ -72,12 +73,15 @@ class CameraEntry:
 
 @dataclass(frozen=True)
 class SourceEntry:
-    """A recording the keys came from: kind "session", "video" or "images"; its path (relative paths are relative
-    to the project file's folder); the camera it shows (None for a session, which names its own)."""
+    """Where the keys came from: a recording (kind "session", "video" or "images": its path, relative paths being
+    relative to the project file's folder) or a live camera (kind "device": its index or device path, and the
+    DeviceMode it was asked for, or None for the driver's); the camera it shows (None for a session, which names
+    its own)."""
 
     kind: str
     path: str
     camera_id: str | None = None
+    mode: DeviceMode | None = None
 
     def __post_init__(self):
         if self.kind not in SOURCE_KINDS:
@@ -86,6 +90,8 @@ class SourceEntry:
             raise ValueError(f"source path must be a non-empty string, got {self.path!r}")
         if self.camera_id is not None and not isinstance(self.camera_id, str):
             raise ValueError(f"source camera_id must be a string or None, got {self.camera_id!r}")
+        if self.mode is not None and (self.kind != "device" or not isinstance(self.mode, DeviceMode)):
+            raise ValueError(f"only a device source has a mode (a DeviceMode), got {self.mode!r} for {self.kind!r}")
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import FileFormatError
+from ..capture.device import DeviceMode
 from ..fileio import atomic_write_text
 from ..markers.profile import profile_document, profile_from_document
 from ..model.camera import Intrinsics
@@ -52,6 +53,13 @@ def _key_document(key: Keyframe, joint_names, hinge_joints):
     return doc
 
 
+def _source_document(s: SourceEntry):
+    doc = {"kind": s.kind, "path": s.path, "camera": s.camera_id}
+    if s.mode is not None:
+        doc["mode"] = {"width": s.mode.width, "height": s.mode.height, "fps": s.mode.fps, "fourcc": s.mode.fourcc}
+    return doc
+
+
 def project_document(project: Project) -> dict:
     """The file-shaped dictionary of a project (what :func:`save_project` serialises)."""
     names = project.puppet.joint_names
@@ -71,7 +79,7 @@ def project_document(project: Project) -> dict:
         "format": FORMAT, "version": VERSION, "name": project.name, "fps": project.fps,
         "puppet": project.puppet_definition,
         "cameras": cameras, "rig_reference": project.rig_reference,
-        "sources": [{"kind": s.kind, "path": s.path, "camera": s.camera_id} for s in project.sources],
+        "sources": [_source_document(s) for s in project.sources],
         "world": {"reference_camera": project.world.reference_camera,
                   "R_world_from_cam": project.world.R_world_from_cam.tolist(),
                   "t_world_from_cam": project.world.t_world_from_cam.tolist()},
@@ -220,8 +228,14 @@ def project_from_document(doc, *, path="<document>") -> Project:
     for n, s in enumerate(r.get(doc, "sources", "", list, optional=True, default=[])):
         where = f"sources[{n}]"
         try:
+            mode = None
+            if s.get("mode") is not None:
+                m = r.get(s, "mode", where, dict)
+                mode = DeviceMode(*(r.get(m, key, f"{where}.mode", kind, optional=True, default=default)
+                                    for key, kind, default in (("width", int, None), ("height", int, None),
+                                                               ("fps", float, None), ("fourcc", str, None))))
             sources.append(SourceEntry(r.get(s, "kind", where, str), r.get(s, "path", where, str),
-                                       r.get(s, "camera", where, str, optional=True)))
+                                       r.get(s, "camera", where, str, optional=True), mode))
         except ValueError as exc:
             if isinstance(exc, FileFormatError):
                 raise

@@ -266,3 +266,30 @@ def test_command_line_size_and_camera_fps(capsys):
     from puppetcam.cli import build_parser as cli_parser
     args = cli_parser().parse_args(["app", "--camera", "0", "--size", "800x600"])
     assert source_spec(args).modes == (DeviceMode(800, 600),)
+
+
+def test_a_project_made_with_live_cameras_opens_them_again_with_their_mode_and_calibration(qtbot, tmp_path,
+                                                                                          fake_cameras):
+    from puppetcam.model.camera import default_intrinsics
+    from puppetcam.project import load_project
+
+    spec = SourceSpec(devices=(0, "/dev/video2"), modes=(DeviceMode(64, 48, 15.0),))
+    window = make_window(qtbot, tmp_path, spec=spec)
+    qtbot.waitUntil(lambda: window.packet is not None, timeout=15000)
+    calibrated = dataclasses.replace(default_intrinsics(64, 48), calibrated=True)
+    window.packet = dataclasses.replace(window.packet, cameras=(calibrated, window.packet.cameras[1]))
+    assert window.save_as(tmp_path / "live.puppetcam")
+    sources = load_project(tmp_path / "live.puppetcam").sources
+    assert [(s.kind, s.path, s.camera_id) for s in sources] == [("device", "0", "cam0"),
+                                                                 ("device", "/dev/video2", "cam1")]
+    assert all(s.mode == DeviceMode(64, 48, 15.0) for s in sources)
+    other = make_window(qtbot, tmp_path, start=False)
+    fake_cameras.instances.clear()
+    assert other.open_project(tmp_path / "live.puppetcam")
+    assert other.spec.devices == (0, "/dev/video2") and other.spec.modes == (DeviceMode(64, 48, 15.0),) * 2
+    # cam0 was calibrated at this size: the project's intrinsics; cam1 had only a guess, made again
+    given = other.spec.calibrations
+    assert np.array_equal(given[0].K, calibrated.K) and given[0].calibrated and given[1] is None
+    qtbot.waitUntil(lambda: other.packet is not None, timeout=15000)
+    assert {c.device for c in fake_cameras.instances} == {0, "/dev/video2"}
+    assert all(c.props.get(cv2.CAP_PROP_FPS) == 15.0 for c in fake_cameras.instances)

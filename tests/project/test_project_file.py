@@ -235,3 +235,29 @@ def test_cameras_from_a_rig_calibration(tmp_path, puppet):
     loaded = load_project(tmp_path / "c.puppetcam")
     assert loaded.rig_reference == "a" and loaded.cameras[1].t_cam_from_rig[0] == 0.5
     assert loaded.cameras[1].intrinsics.width == 800
+
+
+def test_live_camera_sources_keep_their_device_and_mode(tmp_path, puppet, rng):
+    from puppetcam.capture import DeviceMode
+    from puppetcam.project import SourceEntry
+
+    project = sample_project(puppet, rng)
+    project.sources = (SourceEntry("device", "0", "cam0", DeviceMode(1280, 720, 30.0)),
+                       SourceEntry("device", "/dev/video2", "cam1", DeviceMode(fourcc=None)),
+                       SourceEntry("device", "4", "cam2"))
+    save_project(tmp_path / "live.puppetcam", project)
+    loaded = load_project(tmp_path / "live.puppetcam")
+    assert loaded.sources == project.sources
+    assert loaded.sources[0].mode.size == (1280, 720) and loaded.sources[1].mode.fourcc is None
+    doc = json.loads((tmp_path / "live.puppetcam").read_text())
+    doc["sources"][0]["mode"]["width"] = "wide"
+    (tmp_path / "bad.puppetcam").write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError) as info:
+        load_project(tmp_path / "bad.puppetcam")
+    assert info.value.field == "sources[0].mode.width" and "must be an integer" in str(info.value)
+    doc["sources"][0]["mode"].update(width=1280, height=None)
+    (tmp_path / "bad.puppetcam").write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError, match="sources\\[0\\].*width and height"):
+        load_project(tmp_path / "bad.puppetcam")
+    with pytest.raises(ValueError, match="only a device source has a mode"):
+        SourceEntry("video", "a.avi", "cam0", DeviceMode(640, 480))
