@@ -98,7 +98,7 @@ class SourceSpec:
     def from_project(cls, project):
         """The spec that captures from a project's sources again with the project's own camera intrinsics (what
         its keys were made with, even where the calibration files are gone), or None when its recordings are
-        gone. Live cameras get only calibrated intrinsics of the size they are asked for (a guess is made again
+        gone. Live cameras get only calibrated intrinsics, and not when asked for another size (a guess is made again
         from their first frame, and a camera may come up at another size than it was calibrated at)."""
         spec = cls.from_entries(project.sources)
         if spec is None or not project.cameras:
