@@ -26,9 +26,10 @@ class StatusPanel(QWidget):
         self.puppet = puppet
         self.verdict = assess(None, puppet)
         layout = QVBoxLayout(self)
-        self.summary = QLabel("waiting for frames")
+        self.summary = QLabel("waiting for the first fit")
         self.summary.setObjectName("summary")
-        self.warning = QLabel(self.verdict.text)
+        self.warning = QLabel(f"{self.verdict.text} (the first start after installing compiles the solver once: "
+                              f"about 20 s)")
         self.warning.setWordWrap(True)
         self.warning.setStyleSheet(_STYLE[BAD])
         self.cameras = QLabel("")
