@@ -7,6 +7,7 @@ project is dirty when the undo stack is not at its clean index.
 from __future__ import annotations
 
 import logging
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from PyQt6.QtCore import QObject, pyqtSignal
@@ -36,6 +37,7 @@ class Document(QObject):
 
     replaced = pyqtSignal(object)
     dirty_changed = pyqtSignal(bool)
+    autosaved = pyqtSignal(object)  # the autosave's path, or the OSError that stopped it (background autosaves)
 
     def __init__(self, project=None, *, path=None, autosave_dir=None, parent=None):
         super().__init__(parent)
@@ -44,6 +46,8 @@ class Document(QObject):
         self.autosave_dir = Path(autosave_dir) if autosave_dir is not None else None
         self.undo = QUndoStack(self)
         self.undo.cleanChanged.connect(self._clean_changed)
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="autosave")  # one at a time, in order
+        self._pending = None
 
     def _clean_changed(self, clean):
         self.dirty_changed.emit(not clean)
@@ -81,6 +85,7 @@ class Document(QObject):
         self.dirty_changed.emit(True)
 
     def save(self, path=None):
+        self.wait_for_autosave()  # its file must not come back after the save removes it
         path = Path(path) if path is not None else self.path
         if path is None:
             raise ValueError("the project has no file yet: use Save As")
@@ -110,6 +115,30 @@ class Document(QObject):
             return None
         target.parent.mkdir(parents=True, exist_ok=True)
         return write_autosave(target, self.project)
+
+    def autosave_in_background(self):
+        """Like :meth:`autosave`, written by a thread from a snapshot (a long timeline takes a tenth of a second
+        to write, which the GUI thread should not wait for); ``autosaved`` tells how it went. Returns False when
+        there was nothing to write or one is still being written."""
+        target = self.autosave_target(self.path)
+        if not self.dirty or target is None or (self._pending is not None and not self._pending.done()):
+            return False
+        snapshot = self.project.snapshot()
+
+        def write():
+            try:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                self.autosaved.emit(write_autosave(target, snapshot))  # queued to the GUI thread
+            except OSError as exc:
+                self.autosaved.emit(exc)
+        self._pending = self._writer.submit(write)
+        return True
+
+    def wait_for_autosave(self):
+        """Let a background autosave finish (before a save, or when the window closes)."""
+        if self._pending is not None:
+            self._pending.result()
+            self._pending = None
 
     def export(self, kind, path, *, fps):
         """Write the timeline as ``kind`` ("bvh", "gltf" or "json") to ``path``."""

@@ -6,6 +6,7 @@ Widgets bound to the project (timeline, 3D view, status panel) are rebuilt when 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -14,7 +15,8 @@ from pathlib import Path
 import numpy as np
 from PyQt6.QtCore import Qt, QTimer, pyqtSignal
 from PyQt6.QtGui import QAction, QKeySequence
-from PyQt6.QtWidgets import QDockWidget, QDoubleSpinBox, QFileDialog, QLabel, QMainWindow, QMessageBox, QWidget
+from PyQt6.QtWidgets import (QApplication, QDockWidget, QDoubleSpinBox, QFileDialog, QLabel, QMainWindow, QMessageBox,
+                             QWidget)
 
 from puppetcam.markers import default_profile
 from puppetcam.model import default_puppet
@@ -49,6 +51,17 @@ def current_cameras(project, packet, spec):
             path = old.calibration_file
         out.append(CameraEntry(cid, cam, R, t, None if path is None else str(Path(path).resolve())))
     return tuple(out)
+
+
+@contextlib.contextmanager
+def busy_cursor():
+    """The wait cursor while a save or an export runs on the GUI thread (a tenth of a second for a 900-key
+    timeline)."""
+    QApplication.setOverrideCursor(Qt.CursorShape.WaitCursor)
+    try:
+        yield
+    finally:
+        QApplication.restoreOverrideCursor()
 
 
 def _same_intrinsics(a, b):
@@ -104,7 +117,8 @@ class MainWindow(QMainWindow):
         document.dirty_changed.connect(self._update_title)
         self.autosave_timer = QTimer(self)
         self.autosave_timer.setInterval(int(autosave_ms))
-        self.autosave_timer.timeout.connect(self.autosave)
+        self.autosave_timer.timeout.connect(self.document.autosave_in_background)
+        document.autosaved.connect(self._autosaved)
         self.autosave_timer.start()
         self.fps_label = QLabel("")
         self.statusBar().addPermanentWidget(self.fps_label)
@@ -421,7 +435,8 @@ class MainWindow(QMainWindow):
         if self.spec is not None:  # what the project captures from when it is opened again
             project.sources = self.spec.entries()
         try:
-            saved = self.document.save(path)
+            with busy_cursor():
+                saved = self.document.save(path)
         except (ValueError, OSError) as exc:
             self.inform("Cannot save", str(exc))
             return False
@@ -439,6 +454,12 @@ class MainWindow(QMainWindow):
             self.show_message(f"autosaved {target.name}", 3000)
         return target
 
+    def _autosaved(self, outcome):
+        if isinstance(outcome, Exception):
+            self.show_message(f"autosave failed: {outcome}")
+        else:
+            self.show_message(f"autosaved {Path(outcome).name}", 3000)
+
     def export(self, kind, path=None):
         if path is None:
             ext = {"bvh": "bvh", "gltf": "glb", "json": "json"}[kind]
@@ -446,7 +467,8 @@ class MainWindow(QMainWindow):
             if not path:
                 return False
         try:
-            self.document.export(kind, path, fps=self.fps)
+            with busy_cursor():
+                self.document.export(kind, path, fps=self.fps)
         except (ValueError, OSError) as exc:
             self.inform("Cannot export", str(exc))
             return False
@@ -458,6 +480,7 @@ class MainWindow(QMainWindow):
             event.ignore()
             return
         self.autosave_timer.stop()
+        self.document.wait_for_autosave()
         self.layout_keeper.save()
         self.stop_capture()
         self.timeline.set_playing(False)

@@ -232,6 +232,14 @@ class Project:
             raise ValueError(f"colour_profile must be a ColourProfile or None, got {type(profile).__name__}")
         self._colour_profile = profile
 
+    def snapshot(self):
+        """A copy to save while this project goes on being edited (in another thread): its values are all frozen
+        (keys, cameras, sources, profile) or never changed in place, so only the timeline is new, holding the same
+        keys."""
+        copy_ = copy.copy(self)
+        copy_.timeline = Timeline(self.puppet, self.timeline.keys)
+        return copy_
+
     @classmethod
     def for_puppet(cls, puppet, **kwargs):
         """A new project for a :class:`Puppet` or the path of a puppet file."""

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app_helpers import make_window, wait_for_fit
-from puppetcam.project import load_project
+from puppetcam.project import load_project, recover_project
 
 
 def _captured(qtbot, tmp_path, n=3):
@@ -89,6 +89,38 @@ def test_untitled_project_autosaves_in_the_autosave_folder(qtbot, tmp_path):
     auto = window.autosave()
     assert auto.parent == tmp_path / "autosave"
     assert window.document.recovery_available(None)
+
+
+def test_the_timed_autosave_writes_a_snapshot_in_the_background(qtbot, tmp_path, monkeypatch):
+    import threading
+
+    from puppetcam.project import autosave as autosave_module
+
+    window = _captured(qtbot, tmp_path, n=2)
+    path = tmp_path / "shot.puppetcam"
+    window.save_as(path)
+    window.capture_key()
+    keys = window.document.project.timeline.keys
+    release, writers = threading.Event(), []
+    original = autosave_module.write_autosave
+
+    def slow_write(target, project):  # a long timeline: the GUI goes on while it is written
+        writers.append(threading.current_thread())
+        release.wait(5)
+        return original(target, project)
+    monkeypatch.setattr("app.document.write_autosave", slow_write)
+    assert window.document.autosave_in_background()
+    assert not window.document.autosave_in_background()  # one at a time
+    window.timeline.set_playhead(5.0)
+    window.capture_key()  # an edit while the snapshot is being written is not in it
+    with qtbot.waitSignal(window.document.autosaved, timeout=5000) as blocker:
+        release.set()
+    auto = blocker.args[0]
+    assert writers[0] is not threading.main_thread()
+    assert recover_project(path).timeline.same_keys(keys) and auto.is_file()
+    assert any("autosaved" in m for m in window.messages)
+    window.save()  # waits for any autosave, then removes it
+    assert not auto.exists() and len(load_project(path).timeline) == len(keys) + 1
 
 
 def test_new_project_after_a_change_asks_first(qtbot, tmp_path):

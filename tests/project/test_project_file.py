@@ -261,3 +261,15 @@ def test_live_camera_sources_keep_their_device_and_mode(tmp_path, puppet, rng):
         load_project(tmp_path / "bad.puppetcam")
     with pytest.raises(ValueError, match="only a device source has a mode"):
         SourceEntry("video", "a.avi", "cam0", DeviceMode(640, 480))
+
+
+def test_a_snapshot_keeps_the_keys_of_its_moment(puppet, rng):
+    from puppetcam.timeline import DeleteKeys
+
+    project = sample_project(puppet, rng)
+    snap = project.snapshot()
+    before = project.timeline.keys
+    UndoStack(project.timeline).push(DeleteKeys([0, 1]))
+    project.fps = 12.0
+    assert snap.timeline.same_keys(before) and len(project.timeline) == len(before) - 2
+    assert snap.fps == 24.0 and snap.cameras is project.cameras  # frozen values are shared, not copied
