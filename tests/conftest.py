@@ -1,8 +1,9 @@
-"""Shared fixtures: the bundled puppet and seeded random generators."""
+"""Shared fixtures: the bundled puppet, seeded random generators, stand-in live cameras (``fake_cameras``)."""
 
 import numpy as np
 import pytest
 
+from fake_camera import fake_cameras  # noqa: F401  (a fixture for every test)
 from puppetcam.model import default_puppet
 
 

@@ -12,8 +12,7 @@ import pytest
 from app.sources import SourceSpec
 from app.sources_dialog import SourcesDialog, open_sources_dialog
 from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
-from puppetcam.capture import CameraInfo, DeviceMode, DeviceSource
-from puppetcam.capture import device as device_module
+from puppetcam.capture import CameraInfo, DeviceMode
 from puppetcam.cli.demo import SAMPLES_DIR
 from app_helpers import make_window, wait_for_fit
 
@@ -22,46 +21,6 @@ VIDEOS = [SAMPLES_DIR / "keyframes" / f"cam{c}.avi" for c in range(2)]
 CALIBS = [ROOT / "calib" / "samples" / f"keyframes_cam{c}.yaml" for c in range(2)]
 CAMERAS = (CameraInfo(0, "/dev/video0", "Left cam", 0), CameraInfo(1, "/dev/video1", "Left cam", 1),
            CameraInfo(2, "/dev/video2", "Right cam", 0))
-
-
-class FakeCamera:
-    """cv2.VideoCapture for a V4L2 camera that takes the mode it is asked for; ``broken`` devices do not open."""
-
-    instances = []
-    broken = set()
-
-    def __init__(self, device, backend):
-        self.device, self.props = device, {}
-        FakeCamera.instances.append(self)
-
-    def isOpened(self):
-        return self.device not in FakeCamera.broken
-
-    def set(self, prop, value):
-        self.props[prop] = value
-        return True
-
-    def get(self, prop):
-        return self.props.get(prop, 0.0)
-
-    def grab(self):
-        return True
-
-    def retrieve(self):
-        w, h = int(self.props.get(cv2.CAP_PROP_FRAME_WIDTH, 64)), int(self.props.get(cv2.CAP_PROP_FRAME_HEIGHT, 48))
-        return True, np.zeros((h, w, 3), np.uint8)
-
-    def release(self):
-        pass
-
-
-@pytest.fixture
-def fake_cameras(monkeypatch):
-    monkeypatch.setattr(device_module.cv2, "VideoCapture", FakeCamera)
-    monkeypatch.setattr(DeviceSource, "_check_node", lambda self: None)
-    monkeypatch.setattr(FakeCamera, "instances", [])
-    monkeypatch.setattr(FakeCamera, "broken", set())
-    return FakeCamera
 
 
 def _dialog(window, cameras=CAMERAS):

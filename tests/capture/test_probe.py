@@ -4,11 +4,10 @@ the DeviceMode a camera is asked for, down to the properties DeviceSource sets o
 import time
 
 import cv2
-import numpy as np
 import pytest
 
 from puppetcam.capture import CameraInfo, DeviceMode, DeviceSource, list_cameras, parse_size
-from puppetcam.capture import device as device_module
+
 
 
 def _fake_v4l2(tmp_path, nodes):
@@ -108,44 +107,11 @@ def test_device_mode_values():
     assert str(DeviceMode(fourcc=None)) == "default size driver's format"
 
 
-class ModeCapture:
-    """A V4L2 camera that takes whatever mode it is asked for."""
-
-    instances = []
-
-    def __init__(self, device, backend):
-        self.props = {}
-        ModeCapture.instances.append(self)
-
-    def isOpened(self):
-        return True
-
-    def set(self, prop, value):
-        self.props[prop] = value
-        return True
-
-    def get(self, prop):
-        return self.props.get(prop, 0.0)
-
-    def grab(self):
-        return True
-
-    def retrieve(self):
-        w, h = int(self.props[cv2.CAP_PROP_FRAME_WIDTH]), int(self.props[cv2.CAP_PROP_FRAME_HEIGHT])
-        return True, np.zeros((h, w, 3), np.uint8)
-
-    def release(self):
-        pass
-
-
 @pytest.mark.parametrize("fourcc", ["MJPG", None])
-def test_a_device_mode_reaches_the_driver(monkeypatch, fourcc):
-    monkeypatch.setattr(device_module.cv2, "VideoCapture", ModeCapture)
-    monkeypatch.setattr(DeviceSource, "_check_node", lambda self: None)
-    monkeypatch.setattr(ModeCapture, "instances", [])
+def test_a_device_mode_reaches_the_driver(fake_cameras, fourcc):
     with DeviceSource(0, **DeviceMode(1280, 720, 15, fourcc).options()) as src:
         props = src.properties
-    cap = ModeCapture.instances[0].props
+    cap = fake_cameras.instances[0].props
     assert cap[cv2.CAP_PROP_FRAME_WIDTH] == 1280 and cap[cv2.CAP_PROP_FRAME_HEIGHT] == 720
     assert cap[cv2.CAP_PROP_FPS] == 15.0
     assert (cv2.CAP_PROP_FOURCC in cap) == (fourcc is not None)
