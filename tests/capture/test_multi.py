@@ -2,6 +2,7 @@
 
 import threading
 
+import numpy as np
 import pytest
 
 from puppetcam.capture import CaptureError, MemorySource, MultiCapture, VideoFileSource
@@ -81,8 +82,13 @@ def test_live_sources_are_read_on_threads_with_measured_skew():
         sets = [multi.read() for _ in range(10)]
         stats = multi.stats()
     assert all(s.present == 2 for s in sets)
-    assert all(0.0 <= s.skew_s < 0.02 for s in sets)  # both paced on the same 50 fps grid
-    assert stats.sets == 10 and stats.skew_mean_s >= 0.0
+    skews = np.array([s.skew_s for s in sets])
+    assert np.all(np.isfinite(skews) & (skews >= 0.0))
+    # both are paced on the same 50 fps grid, so the skew is small; one set's can be larger when the machine holds
+    # a capture thread back (it did once in ~8 full runs on a loaded 2-core machine): that is the skew measured,
+    # not an error, so the typical set is checked
+    assert np.median(skews) < 0.02
+    assert stats.sets == 10 and stats.skew_mean_s == pytest.approx(skews.mean())
 
 
 def test_dropped_frames_are_counted_for_live_cameras():
