@@ -1,7 +1,7 @@
 """Automatic keys when the puppet holds still: every FrameFit the GUI shows goes through
 :class:`puppetcam.pipeline.HoldKeys`; each hold it reports becomes a key at the playhead, made and pushed the way
-Capture key makes one (the same key_from_fit / capture_command, the document's undo stack, the playhead
-advancing by the "advance" step).
+Capture key makes one (the same key_from_fit and MainWindow.key_at_playhead: the document's undo stack, the
+playhead advancing by the "advance" step).
 
 HoldKeys names a hold by its best-fitting frame (``source_frames``); the key is built from that frame's FrameFit
 (the last :data:`KEEP` fits are kept here, without their frames), in the project's world frame and with the chosen hypothesis, like a
@@ -16,8 +16,8 @@ from collections import deque
 
 from puppetcam.pipeline import HoldKeys
 
-from .capture_ops import capture_command, key_from_fit
-from .fit_check import BAD, WARN, assess
+from .capture_ops import key_from_fit
+from .fit_check import BAD, assess
 
 KEEP = 900  # fits kept to find a hold's best frame (30 s at 30 fps; a longer hold is keyed from a later frame)
 
@@ -85,12 +85,9 @@ class AutoKeys:
             w.show_message(f"auto key: the fit of frame {index} is not usable, no key")
             return None
         t = w.timeline.playhead
-        key = key_from_fit(fit, t, w.document.project.world, camera_ids, hypothesis=w.status_panel.chosen)
-        if verdict.level == WARN:  # nobody is there to ask: key it, flagged for review on the timeline
-            key = key.replace(review=verdict.text)
-        w.document.push(capture_command(w.document.project.timeline, key))
-        w.timeline.select([key.time_s])
-        w.timeline.set_playhead(w.timeline.snap(t + w.step_box.value()))
+        # nobody is there to ask: a doubtful fit is keyed, flagged for review on the timeline
+        key = key_from_fit(fit, t, w.document.project.world, camera_ids, hypothesis=w.hypothesis, verdict=verdict)
+        w.key_at_playhead(key)
         self.keys_made += 1
         doubt = f"; flagged for review: {verdict.text.splitlines()[0]}" if key.review else ""
         w.show_message(f"auto key at {t:.2f} s from held frame {index} (RMS {key.rms_px:.2f} px){doubt}")

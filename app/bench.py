@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from puppetcam.cli.bench import show_report
+
 # the views cannot show more frames than the 30 fps sources give: that rate is met when the count over the run
 # is within 0.5 % of it (a frame or two lost at the start and end of the measuring window)
 TARGETS = {"camera_frames_shown_per_s": (">=", 29.85, "30 (the sources' rate, within 0.5 %)"),
@@ -319,8 +321,4 @@ def main(args):
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     report = run(args.seconds, isolate=not args.thread, idle_seconds=args.idle_seconds)
-    print(format_table(report))
-    if args.json:
-        write_json(report, args.json)
-        print(f"wrote {args.json}")
-    return 0
+    return show_report(sys.modules[__name__], report, args.json)

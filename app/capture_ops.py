@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from puppetcam.timeline import InsertKeys, ReplaceKey, keyframe_from_solve
 
+from .fit_check import WARN
+
 
 def chosen_result(fit, hypothesis=0):
     """The SolveResult to key: hypothesis ``hypothesis`` when the solver offered alternatives, else the fit's."""
@@ -13,16 +15,17 @@ def chosen_result(fit, hypothesis=0):
     return r
 
 
-def key_from_fit(fit, time_s, world, camera_ids, *, hypothesis=0, interpolation="smooth"):
+def key_from_fit(fit, time_s, world, camera_ids, *, hypothesis=0, interpolation="smooth", verdict=None):
     """A Keyframe at ``time_s`` from a FrameFit, placed in the project's world frame (its reference camera, or
-    the first camera that has a view)."""
+    the first camera that has a view); a doubtful ``verdict`` (the fit check's) becomes the key's review note."""
     result = chosen_result(fit, hypothesis)
     ref = camera_ids.index(world.reference_camera) if world.reference_camera in camera_ids else 0
     if result.views[ref] is None:
         ref = next(c for c, v in enumerate(result.views) if v is not None)
-    return keyframe_from_solve(time_s, result, reference_camera=ref, R_world_from_cam=world.R_world_from_cam,
-                               t_world_from_cam=world.t_world_from_cam, interpolation=interpolation,
-                               source_frames=(int(fit.index),))
+    key = keyframe_from_solve(time_s, result, reference_camera=ref, R_world_from_cam=world.R_world_from_cam,
+                              t_world_from_cam=world.t_world_from_cam, interpolation=interpolation,
+                              source_frames=(int(fit.index),))
+    return key.replace(review=verdict.text) if verdict is not None and verdict.level == WARN else key
 
 
 def capture_command(timeline, key):

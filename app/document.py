@@ -108,30 +108,38 @@ class Document(QObject):
         target = self.autosave_target(path)
         return target is not None and recovery_available(target)
 
-    def autosave(self):
-        """Write the autosave when there are unsaved changes; returns its path or None."""
+    def _autosave_writer(self, project):
+        """A function writing ``project``'s autosave, or None when there are no unsaved changes or no place."""
         target = self.autosave_target(self.path)
         if not self.dirty or target is None:
             return None
-        target.parent.mkdir(parents=True, exist_ok=True)
-        return write_autosave(target, self.project)
+
+        def write():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            return write_autosave(target, project)
+        return write
+
+    def autosave(self):
+        """Write the autosave when there are unsaved changes; returns its path or None."""
+        write = self._autosave_writer(self.project)
+        return None if write is None else write()
 
     def autosave_in_background(self):
         """Like :meth:`autosave`, written by a thread from a snapshot (a long timeline takes a tenth of a second
         to write, which the GUI thread should not wait for); ``autosaved`` tells how it went. Returns False when
         there was nothing to write or one is still being written."""
-        target = self.autosave_target(self.path)
-        if not self.dirty or target is None or (self._pending is not None and not self._pending.done()):
+        if not self.dirty or (self._pending is not None and not self._pending.done()):
+            return False  # (the snapshot is not made for nothing)
+        write = self._autosave_writer(self.project.snapshot())
+        if write is None:
             return False
-        snapshot = self.project.snapshot()
 
-        def write():
+        def job():
             try:
-                target.parent.mkdir(parents=True, exist_ok=True)
-                self.autosaved.emit(write_autosave(target, snapshot))  # queued to the GUI thread
+                self.autosaved.emit(write())  # queued to the GUI thread
             except OSError as exc:
                 self.autosaved.emit(exc)
-        self._pending = self._writer.submit(write)
+        self._pending = self._writer.submit(job)
         return True
 
     def wait_for_autosave(self):

@@ -7,6 +7,7 @@ default arrangement.
 
 from __future__ import annotations
 
+from PyQt6.QtCore import Qt
 from PyQt6.QtGui import QAction
 
 LAYOUT_VERSION = 1  # bump when the docks change so an old saved layout is not applied to new panels
@@ -50,7 +51,6 @@ class LayoutKeeper:
 
     def reset(self):
         """Every dock back in the window, in the default arrangement."""
-        from PyQt6.QtCore import Qt
         w = self.window
         for dock in (w.view3d_dock, w.status_dock, w.timeline_dock, *w._camera_docks.values()):
             dock.setFloating(False)

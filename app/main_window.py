@@ -100,7 +100,6 @@ class MainWindow(QMainWindow):
         self.worker = None
         self.spec = None
         self.packet = None
-        self.hypothesis = 0
         self._text_shown_at = 0.0
         self.messages = []  # everything shown in the status bar, for the record
         self.camera_views = {}
@@ -165,7 +164,6 @@ class MainWindow(QMainWindow):
         self.timeline_dock.setWidget(self.timeline)
         self.timeline.playhead_moved.connect(self.view3d.set_time)
         self.timeline.message.connect(self.show_message)
-        self.status_panel.hypothesis_chosen.connect(self._choose_hypothesis)
         self.view3d.set_time(self.timeline.playhead)
         if self.worker is not None:  # the opened project's colours take over from the next frame
             self.worker.set_profile(project.colour_profile or default_profile(project.puppet))
@@ -327,8 +325,10 @@ class MainWindow(QMainWindow):
         self.show_message(f"capture stopped: {text}", 0)
         self.inform("Capture error", f"The capture stopped with an error:\n{text}\n\nThe project is unaffected.")
 
-    def _choose_hypothesis(self, row):
-        self.hypothesis = row
+    @property
+    def hypothesis(self):
+        """The one-camera alternative pose picked in the status panel (what Capture keys)."""
+        return self.status_panel.chosen
 
     def _key_for(self, time_s, verb):
         """A Keyframe from the live fit, or None (after telling the user why) when it is not good enough."""
@@ -343,9 +343,8 @@ class MainWindow(QMainWindow):
                                                       f"{verb.capitalize()} the key anyway?"):
             self.show_message("key not captured")
             return None
-        key = key_from_fit(fit, time_s, self.document.project.world, self.packet.camera_ids,
-                           hypothesis=self.status_panel.chosen)
-        return key.replace(review=verdict.text) if verdict.level == WARN else key
+        return key_from_fit(fit, time_s, self.document.project.world, self.packet.camera_ids,
+                            hypothesis=self.hypothesis, verdict=verdict)
 
     def capture_key(self):
         """Key the live fit at the playhead, then advance the playhead."""
@@ -353,12 +352,16 @@ class MainWindow(QMainWindow):
         key = self._key_for(t, "capture")
         if key is None:
             return False
-        tl = self.document.project.timeline
-        self.document.push(capture_command(tl, key))
-        self.timeline.select([key.time_s])
-        self.timeline.set_playhead(self.timeline.snap(t + self.step_box.value()))
+        self.key_at_playhead(key)
         self.show_message(f"key at {t:.2f} s (RMS {key.rms_px:.2f} px)")
         return True
+
+    def key_at_playhead(self, key):
+        """Insert ``key`` (made at the playhead) as an undoable edit, select it and advance the playhead by the
+        "advance" step: what Capture key and auto key do with a key."""
+        self.document.push(capture_command(self.document.project.timeline, key))
+        self.timeline.select([key.time_s])
+        self.timeline.set_playhead(self.timeline.snap(key.time_s + self.step_box.value()))
 
     def replace_key(self):
         """Re-capture the selected key (one) from the live fit."""
@@ -448,10 +451,10 @@ class MainWindow(QMainWindow):
         try:
             target = self.document.autosave()
         except OSError as exc:
-            self.show_message(f"autosave failed: {exc}")
+            self._autosaved(exc)
             return None
         if target is not None:
-            self.show_message(f"autosaved {target.name}", 3000)
+            self._autosaved(target)
         return target
 
     def _autosaved(self, outcome):

@@ -84,7 +84,7 @@ def _replay(args):
     if not (session / "truth.json").is_file():
         raise FileNotFoundError(f"{session}: no session with ground truth (truth.json) there")
     report = bench.run(load_puppet(args.puppet or default_puppet_path()), session)
-    return _show(bench, report, args.json)
+    return show_report(bench, report, args.json)
 
 
 def _detect(args):
@@ -115,7 +115,7 @@ def _solver(args):
     config = bench.BenchConfig(problems=args.problems, seed=args.seed, cameras=args.cameras,
                                noise_px=args.noise_px, missing=args.missing, scipy=not args.no_scipy)
     report = bench.run(puppet, config, progress=not args.quiet)
-    return _show(bench, report, args.json)
+    return show_report(bench, report, args.json)
 
 
 def _capture(args):
@@ -126,10 +126,10 @@ def _capture(args):
     if args.repeats < 1:
         raise ValueError(f"--repeats must be at least 1, got {args.repeats}")
     report = bench.run(bench.CaptureBenchConfig(frames=args.frames, codec=args.codec, repeats=args.repeats))
-    return _show(bench, report, args.json)
+    return show_report(bench, report, args.json)
 
 
-def _show(bench, report, json_path):
+def show_report(bench, report, json_path):
     """Every benchmark ends the same way: its table on stdout, its report as JSON when asked."""
     print(bench.format_table(report))
     if json_path:
