@@ -4,6 +4,9 @@ Every pixel's ray leaves the camera centre through the pixel centre; for each pr
 projected bounding box are intersected with it analytically, and a pixel takes the nearest hit (depth is the
 distance along the ray, comparable between primitives). Shading is Lambert plus Blinn-Phong specular under one
 directional light and an ambient term. Pinhole cameras only (distortion is ignored).
+
+Shadows are optional and cast afterwards (:meth:`Raster.cast_shadows`): every pixel of the figure sends a ray
+towards the light, and a pixel whose ray meets any primitive drawn this frame keeps only the ambient term.
 """
 
 from __future__ import annotations
@@ -59,6 +62,8 @@ class Raster:
             np.array(background_rgb, dtype=np.float32, copy=True)
         self.depth = np.full(shape, np.inf)
         self.ids = np.full(shape, BACKGROUND_ID, dtype=np.int32)
+        self.albedo = np.zeros(shape + (3,), np.float32)
+        self.primitives = []  # what was drawn, in the camera frame: ("sphere", c, r) or ("capsule", a, b, r)
 
     def _box(self, corners_cam):
         """Pixel box (x0, y0, x1, y1) of points (P, 3) in front of the camera, clipped; None if empty."""
@@ -94,6 +99,7 @@ class Raster:
         spec = material.specular * np.clip(np.sum(n * half, axis=1), 0.0, None) ** material.shininess
         rgb = np.asarray(material.albedo_rgb, float) * (light.ambient + light.diffuse * lam)[:, None] + spec[:, None]
         self.colour[y0:y1, x0:x1][win] = np.clip(rgb, 0.0, 1.0)
+        self.albedo[y0:y1, x0:x1][win] = material.albedo_rgb
         depth[win] = t[win]
         self.ids[y0:y1, x0:x1][win] = pid
 
@@ -101,6 +107,7 @@ class Raster:
         """Draw a sphere. centre_cam : (3,) metres in the camera frame. Returns the number of image pixels the
         sphere covers when nothing hides it (for visibility fractions)."""
         c = np.asarray(centre_cam, float)
+        self.primitives.append(("sphere", c, float(radius)))
         box = self._box(self._cube(c, radius))
         if box is None:
             return 0
@@ -119,6 +126,7 @@ class Raster:
         """Draw a capsule (a cylinder of ``radius`` between a and b, with hemispherical ends)."""
         a = np.asarray(a_cam, float)
         b = np.asarray(b_cam, float)
+        self.primitives.append(("capsule", a, b, float(radius)))
         box = self._box(np.concatenate([self._cube(a, radius), self._cube(b, radius)]))
         if box is None:
             return
@@ -152,3 +160,59 @@ class Raster:
         s = np.clip(((p - a) @ ba) / baba, 0.0, 1.0)
         normal = (p - (a + s[..., None] * ba)) / radius
         self._write(box, t, hit, normal, material, light, pid)
+
+    def cast_shadows(self, light: Light, *, ids=None):
+        """Darken the pixels (of primitives with id in ``ids``, default every non-background pixel) from which
+        the light is blocked by a primitive drawn this frame: they keep only the ambient term."""
+        mask = self.ids != BACKGROUND_ID if ids is None else np.isin(self.ids, list(ids))
+        ys, xs = np.nonzero(mask)
+        if not len(ys):
+            return 0
+        L = np.asarray(light.direction_cam, float)
+        L = L / np.linalg.norm(L)
+        P = self.rays[ys, xs] * self.depth[ys, xs, None]
+        O = P + 1e-5 * L  # just off the surface, so a primitive does not shadow the point it was drawn at
+        blocked = np.zeros(len(ys), dtype=bool)
+        for prim in self.primitives:
+            todo = ~blocked
+            if not todo.any():
+                break
+            if prim[0] == "sphere":
+                hit = _ray_hits_sphere(O[todo], L, prim[1], prim[2])
+            else:
+                hit = _ray_hits_capsule(O[todo], L, prim[1], prim[2], prim[3])
+            blocked[np.flatnonzero(todo)[hit]] = True
+        yb, xb = ys[blocked], xs[blocked]
+        self.colour[yb, xb] = self.albedo[yb, xb] * np.float32(light.ambient)
+        return int(blocked.sum())
+
+
+def _ray_hits_sphere(O, d, c, r):
+    """Rays O (K, 3) + s d (s > 0, d unit) meeting the sphere: (K,) bool."""
+    oc = O - c
+    b = oc @ d
+    disc = b * b - (np.einsum("ki,ki->k", oc, oc) - r * r)
+    return (disc > 0.0) & (-b + np.sqrt(np.maximum(disc, 0.0)) > 1e-6)
+
+
+def _ray_hits_capsule(O, d, a, b, r):
+    """Rays O (K, 3) + s d (s > 0) meeting the capsule a-b of radius r: (K,) bool."""
+    hit = _ray_hits_sphere(O, d, a, r) | _ray_hits_sphere(O, d, b, r)
+    ba = b - a
+    oa = O - a
+    baba = ba @ ba
+    bard = ba @ d
+    baoa = oa @ ba
+    rdoa = oa @ d
+    oaoa = np.einsum("ki,ki->k", oa, oa)
+    qa = baba - bard * bard
+    qb = baba * rdoa - baoa * bard
+    qc = baba * oaoa - baoa * baoa - r * r * baba
+    h = qb * qb - qa * qc
+    ok = (h >= 0.0) & (qa > 1e-12)
+    root = np.sqrt(np.where(ok, h, 0.0))
+    safe = np.where(qa > 1e-12, qa, 1.0)
+    for t in ((-qb - root) / safe, (-qb + root) / safe):
+        y = baoa + t * bard
+        hit |= ok & (t > 1e-6) & (y > 0.0) & (y < baba)
+    return hit

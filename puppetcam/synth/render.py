@@ -2,7 +2,9 @@
 
 The figure is drawn as a mannequin: a thin axle between each joint and its parent, a thicker wooden segment
 over the middle of it (kept clear of the markers), a head, and a coloured sphere at every marker joint
-(colour from the puppet definition's ``colour_hex``). Occlusion is exact per pixel (:mod:`.raster`). The
+(colour from the puppet definition's ``colour_hex``). A :class:`Look` with ``rod_radius_m`` draws another
+kind of puppet instead: rods from joint centre to joint centre, through the markers, thick enough on the
+torso to cover parts of the pelvis, chest, shoulder and hip markers from many views. Occlusion is exact per pixel (:mod:`.raster`). The
 ground truth lists every marker's centre in the camera frame, its projection, its radius in pixels and the
 fraction of it that is visible (occlusion by the figure itself and by the hand, and the image border).
 """
@@ -38,6 +40,15 @@ class Look:
     marker_specular: float = 0.35
     marker_shininess: float = 60.0
     wood_specular: float = 0.12
+    rod_radius_m: float | None = None  # rods through the markers instead of inset segments (None: the mannequin)
+    torso_rod_radius_m: float | None = None  # the torso's rods (default: rod_radius_m)
+
+
+def rod_look(marker_radius_m=0.008, *, rod_fraction=0.5, torso_fraction=0.75):
+    """A rod puppet: limb rods ``rod_fraction`` and torso rods ``torso_fraction`` of the marker radius thick,
+    drawn from joint centre to joint centre, so they cross the markers they join."""
+    return Look(marker_radius_m=marker_radius_m, rod_radius_m=rod_fraction * marker_radius_m,
+                torso_rod_radius_m=torso_fraction * marker_radius_m, head_radius_m=1.6 * marker_radius_m)
 
 
 @dataclass(frozen=True)
@@ -84,12 +95,22 @@ def figure_primitives(puppet: Puppet, pose: Pose, look: Look):
     for m, i in enumerate(puppet.marker_joints):
         spheres.append((origin[i], look.marker_radius_m, hex_rgb(puppet.joints[i].colour_hex), MARKER_ID0 + m))
     clear = look.marker_radius_m + 0.002
+    rigid = puppet.rigid_joints()
     for i, j in enumerate(puppet.joints):
         if j.parent < 0:
             continue
         a, b = origin[j.parent], origin[i]
         length = float(np.linalg.norm(b - a))
         if length < 1e-9:
+            continue
+        if look.rod_radius_m is not None:
+            torso = rigid[i] and rigid[j.parent]  # both ends fixed to the root: a torso rod
+            capsules.append((a, b, (look.torso_rod_radius_m or look.rod_radius_m) if torso else look.rod_radius_m,
+                             wood, BODY_ID))
+            if torso and not puppet.children(i) and j.marker and len(puppet.children(j.parent)) >= 3:
+                d = (b - a) / length  # the neck: a head on top of its marker
+                spheres.append((b + d * (look.marker_radius_m + look.head_radius_m), look.head_radius_m, wood,
+                                BODY_ID))
             continue
         capsules.append((a, b, look.axle_radius_m, wood, BODY_ID))
         d = (b - a) / length
@@ -123,26 +144,38 @@ def hand_primitives(hand: Hand, look: Look):
 
 
 def render_figure(raster: Raster, puppet: Puppet, pose: Pose, view: View, camera: Intrinsics, *, look=None,
-                  light=None, hand=None, background_rgb=None):
-    """Draw the figure (and hand) into ``raster`` (a :class:`Raster` of ``camera``) over ``background_rgb``
-    (H, W, 3) float 0..1. Returns the :class:`FrameTruth`; the picture is ``raster.colour`` (RGB float)."""
+                  light=None, hand=None, background_rgb=None, hidden=(), shadows=False):
+    """Draw the figure (and hand or hands) into ``raster`` (a :class:`Raster` of ``camera``) over
+    ``background_rgb`` (H, W, 3) float 0..1. Returns the :class:`FrameTruth`; the picture is ``raster.colour``
+    (RGB float).
+
+    hand : a :class:`Hand`, a sequence of them, or None. hidden : marker rows drawn without their colour (taped
+    over, as a prop or cloth would hide them from this camera): their visible fraction is 0. shadows : cast the
+    light's shadows on the figure (the hand's too).
+    """
     look = look or Look()
     light = light or Light()
     raster.clear(background_rgb)
     R, t = view.R_cam_from_root, view.t_cam_from_root
     spheres, capsules = figure_primitives(puppet, pose, look)
-    if hand is not None:
-        capsules = capsules + hand_primitives(hand, look)
+    hands = () if hand is None else (hand,) if isinstance(hand, Hand) else tuple(hand)
+    for h in hands:
+        capsules = capsules + hand_primitives(h, look)
+    hidden = set(int(m) for m in hidden)
     wood = Material(hex_rgb(look.wood_hex), look.wood_specular, 12.0)
     own = np.zeros(len(puppet.marker_joints))
     for centre, radius, rgb, pid in spheres:
         mat = Material(rgb, look.marker_specular, look.marker_shininess) if pid >= 0 else wood
+        if pid in hidden:
+            mat, pid = wood, BODY_ID
         covered = raster.sphere(R @ centre + t, radius, mat, light, pid)
         if pid >= 0:
             own[pid] = covered
     for a, b, radius, rgb, pid in capsules:
         mat = wood if pid == BODY_ID else Material(rgb, 0.1, 8.0)
         raster.capsule(R @ a + t, R @ b + t, radius, mat, light, pid)
+    if shadows:
+        raster.cast_shadows(light)
     markers_cam = np.array([s[0] for s in spheres if s[3] >= 0]) @ R.T + t
     px = camera.project(markers_cam)
     inside = (markers_cam[:, 2] > 0) & (px[:, 0] >= 0) & (px[:, 0] <= camera.width - 1) & (px[:, 1] >= 0) \
@@ -151,4 +184,5 @@ def render_figure(raster: Raster, puppet: Puppet, pose: Pose, view: View, camera
     counts = np.bincount(raster.ids[raster.ids >= 0].ravel(), minlength=len(own))[:len(own)]
     fraction = np.where(own > 0, counts / np.maximum(own, 1), 0.0)
     radius_px = camera.K[0, 0] * look.marker_radius_m / np.maximum(markers_cam[:, 2], 1e-9)
+    fraction[list(hidden)] = 0.0
     return FrameTruth(markers_cam, px, radius_px, fraction, inside & (fraction >= 0.5))
