@@ -21,7 +21,6 @@ offscreen platform, which paints the same widgets but composes no screen.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
@@ -288,10 +287,6 @@ def format_table(report):
                                          f"(idle: {report['idle_busy_over_50ms']})"))
     return "\n".join(f"{k:<24}{v}" for k, v in rows)
 
-
-def write_json(report, path):
-    with open(path, "w") as fh:
-        json.dump(report, fh, indent=2)
 
 
 def register(kinds):

@@ -38,7 +38,9 @@ class LocalSolver:
 
     def set_profile(self, profile):
         """Detect with the colour profile ``profile`` from the next frame on."""
-        self.tracker.detector = MarkerDetector(profile, self.puppet.marker_names)
+        detector = MarkerDetector(profile, self.puppet.marker_names)
+        for c in range(len(self.cameras)):
+            self.tracker.set_detector(c, detector)
 
     def close(self):
         pass

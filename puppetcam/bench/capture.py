@@ -16,7 +16,6 @@ Run: ``puppetcam bench capture [--json FILE]``.
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from dataclasses import asdict, dataclass
@@ -26,7 +25,6 @@ import cv2
 import numpy as np
 
 from ..capture import MemorySource, MultiCapture, SessionWriter, VideoFileSource, record
-from ..fileio import atomic_write_text
 
 
 @dataclass(frozen=True)
@@ -155,7 +153,3 @@ def format_table(report):
         lines.append(f"  write session, {codec:<5}          {w['sets_per_s']:8.0f} sets/s "
                      f"({w['frames_per_s']:.0f} frames/s)")
     return "\n".join(lines)
-
-
-def write_json(report, path):
-    atomic_write_text(path, json.dumps(report, indent=2) + "\n")

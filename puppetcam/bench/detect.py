@@ -19,14 +19,12 @@ more than 3 px from its marker's true centre.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from ..fileio import atomic_write_json
 from ..markers.detector import MarkerDetector
 from ..markers.profile import default_profile, hue_of_hex, learn_profile
 from ..model.puppet import Puppet
@@ -173,7 +171,3 @@ def format_table(report, extra=None):
     for k, v in (extra or {}).items():
         lines.append(f"| {k} (no region of interest) | {v:.3f} | |")
     return "\n".join(lines)
-
-
-def write_json(report, path):
-    atomic_write_json(path, json.loads(json.dumps(report)))

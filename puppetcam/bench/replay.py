@@ -8,7 +8,6 @@ size grew between the end of the first fifth of the frames and the end (flat mem
 
 from __future__ import annotations
 
-import json
 import resource
 import time
 from pathlib import Path
@@ -77,8 +76,3 @@ def format_table(report):
         ("mean_rms_px", f"{report['mean_rms_px']:.3f}"),
     ]
     return "\n".join(f"{k:<26}{v}" for k, v in rows)
-
-
-def write_json(report, path):
-    with open(path, "w") as fh:
-        json.dump(report, fh, indent=2)

@@ -12,7 +12,6 @@ Success: mean 3D joint error, in the figure's own pelvis frame, below 1 % of the
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -177,8 +176,3 @@ def format_table(report):
                      f"warm vs scipy_warm {s['warm_vs_scipy_warm']:.1f}x, cold vs scipy_warm {s['cold_vs_scipy_warm']:.1f}x")
     lines.append("(scipy iterations are residual evaluations; errors are mean 3D joint error in % of figure height)")
     return "\n".join(lines)
-
-
-def write_json(report, path):
-    with open(path, "w") as fh:
-        json.dump(report, fh, indent=2)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..bench.report import write_json
 from ..model.puppet import default_puppet_path, load_puppet
 from .plugins import BENCHMARKS, register_plugins
 
@@ -71,6 +72,25 @@ def register(sub):
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
     p.set_defaults(func=_replay)
 
+    p = kinds.add_parser(
+        "robust", help="the tracking pipeline on stress scenarios (recall, wrong joints, frames solved, pose error)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Renders seeded stress scenarios with ground truth (another puppet's thick rods over the "
+                    "markers, markers of 3-40 px, top and side light with shadows, independent random poses, "
+                    "real motion at 5/10/30 fps, torso markers hidden from all but one or two cameras, hands over "
+                    "markers, motion blur, drifting white balance and exposure, JPEG 60, 1280x720, 1-4 cameras) "
+                    "and runs the tracker on each as replay does: calibrated intrinsics, the rig estimated on the "
+                    "way, each camera's colours learned from its first frame. Prints one row per scenario and the "
+                    "pooled figures; one-camera scenarios are reported apart. See puppetcam/bench/robust.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--frames", type=int, default=60, help="frame-sets per scenario")
+    p.add_argument("--seed", type=int, default=0, help="shifts every scenario's seed")
+    p.add_argument("--scenario", action="append", metavar="NAME",
+                   help="run only this scenario (repeatable); default: all")
+    p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_robust)
+
     register_plugins(kinds, BENCHMARKS)  # installed packages' benchmarks: the app adds `bench app`
 
 
@@ -87,6 +107,16 @@ def _replay(args):
     return show_report(bench, report, args.json)
 
 
+def _robust(args):
+    from ..bench import robust as bench
+
+    if args.frames < 2:
+        raise ValueError(f"--frames must be at least 2, got {args.frames}")
+    puppet = load_puppet(args.puppet or default_puppet_path())
+    report = bench.run(puppet, frames=args.frames, seed=args.seed, scenarios=args.scenario, progress=not args.quiet)
+    return show_report(bench, report, args.json)
+
+
 def _detect(args):
     from ..bench import detect as bench
 
@@ -97,7 +127,7 @@ def _detect(args):
                               progress=not args.quiet)
     print(bench.format_table(report, extra))
     if args.json:
-        bench.write_json(report, args.json)
+        write_json(report, args.json)
         print(f"wrote {args.json}")
     return 0
 
@@ -133,6 +163,6 @@ def show_report(bench, report, json_path):
     """Every benchmark ends the same way: its table on stdout, its report as JSON when asked."""
     print(bench.format_table(report))
     if json_path:
-        bench.write_json(report, json_path)
+        write_json(report, json_path)
         print(f"wrote {json_path}")
     return 0

@@ -67,7 +67,8 @@ class Tracker:
     """Streaming detection and solving for a fixed set of cameras.
 
     cameras : C Intrinsics, in the order images are passed to :meth:`step`
-    detector : a MarkerDetector for the puppet's markers (one for all cameras)
+    detector : a MarkerDetector for the puppet's markers, shared by all cameras, or a sequence of C of them (one
+        per camera: cameras see hues differently, so each can have its own learned colours)
     rig : a known rig to lock from the start (None: free views)
     lock_rig_after : after this many good free-view solves, estimate the rig and lock it (None: never)
     roi_margin_px : search only this far around predicted markers (None: the whole image)
@@ -79,15 +80,20 @@ class Tracker:
         self.cameras = list(cameras)
         if not self.cameras or not all(isinstance(c, Intrinsics) for c in self.cameras):
             raise ValueError("cameras must be a non-empty list of Intrinsics")
-        if not isinstance(detector, MarkerDetector):
-            raise ValueError(f"detector must be a MarkerDetector, got {type(detector).__name__}")
-        if tuple(detector.marker_names) != tuple(puppet.marker_names):
-            raise ValueError("the detector's markers are not the puppet's")
+        detectors = (detector,) * len(self.cameras) if isinstance(detector, MarkerDetector) else tuple(detector)
+        if len(detectors) != len(self.cameras):
+            raise ValueError(f"got {len(detectors)} detectors for {len(self.cameras)} cameras: give one for all "
+                             "cameras or one per camera")
+        for c, d in enumerate(detectors):
+            if not isinstance(d, MarkerDetector):
+                raise ValueError(f"detector {c} must be a MarkerDetector, got {type(d).__name__}")
+            if tuple(d.marker_names) != tuple(puppet.marker_names):
+                raise ValueError(f"detector {c}'s markers are not the puppet's")
         if rig is not None and rig.n_cameras != len(self.cameras):
             raise ValueError(f"the rig has {rig.n_cameras} cameras, the tracker {len(self.cameras)}")
         if lock_rig_after is not None and lock_rig_after < 1:
             raise ValueError(f"lock_rig_after must be positive or None, got {lock_rig_after}")
-        self.detector = detector
+        self.detectors = detectors
         self.options = options or SolverOptions()
         self.rig = rig
         self.lock_rig_after = lock_rig_after
@@ -98,6 +104,14 @@ class Tracker:
     @property
     def rig_locked(self):
         return self.rig is not None
+
+    def set_detector(self, camera, detector: MarkerDetector):
+        """Detect camera ``camera``'s markers with ``detector`` from the next frame on (a new colour profile)."""
+        if not isinstance(detector, MarkerDetector) or tuple(detector.marker_names) != tuple(self.puppet.marker_names):
+            raise ValueError("detector must be a MarkerDetector for the tracker's puppet")
+        detectors = list(self.detectors)
+        detectors[camera] = detector
+        self.detectors = tuple(detectors)
 
     def reset(self):
         """Forget the previous pose: the next frame is solved cold."""
@@ -113,7 +127,7 @@ class Tracker:
         for c, image in enumerate(images):
             if image is None:
                 continue
-            det = self.detector.detect(image, predicted_px=None if predicted is None else predicted[c],
+            det = self.detectors[c].detect(image, predicted_px=None if predicted is None else predicted[c],
                                        roi_margin_px=None if predicted is None else self.roi_margin_px)
             points[c] = det.points_px
         return points

@@ -95,7 +95,7 @@ def test_colour_calibration_recovers_a_working_profile(qtbot, tmp_path):
     assert seen["found"] >= 14 and seen["mask"] > 0 and seen["clicked"] >= 10
     assert seen["found"] > seen["before"]  # the shifted hues lost markers, the learned ones find them
     qtbot.waitUntil(lambda: window.worker._solver is not None
-                    and window.worker._solver.tracker.detector.profile is profile, timeout=10000)
+                    and window.worker._solver.tracker.detectors[0].profile is profile, timeout=10000)
     image = window.packet.images[0]  # a later frame (markers may be occluded in it): as good as the true colours
     truth = MarkerDetector(default_profile(puppet), puppet.marker_names).detect(image).found.sum()
     assert MarkerDetector(profile, puppet.marker_names).detect(image).found.sum() >= truth - 1
