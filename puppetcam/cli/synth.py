@@ -19,7 +19,10 @@ def register(sub):
                     "(deterministic: fixed seeds).")
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
     p.add_argument("--motion", metavar="MOTION", default="keyframes",
-                   help="'keyframes' (held poses with moves between them) or a BVH file (CMU joint names)")
+                   help="'keyframes' (held poses with moves between them), a BVH file (CMU joint names) or "
+                        "'deepmimic:NAME' (a DeepMimic clip: walk, kick, punch, and with ../shared/motion "
+                        "also backflip, cartwheel, crawl, getup_facedown, getup_faceup, jump, roll, run, spin, "
+                        "spinkick)")
     p.add_argument("--cameras", type=int, default=2, help="number of cameras")
     p.add_argument("--out", metavar="DIR", help="session folder to write")
     p.add_argument("--calib-dir", metavar="DIR", default=None,
@@ -28,7 +31,7 @@ def register(sub):
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=float, default=30.0)
     p.add_argument("--keys", type=int, default=5, help="keyframes: number of held poses")
-    p.add_argument("--speed", type=float, default=1.0, help="BVH: playback speed")
+    p.add_argument("--speed", type=float, default=1.0, help="BVH and DeepMimic: playback speed")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disturbance", type=float, default=0.3, help="strength of camera effects, 0..1")
     p.add_argument("--no-clutter", action="store_true", help="plain wall behind the puppet")
@@ -65,10 +68,16 @@ def _run(args):
     rng = np.random.default_rng(args.seed)
     if args.motion == "keyframes":
         motion = keyframe_motion(puppet, rng, keys=args.keys, fps=args.fps)
+    elif args.motion.startswith("deepmimic:"):
+        from ..synth.deepmimic import find_deepmimic_clip, load_deepmimic, retarget_deepmimic
+
+        clip = load_deepmimic(find_deepmimic_clip(args.motion.split(":", 1)[1]))
+        motion = retarget_deepmimic(puppet, clip, fps=args.fps, speed=args.speed)
     else:
         path = Path(args.motion)
         if path.suffix.lower() != ".bvh":
-            raise ValueError(f"--motion must be 'keyframes' or a .bvh file, got {args.motion!r}")
+            raise ValueError(f"--motion must be 'keyframes' or a .bvh file or 'deepmimic:NAME', "
+                             f"got {args.motion!r}")
         motion = retarget_bvh(puppet, load_bvh(path), fps=args.fps, speed=args.speed)
     cameras = ring_of_cameras(args.cameras, width=args.width, height=args.height,
                               focal_px=600.0 * args.width / 640.0)

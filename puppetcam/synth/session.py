@@ -150,6 +150,9 @@ def write_synth_session(folder, puppet: Puppet, motion: PuppetMotion, cameras, r
     if motion.label == "bvh":
         from .retarget import CMU_CREDIT
         doc["credit"] = CMU_CREDIT
+    elif motion.label.startswith("deepmimic:"):
+        from .deepmimic import DEEPMIMIC_CREDIT
+        doc["credit"] = DEEPMIMIC_CREDIT
     atomic_write_json(folder / TRUTH_NAME, doc)
     logger.info("wrote synthetic session %s: %d frames x %d cameras", folder, motion.frames, len(cameras))
     return folder
