@@ -4,14 +4,19 @@
    ``inRange`` gates out pixels too grey (saturation) or too dark (value): one label image for all colours.
 2. A 3x3 morphological close fills small holes (noise, small specular highlights, which are white and so
    gated out).
-3. One ``connectedComponentsWithStats`` over all colours, then one compiled sweep (:mod:`.kernels`) over
-   the boxes of the components big enough to matter sums pixels and moments per (component, colour) pair,
-   so touching markers of different colours stay apart. Area and roundness checks run on those sums as
-   arrays; the centroid is the mean of the blob's pixel centres after filling its highlight hole and growing
-   it into its shadowed rim (see ``_refine``).
-4. Per colour, the blobs passing the area and roundness checks are given to its joints: the nearest to the
-   joint's predicted position (within ``gate_px``) when the caller passes predictions, else the roundest;
-   several joints sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
+3. One ``connectedComponentsWithStats`` over all colours, then one compiled sweep (:mod:`.kernels`) over the
+   boxes of the components big enough to matter: per (component, colour) pair its moments and a circle fitted
+   to its rim, the cut edges of an occluder left out (touching markers of different colours stay apart).
+4. A blob is judged as a *partly covered disc*: its rim must cover enough of the circle's circumference, its
+   area enough of the circle's, nothing may stick out of the circle, and its radius must be a marker's (the
+   profile's range; with ``expected_radius_px``, near what the tracker expects at that depth). Pieces of one
+   colour on one circle (a marker cut in two by a rod or a finger) are joined first.
+5. Per colour, the blobs that pass are given to its joints: the nearest to the joint's predicted position
+   (within ``gate_px``) when the caller passes predictions, else the best disc of the typical size; several
+   joints sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
+6. The centre (:mod:`.refine`): the area centroid of a whole disc, grown into its shadowed rim; the centre of
+   the circle through the visible rim for a covered one (the centroid of a cut disc leans to the side that
+   shows).
 
 With predictions and ``roi_margin_px`` the pass runs only over the box around the predicted points.
 """
@@ -27,25 +32,40 @@ import numpy as np
 
 from .assign import assign_by_prediction
 from .image import check_image
-from .kernels import pair_stats
+from .kernels import piece_stats
 from .profile import ColourProfile, hue_distance
+from .refine import Refiner
 
 logger = logging.getLogger(__name__)
+
+OUTSIDE_MAX = 0.1  # share of rim points allowed outside the fitted circle: a disc has none
+FILL_MAX = 1.25  # area over the circle's: a blob much larger than its rim circle is not a disc
+EXPECTED_RADIUS_RANGE = (0.55, 1.8)  # how far a blob's radius may be from the tracker's expectation
+TYPICAL_RADIUS_RANGE = (0.5, 2.0)  # without one: from the typical marker's in this image (depth varies)
 
 
 @dataclass(frozen=True)
 class Blobs:
-    """Candidate blobs that passed the checks. xy : (K, 2) centroids in image pixels; area_px, roundness : (K,);
-    colour : (K,) int, index into the profile's colours."""
+    """Candidate blobs that passed the checks. xy : (K, 2) centres in image pixels (area centroids);
+    area_px : (K,); radius_px : (K,) radius of the circle through the rim; coverage : (K,) share of that
+    circle's rim that shows; fill : (K,) area over the circle's; colour : (K,) int, index into the profile's
+    colours. ``roundness`` (K,) is min(coverage, fill): 1 for a whole disc."""
 
     xy: np.ndarray
     area_px: np.ndarray
-    roundness: np.ndarray
+    radius_px: np.ndarray
+    coverage: np.ndarray
+    fill: np.ndarray
     colour: np.ndarray
+
+    @property
+    def roundness(self):
+        return np.minimum(self.coverage, np.minimum(self.fill, 1.0))
 
 
 def _no_blobs():
-    return Blobs(np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0, int))
+    z = np.zeros(0)
+    return Blobs(np.zeros((0, 2)), z, z, z, z, np.zeros(0, int))
 
 
 @dataclass(frozen=True)
@@ -53,9 +73,11 @@ class Detection:
     """Detected markers, rows in the detector's ``marker_names`` order.
 
     points_px : ndarray, shape (M, 2), NaN where not found; confidence : (M,), 0..1 (0 where not found);
-    area_px : (M,) blob areas (NaN where not found); ambiguous : (M,) bool, shared-colour joints left out because
-    the assignment was not decidable; label_mask : (H, W) uint8, 0 for no colour else colour index + 1 (the
-    cleaned label image, zero outside the region of interest); blobs : every candidate that passed the checks.
+    area_px, radius_px, coverage : (M,) of the chosen blob (NaN where not found); hue_deg : (M,) the chosen
+    blob's mean hue (NaN where not found); ambiguous : (M,) bool, shared-colour joints left out because the
+    assignment was not decidable; label_mask : (H, W) uint8, 0 for no colour else colour index + 1 (the cleaned
+    label image, zero outside the region of interest); blobs : every candidate that passed the checks;
+    roi : (x0, y0, x1, y1) of the region searched.
     """
 
     points_px: np.ndarray
@@ -65,6 +87,9 @@ class Detection:
     label_mask: np.ndarray
     blobs: Blobs
     roi: tuple
+    radius_px: np.ndarray = None
+    coverage: np.ndarray = None
+    hue_deg: np.ndarray = None
 
     @property
     def found(self):
@@ -83,7 +108,7 @@ class MarkerDetector:
         if not isinstance(profile, ColourProfile):
             raise ValueError(f"profile must be a ColourProfile, got {type(profile).__name__}")
         profile.check_joints(marker_names)
-        if close_px < 0 or gate_px <= 0:
+        if close_px < 0 or not gate_px > 0:
             raise ValueError(f"close_px must be >= 0 and gate_px > 0, got {close_px}, {gate_px}")
         self.profile = profile
         self.marker_names = tuple(marker_names)
@@ -99,9 +124,9 @@ class MarkerDetector:
             lut[take] = k + 1
             best[take] = d[take]
         self._lut = lut
-        self._loose = np.stack([hue_distance(hue, c.hue_deg) <= 1.5 * c.hue_tolerance_deg for c in profile.colours])
-        self._k5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         self._lower = (0, int(round(profile.saturation_min * 255)), int(round(profile.value_min * 255)))
+        loose = np.stack([hue_distance(hue, c.hue_deg) <= 1.5 * c.hue_tolerance_deg for c in profile.colours])
+        self._refiner = Refiner(loose, self._lower)
         self._rows = [np.array([self.marker_names.index(j) for j in c.joints]) for c in profile.colours]
 
     def classify(self, image):
@@ -115,33 +140,6 @@ class MarkerDetector:
         if self._kernel is not None:
             labels = cv2.morphologyEx(labels, cv2.MORPH_CLOSE, self._kernel)
         return labels, hsv
-
-    def _refine(self, hsv, labels, pieces, b, colour):
-        """Sub-pixel centroid of blob ``b``: the mean of its pixel centres after filling its holes (the white
-        specular highlight) and growing it into its shadowed rim.
-
-        Compression strips the colour from the dark side of a shaded marker first (chroma is quantised in
-        absolute steps), which biases a plain centroid towards the light. Pixels next to the blob that are
-        darker than 0.8 of its mean, of roughly its hue and at least half the saturation gate are added back.
-        """
-        cc, comps, boxes = pieces
-        x0, y0, x1, y1 = boxes[b]
-        h, w = hsv.shape[:2]
-        X0, Y0, X1, Y1 = max(x0 - 2, 0), max(y0 - 2, 0), min(x1 + 3, w), min(y1 + 3, h)
-        blob = ((cc[Y0:Y1, X0:X1] == comps[b]) & (labels[Y0:Y1, X0:X1] == colour + 1)).view(np.uint8)
-        contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        if len(contours) == 1 and len(contours[0]) > 2:
-            blob = np.zeros_like(blob)
-            cv2.drawContours(blob, contours, -1, 1, -1)
-        c = hsv[Y0:Y1, X0:X1]
-        value = c[:, :, 2]
-        # the rim candidates: dark enough to be the shadowed side, bright and saturated enough to be colour
-        lo = (0, self._lower[1] // 2, self._lower[2] // 3)
-        hi = (255, 255, max(int(0.8 * cv2.mean(value, blob)[0]) - 1, 0))
-        rim = cv2.bitwise_and(cv2.inRange(c, lo, hi), cv2.dilate(blob, self._k5))
-        grow = (rim > 0) & self._loose[colour][c[:, :, 0]]
-        mom = cv2.moments((blob.astype(bool) | grow).view(np.uint8), binaryImage=True)
-        return X0 + mom["m10"] / mom["m00"], Y0 + mom["m01"] / mom["m00"]
 
     def _roi(self, shape, predicted, margin):
         h, w = shape[:2]
@@ -158,62 +156,61 @@ class MarkerDetector:
         return int(x0), int(y0), int(x1), int(y1)
 
     def blobs(self, labels, offset=(0, 0)):
-        """Candidate blobs of a label image (see :class:`Blobs`), centroids shifted by ``offset``."""
-        blobs, _ = self._blobs(labels)
-        return Blobs(blobs.xy + np.asarray(offset, dtype=float), blobs.area_px, blobs.roundness, blobs.colour)
+        """Candidate blobs of a label image (see :class:`Blobs`), centres shifted by ``offset``."""
+        blobs, _ = self._blobs(labels, labels.shape)
+        return Blobs(blobs.xy + np.asarray(offset, dtype=float), blobs.area_px, blobs.radius_px, blobs.coverage,
+                     blobs.fill, blobs.colour)
 
-    def _blobs(self, labels):
-        """(Blobs in the label image's coordinates, pieces) where pieces = (cc, component, box) locate each
-        blob's pixels: ``cc == component[i]`` and ``labels == colour[i] + 1`` inside ``box[i]`` (x0, y0, x1, y1).
-
-        One connected-components pass over all colours, then one compiled sweep over the boxes of the
-        components big enough to matter sums each (component, colour) pair's pixels and moments: a component
-        holding two touching markers of different colours splits into its colours. Area and roundness checks
-        (axis ratio and fill of the moment ellipse, aspect and fill of the pair's box; 1 for a disc) run on
-        those sums as arrays.
-        """
+    def _blobs(self, labels, image_shape):
+        """(Blobs in the label image's coordinates, pieces): pieces[i] lists the pieces (cc, component, box,
+        colour label, seed pixel) whose pixels make blob i (one, or several pieces of one marker on one circle)."""
         p = self.profile
+        r_min, r_max = p.radius_range_px(image_shape)
         n_col = len(p.colours) + 1
         n, cc, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(labels, 8, cv2.CV_32S, cv2.CCL_BBDT)
         # BBDT: about 3x faster here than OpenCV's default (Spaghetti) on sparse 8-connected masks
         area = stats[:, cv2.CC_STAT_AREA]
-        comps = np.flatnonzero((area >= p.min_area_px) & (area <= 4 * p.max_area_px))
+        a_min = max(5.0, 0.5 * p.fill_min * math.pi * r_min ** 2)
+        a_max = FILL_MAX * math.pi * (r_max + 1.0) ** 2
+        comps = np.flatnonzero((area >= a_min) & (area <= 4 * a_max))
         comps = comps[comps > 0]
         if comps.size == 0:
-            return _no_blobs(), (cc, np.zeros(0, int), np.zeros((0, 4), int))
-        sums, boxes = pair_stats(labels, cc, stats[comps, :4].astype(np.int64), comps.astype(np.int32), n_col)
-        cnt = sums[:, :, 0]
-        good = (cnt >= p.min_area_px) & (cnt <= p.max_area_px)
-        good[:, 0] = False
-        ki, ci = np.nonzero(good)
-        s = sums[ki, ci]
-        a = s[:, 0]
-        mx, my = s[:, 1] / a, s[:, 2] / a
-        vxx, vyy, vxy = s[:, 3] / a - mx * mx, s[:, 4] / a - my * my, s[:, 5] / a - mx * my
-        half_tr = 0.5 * (vxx + vyy)
-        root = np.sqrt(np.maximum(0.25 * (vxx - vyy) ** 2 + vxy ** 2, 0.0))
-        l1, l2 = half_tr + root, np.maximum(half_tr - root, 1e-12)
-        ellipse_fill = a / (4.0 * math.pi * np.sqrt(l1 * l2))
-        box = boxes[ki, ci]
-        bw, bh = (box[:, 2] - box[:, 0] + 1).astype(float), (box[:, 3] - box[:, 1] + 1).astype(float)
-        box_fill = a / (0.25 * math.pi * bw * bh)
-        roundness = np.minimum.reduce([np.sqrt(l2 / l1), ellipse_fill, 1.0 / ellipse_fill,
-                                       np.minimum(bw, bh) / np.maximum(bw, bh), box_fill, 1.0 / box_fill])
-        ok = roundness >= p.roundness_min
-        blobs = Blobs(np.stack([mx[ok], my[ok]], axis=1), a[ok], roundness[ok], ci[ok] - 1)
-        return blobs, (cc, comps[ki[ok]], box[ok])
+            return _no_blobs(), []
+        info, sums, boxes, circ = piece_stats(labels, cc, stats[comps, :4].astype(np.int64),
+                                              comps.astype(np.int32), a_min)
+        a = sums[:, 0]
+        mx, my = sums[:, 1] / np.maximum(a, 1), sums[:, 2] / np.maximum(a, 1)
+        r = circ[:, 2] + 0.5  # the circle runs through the rim pixels' centres, half a pixel inside the edge
+        fill = a / (math.pi * r ** 2)
+        piece = (a <= a_max) & np.isfinite(r) & (circ[:, 4] <= OUTSIDE_MAX) & (fill <= FILL_MAX) & (r <= r_max * 1.1)
+        idx = np.flatnonzero(piece)
+        members = [[int(i)] for i in idx]
+        xy = np.stack([mx[idx], my[idx]], axis=1)
+        centre = circ[idx, :2]
+        radius, cover, areas, colour = r[idx], circ[idx, 3], a[idx], info[idx, 1] - 1
+        members, xy, centre, radius, cover, areas, colour = _join_pieces(members, xy, centre, radius, cover, areas,
+                                                                         colour)
+        fill = areas / (math.pi * radius ** 2)
+        ok = (cover >= p.rim_coverage_min) & (fill >= p.fill_min) & (radius >= r_min) & (radius <= r_max)
+        keep = np.flatnonzero(ok)
+        blobs = Blobs(xy[keep], areas[keep], radius[keep], np.minimum(cover[keep], 1.0), fill[keep], colour[keep])
+        pieces = [[(cc, int(comps[info[i, 0]]), boxes[i], int(info[i, 1]), (int(info[i, 2]), int(info[i, 3])))
+                   for i in members[k]] for k in keep]
+        return blobs, pieces
 
-    def _typical_area(self, blobs):
-        """The median over colours of each colour's roundest blob's area (a marker's expected size)."""
-        roundest = [blobs.area_px[blobs.colour == k][np.argmax(blobs.roundness[blobs.colour == k])]
-                    for k in range(len(self._rows)) if np.any(blobs.colour == k)]
-        return float(np.median(roundest)) if roundest else 1.0
+    def _typical_radius(self, blobs):
+        """The median over colours of each colour's best blob's radius (a marker's expected size)."""
+        best = [blobs.radius_px[blobs.colour == k][np.argmax(blobs.roundness[blobs.colour == k])]
+                for k in range(len(self._rows)) if np.any(blobs.colour == k)]
+        return float(np.median(best)) if best else 1.0
 
-    def detect(self, image, *, predicted_px=None, roi_margin_px=None):
+    def detect(self, image, *, predicted_px=None, roi_margin_px=None, expected_radius_px=None):
         """Detect the markers of ``image`` (H, W, 3) uint8 BGR.
 
         predicted_px : optional ndarray, shape (M, 2): where each marker is expected (NaN rows for unknown).
         roi_margin_px : with predictions, search only the box around them grown by this many pixels.
+        expected_radius_px : optional ndarray, shape (M,): each marker's expected radius in pixels (NaN for
+            unknown); a blob far from it (under 0.55 or over 1.8 times) is not that marker.
         Returns a :class:`Detection`.
         """
         check_image(image)
@@ -225,28 +222,60 @@ class MarkerDetector:
             pred = np.asarray(predicted_px, dtype=float)
             if pred.shape != (m, 2):
                 raise ValueError(f"predicted_px must have shape ({m}, 2), got {pred.shape}")
+        expected = None
+        if expected_radius_px is not None:
+            expected = np.asarray(expected_radius_px, dtype=float)
+            if expected.shape != (m,):
+                raise ValueError(f"expected_radius_px must have shape ({m},), got {expected.shape}")
         if roi_margin_px is not None and not roi_margin_px > 0:
             raise ValueError(f"roi_margin_px must be positive, got {roi_margin_px}")
         x0, y0, x1, y1 = self._roi(image.shape, pred, roi_margin_px)
         mask = np.zeros(image.shape[:2], np.uint8)
         points = np.full((m, 2), np.nan)
         conf = np.zeros(m)
-        area = np.full(m, np.nan)
+        area, radius, coverage, hue = (np.full(m, np.nan) for _ in range(4))
         ambiguous = np.zeros(m, dtype=bool)
         if x1 <= x0:
-            return Detection(points, conf, area, ambiguous, mask, _no_blobs(), (x0, y0, x1, y1))
+            return Detection(points, conf, area, ambiguous, mask, _no_blobs(), (x0, y0, x1, y1), radius, coverage,
+                             hue)
         sub = image[y0:y1, x0:x1]
         labels, hsv = self._classify(sub)
         mask[y0:y1, x0:x1] = labels
-        local, pieces = self._blobs(labels)
-        blobs = Blobs(local.xy + (x0, y0), local.area_px, local.roundness, local.colour)
+        local, pieces = self._blobs(labels, image.shape)
+        blobs = Blobs(local.xy + (x0, y0), local.area_px, local.radius_px, local.coverage, local.fill, local.colour)
+        chosen = self._choose(blobs, pred, expected, conf, ambiguous)
+        for j in np.flatnonzero(chosen >= 0):
+            b = chosen[j]
+            (x, y), h = self._refiner.centre(hsv, labels, pieces[b], whole=bool(blobs.coverage[b] >= 0.9
+                                                                                  and blobs.fill[b] >= 0.85))
+            points[j] = (x + x0, y + y0)
+            area[j], radius[j], coverage[j], hue[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b], h
+        if ambiguous.any():
+            logger.debug("ambiguous shared-colour markers: %s",
+                         ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))
+        return Detection(points, conf, area, ambiguous, mask, blobs, (x0, y0, x1, y1), radius, coverage, hue)
+
+    def _choose(self, blobs, pred, expected, conf, ambiguous):
+        """Per joint the index of its blob (-1 for none); fills ``conf`` and ``ambiguous``."""
+        m = len(self.marker_names)
         chosen = np.full(m, -1)
-        typical = None
+        typical = self._typical_radius(blobs) if len(blobs.xy) else 1.0
         for k, rows in enumerate(self._rows):
             sel = np.flatnonzero(blobs.colour == k)
             if sel.size == 0:
                 continue
+            # a blob no marker of this colour could be: at the depth the tracker expects, or beside the others
+            want = expected[rows] if expected is not None else np.full(len(rows), np.nan)
+            lo, hi = EXPECTED_RADIUS_RANGE
+            if not np.all(np.isfinite(want)):
+                want = np.full(len(rows), typical)
+                lo, hi = TYPICAL_RADIUS_RANGE
+            r = blobs.radius_px[sel]
+            sel = sel[np.any((r[:, None] >= lo * want[None]) & (r[:, None] <= hi * want[None]), axis=1)]
+            if sel.size == 0:
+                continue
             xy = blobs.xy[sel]
+            quality = blobs.roundness[sel]
             if len(rows) == 1:
                 j = rows[0]
                 if pred is not None and np.isfinite(pred[j]).all():
@@ -256,16 +285,13 @@ class MarkerDetector:
                     if d[best] > self.gate_px:
                         continue
                     near = d.size > 1 and np.partition(d, 1)[1] - d[best] < self.margin_px
-                    c = blobs.roundness[sel[best]] * (0.5 if near else 1.0)
+                    c = quality[best] * (0.5 if near else 1.0)
                 else:
-                    if typical is None:
-                        typical = self._typical_area(blobs)
-                    score = blobs.roundness[sel] - np.abs(np.log(blobs.area_px[sel] / typical))
+                    score = quality - np.abs(np.log(blobs.radius_px[sel] / typical))
                     best = int(np.argmax(score))
-                    c = blobs.roundness[sel[best]] / sel.size
+                    c = quality[best] / sel.size
                 chosen[j] = sel[best]
                 conf[j] = min(1.0, c)
-                area[j] = blobs.area_px[sel[best]]
                 continue
             p = pred[rows] if pred is not None else np.full((len(rows), 2), np.nan)
             result = assign_by_prediction(xy, p, gate_px=self.gate_px, margin_px=self.margin_px)
@@ -273,13 +299,48 @@ class MarkerDetector:
             for j, idx in zip(rows, result.index):
                 if idx >= 0:
                     chosen[j] = sel[idx]
-                    conf[j] = min(1.0, blobs.roundness[sel[idx]])
-                    area[j] = blobs.area_px[sel[idx]]
-        for j in np.flatnonzero(chosen >= 0):
-            b = chosen[j]
-            x, y = self._refine(hsv, labels, pieces, b, local.colour[b])
-            points[j] = (x + x0, y + y0)
-        if ambiguous.any():
-            logger.debug("ambiguous shared-colour markers: %s",
-                         ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))
-        return Detection(points, conf, area, ambiguous, mask, blobs, (x0, y0, x1, y1))
+                    conf[j] = min(1.0, quality[idx])
+        return chosen
+
+
+def _join_pieces(members, xy, centre, radius, cover, areas, colour):
+    """Join blobs of one colour lying on one circle (a marker cut in two or three by an occluder)."""
+    n = len(members)
+    if n < 2:
+        return members, xy, centre, radius, cover, areas, colour
+    parent = list(range(n))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    joined = False
+    for col in np.unique(colour):
+        idx = np.flatnonzero(colour == col)
+        for u in range(len(idx)):
+            for v in range(u + 1, len(idx)):
+                a, b = idx[u], idx[v]
+                rr = max(radius[a], radius[b])
+                if np.hypot(*(centre[a] - centre[b])) <= 0.25 * rr + 1.0 and abs(radius[a] - radius[b]) <= 0.25 * rr + 1.0 \
+                        and cover[a] + cover[b] <= 1.15:
+                    parent[root(a)] = root(b)
+                    joined = True
+    if not joined:
+        return members, xy, centre, radius, cover, areas, colour
+    groups = {}
+    for i in range(n):
+        groups.setdefault(root(i), []).append(i)
+    out = [[], [], [], [], [], [], []]
+    for g in groups.values():
+        w = areas[g] / areas[g].sum()
+        out[0].append([mem for i in g for mem in members[i]])
+        out[1].append(w @ xy[g])
+        out[2].append(w @ centre[g])
+        out[3].append(float(w @ radius[g]))
+        out[4].append(float(cover[g].sum()))
+        out[5].append(float(areas[g].sum()))
+        out[6].append(int(colour[g[0]]))
+    return (out[0], np.array(out[1]), np.array(out[2]), np.array(out[3]), np.array(out[4]), np.array(out[5]),
+            np.array(out[6]))

@@ -1,11 +1,20 @@
 """Marker colour profiles: which hue marks which joint(s), how far a pixel may stray, and what a blob may look like.
 
-A profile is a versioned JSON file (``"format": "puppetcam.colours"``, ``"version": 1``)::
+A profile is a versioned JSON file (``"format": "puppetcam.colours"``, ``"version": 2``)::
 
-    {"format": "puppetcam.colours", "version": 1,
+    {"format": "puppetcam.colours", "version": 2,
      "saturation_min": 0.55, "value_min": 0.2,            # pixel gates, 0..1 (HSV)
-     "area_px": [12, 4000], "roundness_min": 0.6,         # blob checks
+     "marker_radius_px": [2.0, null],                     # a marker's radius in the image (null: a quarter of
+                                                          # the image's shorter side); learned by `colours learn`
+     "rim_coverage_min": 0.4, "fill_min": 0.25,           # what a partly covered disc looks like (see below)
      "colours": [{"name": "pelvis", "hue_deg": 18.0, "hue_tolerance_deg": 12.0, "joints": ["pelvis"]}, ...]}
+
+The blob gates describe a *partly covered disc*, not one renderer's blobs: a circle is fitted to the blob's
+rim (the cut edges an occluder leaves lie inside it and are left out), and the blob passes when its rim covers
+at least ``rim_coverage_min`` of that circle's circumference and its area at least ``fill_min`` of the circle's
+(a marker half hidden by a rod covers about 0.5 of both), nothing sticks out of the circle, and the radius lies
+in ``marker_radius_px``. Version 1 files (``area_px`` and ``roundness_min``, a gate fitted to puppetcam's own
+renderer) still load: their minimum area becomes the minimum radius, the rest takes the defaults.
 
 A colour lists one joint, or several when markers share it (left and right limbs, say): the detector then tells
 them apart from predicted positions (:mod:`puppetcam.markers.assign`). The default colours are the puppet
@@ -30,7 +39,8 @@ from .image import check_image
 logger = logging.getLogger(__name__)
 
 FORMAT = "puppetcam.colours"
-VERSION = 1
+VERSION = 2
+READS = (1, 2)
 DEFAULT_TOLERANCE_DEG = 12.0
 
 
@@ -50,15 +60,17 @@ class MarkerColour:
 
 @dataclass(frozen=True)
 class ColourProfile:
-    """Marker colours plus the pixel gates (saturation and value, 0..1) and blob checks (area in pixels,
-    roundness 0..1: 1 for a disc)."""
+    """Marker colours plus the pixel gates (saturation and value, 0..1) and the blob gates of a partly covered
+    disc (see the module docstring): a marker's radius in pixels (``max_radius_px`` None: a quarter of the
+    image's shorter side), the share of its rim that must show and the share of its area."""
 
     colours: tuple
     saturation_min: float = 0.55
     value_min: float = 0.2
-    min_area_px: float = 12.0
-    max_area_px: float = 2500.0
-    roundness_min: float = 0.7
+    min_radius_px: float = 2.0
+    max_radius_px: float | None = None
+    rim_coverage_min: float = 0.4
+    fill_min: float = 0.25
 
     def __post_init__(self):
         if not self.colours:
@@ -73,12 +85,18 @@ class ColourProfile:
                 if j in seen:
                     raise ValueError(f"joint {j!r} is in colours {seen[j]!r} and {c.name!r}")
                 seen[j] = c.name
-        for name in ("saturation_min", "value_min", "roundness_min"):
+        for name in ("saturation_min", "value_min", "fill_min"):
             v = getattr(self, name)
             if not 0.0 <= v < 1.0:
                 raise ValueError(f"{name} must be in [0, 1), got {v}")
-        if not 0 < self.min_area_px < self.max_area_px:
-            raise ValueError(f"area_px must satisfy 0 < min < max, got [{self.min_area_px}, {self.max_area_px}]")
+        if not 0.0 < self.rim_coverage_min < 1.0:
+            raise ValueError(f"rim_coverage_min must be in (0, 1), got {self.rim_coverage_min}")
+        if not (math.isfinite(self.min_radius_px) and 0.5 <= self.min_radius_px <= 1000.0):
+            raise ValueError(f"marker_radius_px: the minimum must be in [0.5, 1000] px, got {self.min_radius_px}")
+        if self.max_radius_px is not None and not (math.isfinite(self.max_radius_px)
+                                                   and self.min_radius_px < self.max_radius_px <= 10000.0):
+            raise ValueError(f"marker_radius_px: the maximum must exceed the minimum ({self.min_radius_px}) and be "
+                             f"at most 10000 px, got {self.max_radius_px}")
 
     @property
     def joints(self):
@@ -102,6 +120,11 @@ class ColourProfile:
         missing = [j for j in names if j not in self.joints]
         if missing:
             raise ValueError(f"colour profile has no colour for markers {', '.join(missing)}")
+
+    def radius_range_px(self, image_shape):
+        """(min, max) marker radius in pixels for an image of ``image_shape`` (H, W, ...)."""
+        top = self.max_radius_px if self.max_radius_px is not None else 0.25 * min(image_shape[:2])
+        return self.min_radius_px, max(top, self.min_radius_px + 1.0)
 
     def with_hues(self, hues_deg):
         """A copy with each colour's hue replaced (``hues_deg``: one per colour)."""
@@ -158,7 +181,8 @@ def profile_document(profile):
     return {
         "format": FORMAT, "version": VERSION,
         "saturation_min": profile.saturation_min, "value_min": profile.value_min,
-        "area_px": [profile.min_area_px, profile.max_area_px], "roundness_min": profile.roundness_min,
+        "marker_radius_px": [profile.min_radius_px, profile.max_radius_px],
+        "rim_coverage_min": profile.rim_coverage_min, "fill_min": profile.fill_min,
         "colours": [{"name": c.name, "hue_deg": round(c.hue_deg, 3), "hue_tolerance_deg": round(c.hue_tolerance_deg, 3),
                      "joints": list(c.joints)} for c in profile.colours],
     }
@@ -170,7 +194,7 @@ def save_profile(path, profile):
 
 def _number(path, doc, key, lo=-math.inf, hi=math.inf):
     v = doc.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+    if not _finite_number(v) or not lo <= v <= hi:
         raise FileFormatError(path, key, f"expected a number in [{lo}, {hi}], got {v!r:.60}")
     return float(v)
 
@@ -180,11 +204,12 @@ def profile_from_document(doc, *, path="<dict>"):
         raise FileFormatError(path, "", "expected a JSON object")
     if doc.get("format") != FORMAT:
         raise FileFormatError(path, "format", f"expected {FORMAT!r}, got {doc.get('format')!r}")
-    if doc.get("version") != VERSION:
-        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r} (this puppetcam reads {VERSION})")
-    area = doc.get("area_px")
-    if not (isinstance(area, list) and len(area) == 2 and all(isinstance(a, (int, float)) for a in area)):
-        raise FileFormatError(path, "area_px", f"expected [min, max], got {area!r:.60}")
+    version = doc.get("version")
+    if isinstance(version, bool) or version not in READS:
+        newer = " (written by a newer puppetcam: upgrade)" if isinstance(version, int) and version > VERSION else ""
+        raise FileFormatError(path, "version", f"unsupported version {version!r:.20}; this puppetcam reads versions "
+                                               f"{', '.join(map(str, READS))}{newer}")
+    gates = _gates_v1(path, doc) if version == 1 else _gates_v2(path, doc)
     raw = doc.get("colours")
     if not isinstance(raw, list) or not raw:
         raise FileFormatError(path, "colours", "expected a non-empty list")
@@ -203,12 +228,37 @@ def profile_from_document(doc, *, path="<dict>"):
                                     _number(path, c, "hue_tolerance_deg", 0.0, 90.0), tuple(joints)))
     try:
         return ColourProfile(tuple(colours), saturation_min=_number(path, doc, "saturation_min", 0.0, 1.0),
-                             value_min=_number(path, doc, "value_min", 0.0, 1.0), min_area_px=float(area[0]),
-                             max_area_px=float(area[1]), roundness_min=_number(path, doc, "roundness_min", 0.0, 1.0))
+                             value_min=_number(path, doc, "value_min", 0.0, 1.0), **gates)
     except ValueError as exc:
         if isinstance(exc, FileFormatError):
             raise
         raise FileFormatError(path, "colours", str(exc)) from None
+
+
+def _gates_v1(path, doc):
+    """Version 1's ``area_px`` [min, max] and ``roundness_min``: the smallest area gives the smallest radius; the
+    largest area and the roundness gate were fitted to puppetcam's renderer, so they give way to the defaults."""
+    area = doc.get("area_px")
+    if not (isinstance(area, list) and len(area) == 2 and all(_finite_number(a) and a > 0 for a in area)
+            and area[0] < area[1]):
+        raise FileFormatError(path, "area_px", f"expected [min, max] positive numbers, got {area!r:.60}")
+    _number(path, doc, "roundness_min", 0.0, 1.0)
+    return {"min_radius_px": float(min(max(math.sqrt(area[0] / math.pi), 0.5), 1000.0))}
+
+
+def _gates_v2(path, doc):
+    radius = doc.get("marker_radius_px")
+    if not (isinstance(radius, list) and len(radius) == 2 and _finite_number(radius[0])
+            and (radius[1] is None or _finite_number(radius[1]))):
+        raise FileFormatError(path, "marker_radius_px", f"expected [min, max] pixels (max may be null), got "
+                                                        f"{radius!r:.60}")
+    return {"min_radius_px": float(radius[0]), "max_radius_px": None if radius[1] is None else float(radius[1]),
+            "rim_coverage_min": _number(path, doc, "rim_coverage_min", 0.0, 1.0),
+            "fill_min": _number(path, doc, "fill_min", 0.0, 1.0)}
+
+
+def _finite_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def load_profile(path):

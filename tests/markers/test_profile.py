@@ -27,7 +27,7 @@ def test_profile_file_round_trip(puppet, tmp_path):
     prof = default_profile(puppet)
     save_profile(tmp_path / "p.json", prof)
     doc = json.loads((tmp_path / "p.json").read_text())
-    assert doc["format"] == "puppetcam.colours" and doc["version"] == 1
+    assert doc["format"] == "puppetcam.colours" and doc["version"] == 2
     back = load_profile(tmp_path / "p.json")
     assert back.joints == prof.joints
     np.testing.assert_allclose([c.hue_deg for c in back.colours], [c.hue_deg for c in prof.colours], atol=1e-3)
@@ -38,7 +38,10 @@ def test_profile_file_round_trip(puppet, tmp_path):
     (lambda d: {**d, "format": "puppetcam.other"}, "format"),
     (lambda d: {**d, "version": 99}, "version"),
     (lambda d: {**d, "colours": []}, "colours"),
-    (lambda d: {**d, "area_px": [5]}, "area_px"),
+    (lambda d: {**d, "marker_radius_px": [5]}, "marker_radius_px"),
+    (lambda d: {**d, "marker_radius_px": [5, 2]}, "marker_radius_px"),
+    (lambda d: {**d, "rim_coverage_min": 1.5}, "rim_coverage_min"),
+    (lambda d: {**d, "version": 1, "area_px": [5]}, "area_px"),
     (lambda d: {**d, "saturation_min": "high"}, "saturation_min"),
     (lambda d: {**d, "colours": [{**d["colours"][0], "hue_deg": 400}]}, "hue_deg"),
     (lambda d: {**d, "colours": [{**d["colours"][0], "joints": "pelvis"}]}, "joints"),
