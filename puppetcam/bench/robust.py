@@ -8,13 +8,15 @@ visible there). What is measured, per scenario and pooled over the scenarios wit
 
 - ``recall``: of the markers visible in a camera (at least half of the marker unhidden, its centre in the
   image), the share the tracker reported within ``max(3 px, 0.35 radius)`` of the true projection;
-- ``wrong_joint``: reports lying on another visible marker (within its radius + 1 px) and not on their own;
+- ``wrong_joint``: reports lying on another marker (within its radius + 1 px, nearer its centre than their
+  own) and farther than the tolerance from their own;
 - ``false_positive_rate``: of all reports, those whose marker is hidden (under 5 % visible or outside the
   image), at a wrong joint, or farther than the tolerance from their marker;
 - ``centroid_median_px`` / ``centroid_p95_px``: error of the found markers of radius >= 5 px;
 - ``frames_solved``: share of frame-sets with a pose; ``median_error_pct_height`` / ``p95_...`` /
   ``max_...`` / ``frames_over_2pct``: mean 3D error of the markers in the figure's own (pelvis) frame, in % of its
   height, over the solved frame-sets;
+- ``frames_recovered``: frame-sets where the tracker searched the whole images again and the cold fit won;
 - ``frame_sets_per_s``: the tracker's own speed on the scenario (detection and solving, not rendering);
 - ``detector_recall`` / ``detector_wrong_joint``: the detector alone on whole frames with no predictions.
 
@@ -38,7 +40,7 @@ from ..synth.scenarios import SCENARIOS, render_scenario
 
 COLUMNS = ("recall", "wrong_joint", "false_positive_rate", "centroid_median_px", "centroid_p95_px",
            "frames_solved", "median_error_pct_height", "p95_error_pct_height", "max_error_pct_height",
-           "frames_over_2pct", "frame_sets_per_s", "detector_recall", "detector_wrong_joint")
+           "frames_over_2pct", "frames_recovered", "frame_sets_per_s", "detector_recall", "detector_wrong_joint")
 SEED0 = 1000  # scenario k uses seed SEED0 + k * 7919 + seed
 
 
@@ -50,7 +52,7 @@ class _Tally:
         self.det_visible = self.det_found = self.det_wrong = 0
         self.centroid = []
         self.errors = []
-        self.frames = self.solved = 0
+        self.frames = self.solved = self.recovered = 0
         self.seconds = 0.0
 
     def add_detection(self, points, truth, *, tracker=True):
@@ -62,8 +64,10 @@ class _Tally:
         ok = rep & vis & (np.nan_to_num(err, nan=np.inf) <= tol)
         d_other = np.linalg.norm(points[:, None, :] - gt[None, :, :], axis=2)
         np.fill_diagonal(d_other, np.inf)
-        on_other = np.any((np.nan_to_num(d_other, nan=np.inf) <= r[None, :] + 1.0)
-                          & (truth.visible_fraction[None, :] > 0), axis=1)
+        d_other = np.nan_to_num(d_other, nan=np.inf)
+        # on another marker, and nearer its centre than its own
+        on_other = np.any((d_other <= r[None, :] + 1.0) & (truth.visible_fraction[None, :] > 0)
+                          & (d_other < np.nan_to_num(err, nan=np.inf)[:, None]), axis=1)
         wrong = rep & on_other & ~(np.nan_to_num(err, nan=np.inf) <= tol)
         if not tracker:
             self.det_visible += int(vis.sum())
@@ -95,6 +99,7 @@ class _Tally:
             "median_error_pct_height": pct(e, 50), "p95_error_pct_height": pct(e, 95),
             "max_error_pct_height": float(e.max()) if e.size else float("nan"),
             "frames_over_2pct": int((e > 2.0).sum()),
+            "frames_recovered": int(self.recovered),
             "frame_sets_per_s": self.frames / self.seconds if self.seconds > 0 else float("nan"),
             "detector_recall": self.det_found / self.det_visible if self.det_visible else float("nan"),
             "detector_wrong_joint": int(self.det_wrong),
@@ -102,7 +107,7 @@ class _Tally:
 
     def merge(self, other):
         for k in ("visible", "found", "reports", "false_pos", "wrong", "det_visible", "det_found", "det_wrong",
-                  "frames", "solved", "seconds"):
+                  "frames", "solved", "recovered", "seconds"):
             setattr(self, k, getattr(self, k) + getattr(other, k))
         self.centroid += other.centroid
         self.errors += other.errors
@@ -138,6 +143,7 @@ def run_scenario(puppet: Puppet, scenario, frames, *, seed=0, tracker_options=No
         fit = tracker.step(list(frame.images), index=frame.index, time_s=frame.time_s)
         tally.seconds += time.perf_counter() - t0
         tally.frames += 1
+        tally.recovered += int(fit.recovered)
         for c, truth in enumerate(frame.truths):
             tally.add_detection(fit.points_px[c], truth)
             tally.add_detection(whole[c].detect(frame.images[c]).points_px, truth, tracker=False)
@@ -174,7 +180,7 @@ TARGETS = {"recall": ">= 0.99", "wrong_joint": "0", "centroid_median_px": "<= 0.
            "max_error_pct_height": "<= 5"}
 _SHORT = {"recall": "recall", "wrong_joint": "wrong", "false_positive_rate": "fp", "centroid_median_px": "c_med",
           "centroid_p95_px": "c_p95", "frames_solved": "solved", "median_error_pct_height": "err_med",
-          "p95_error_pct_height": "err_p95", "max_error_pct_height": "err_max", "frames_over_2pct": ">2%",
+          "p95_error_pct_height": "err_p95", "max_error_pct_height": "err_max", "frames_over_2pct": ">2%", "frames_recovered": "recov",
           "frame_sets_per_s": "sets/s", "detector_recall": "det_rec", "detector_wrong_joint": "det_wr"}
 
 

@@ -12,8 +12,9 @@
    profile's range; with ``expected_radius_px``, near what the tracker expects at that depth). Pieces of one
    colour on one circle (a marker cut in two by a rod or a finger) are joined first.
 5. Per colour, the blobs that pass are given to its joints: the nearest to the joint's predicted position
-   (within ``gate_px``) when the caller passes predictions, else the best disc of the typical size; several
-   joints sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
+   (within ``gate_px``) when the caller passes predictions (or, for a colour no other joint wears, its only
+   clear disc in the region, with low confidence), else the best disc of the typical size; several joints
+   sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
 6. The centre (:mod:`.refine`): the area centroid of a whole disc, grown into its shadowed rim; the centre of
    the circle through the visible rim for a covered one (the centroid of a cut disc leans to the side that
    shows).
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -40,8 +41,9 @@ logger = logging.getLogger(__name__)
 
 OUTSIDE_MAX = 0.1  # share of rim points allowed outside the fitted circle: a disc has none
 FILL_MAX = 1.25  # area over the circle's: a blob much larger than its rim circle is not a disc
-EXPECTED_RADIUS_RANGE = (0.55, 1.8)  # how far a blob's radius may be from the tracker's expectation
+EXPECTED_RADIUS_RANGE = (0.7, 1.45)  # how far a blob's radius may be from the tracker's expectation
 TYPICAL_RADIUS_RANGE = (0.5, 2.0)  # without one: from the typical marker's in this image (depth varies)
+FAR_QUALITY_MIN = 0.6  # a marker's only blob far from its prediction must be this clearly a disc
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,8 @@ class Blobs:
     """Candidate blobs that passed the checks. xy : (K, 2) centres in image pixels (area centroids);
     area_px : (K,); radius_px : (K,) radius of the circle through the rim; coverage : (K,) share of that
     circle's rim that shows; fill : (K,) area over the circle's; colour : (K,) int, index into the profile's
-    colours. ``roundness`` (K,) is min(coverage, fill): 1 for a whole disc."""
+    colours; hue_deg : (K,) mean hue of its pixels. ``roundness`` (K,) is min(coverage, fill): 1 for a whole
+    disc."""
 
     xy: np.ndarray
     area_px: np.ndarray
@@ -57,6 +60,7 @@ class Blobs:
     coverage: np.ndarray
     fill: np.ndarray
     colour: np.ndarray
+    hue_deg: np.ndarray = None
 
     @property
     def roundness(self):
@@ -65,7 +69,7 @@ class Blobs:
 
 def _no_blobs():
     z = np.zeros(0)
-    return Blobs(np.zeros((0, 2)), z, z, z, z, np.zeros(0, int))
+    return Blobs(np.zeros((0, 2)), z, z, z, z, np.zeros(0, int), z)
 
 
 @dataclass(frozen=True)
@@ -128,6 +132,9 @@ class MarkerDetector:
         loose = np.stack([hue_distance(hue, c.hue_deg) <= 1.5 * c.hue_tolerance_deg for c in profile.colours])
         self._refiner = Refiner(loose, self._lower)
         self._rows = [np.array([self.marker_names.index(j) for j in c.joints]) for c in profile.colours]
+        self._unique_joint = np.array([rows[0] if len(rows) == 1 else -1 for rows in self._rows])
+        self._shared = [k for k, rows in enumerate(self._rows) if len(rows) > 1]
+        self._colour_of_joint = [profile.colours[profile.colour_of(n)] for n in self.marker_names]
 
     def classify(self, image):
         """The cleaned label image (H, W) uint8: 0 no colour, k + 1 for colour k."""
@@ -155,15 +162,17 @@ class MarkerDetector:
             return 0, 0, 0, 0
         return int(x0), int(y0), int(x1), int(y1)
 
-    def blobs(self, labels, offset=(0, 0)):
-        """Candidate blobs of a label image (see :class:`Blobs`), centres shifted by ``offset``."""
-        blobs, _ = self._blobs(labels, labels.shape)
-        return Blobs(blobs.xy + np.asarray(offset, dtype=float), blobs.area_px, blobs.radius_px, blobs.coverage,
-                     blobs.fill, blobs.colour)
+    def blobs(self, labels, offset=(0, 0), hue=None):
+        """Candidate blobs of a label image (see :class:`Blobs`), centres shifted by ``offset``; ``hue`` (H, W)
+        uint8 the hue channel, for the blobs' hues."""
+        hue = np.zeros_like(labels) if hue is None else hue
+        blobs, _ = self._blobs(labels, hue, labels.shape)
+        return replace(blobs, xy=blobs.xy + np.asarray(offset, dtype=float))
 
-    def _blobs(self, labels, image_shape):
+    def _blobs(self, labels, hue, image_shape):
         """(Blobs in the label image's coordinates, pieces): pieces[i] lists the pieces (cc, component, box,
-        colour label, seed pixel) whose pixels make blob i (one, or several pieces of one marker on one circle)."""
+        colour label, seed pixel, alone: the component's only piece of that colour) whose pixels make blob i (one,
+        or several pieces of one marker on one circle)."""
         p = self.profile
         r_min, r_max = p.radius_range_px(image_shape)
         n_col = len(p.colours) + 1
@@ -176,7 +185,7 @@ class MarkerDetector:
         comps = comps[comps > 0]
         if comps.size == 0:
             return _no_blobs(), []
-        info, sums, boxes, circ = piece_stats(labels, cc, stats[comps, :4].astype(np.int64),
+        info, sums, boxes, circ = piece_stats(labels, cc, hue, stats[comps, :4].astype(np.int64),
                                               comps.astype(np.int32), a_min)
         a = sums[:, 0]
         mx, my = sums[:, 1] / np.maximum(a, 1), sums[:, 2] / np.maximum(a, 1)
@@ -188,21 +197,27 @@ class MarkerDetector:
         xy = np.stack([mx[idx], my[idx]], axis=1)
         centre = circ[idx, :2]
         radius, cover, areas, colour = r[idx], circ[idx, 3], a[idx], info[idx, 1] - 1
-        members, xy, centre, radius, cover, areas, colour = _join_pieces(members, xy, centre, radius, cover, areas,
-                                                                         colour)
+        hue_xy = sums[idx, 7:9].copy()
+        members, xy, centre, radius, cover, areas, colour, hue_xy = _join_pieces(members, xy, centre, radius, cover,
+                                                                                 areas, colour, hue_xy)
+        hue_deg = np.degrees(np.arctan2(hue_xy[:, 1], hue_xy[:, 0])) % 360.0 if len(hue_xy) else np.zeros(0)
         fill = areas / (math.pi * radius ** 2)
         ok = (cover >= p.rim_coverage_min) & (fill >= p.fill_min) & (radius >= r_min) & (radius <= r_max)
         keep = np.flatnonzero(ok)
-        blobs = Blobs(xy[keep], areas[keep], radius[keep], np.minimum(cover[keep], 1.0), fill[keep], colour[keep])
-        pieces = [[(cc, int(comps[info[i, 0]]), boxes[i], int(info[i, 1]), (int(info[i, 2]), int(info[i, 3])))
-                   for i in members[k]] for k in keep]
+        blobs = Blobs(xy[keep], areas[keep], radius[keep], np.minimum(cover[keep], 1.0), fill[keep], colour[keep],
+                      hue_deg[keep])
+        pieces = [[(cc, int(comps[info[i, 0]]), boxes[i], int(info[i, 1]), (int(info[i, 2]), int(info[i, 3])),
+                    bool(info[i, 4])) for i in members[k]] for k in keep]
         return blobs, pieces
 
-    def _typical_radius(self, blobs):
+    @staticmethod
+    def _typical_radius(blobs):
         """The median over colours of each colour's best blob's radius (a marker's expected size)."""
-        best = [blobs.radius_px[blobs.colour == k][np.argmax(blobs.roundness[blobs.colour == k])]
-                for k in range(len(self._rows)) if np.any(blobs.colour == k)]
-        return float(np.median(best)) if best else 1.0
+        if not len(blobs.colour):
+            return 1.0
+        order = np.lexsort((-blobs.roundness, blobs.colour))  # by colour, the roundest first
+        first = order[np.r_[True, np.diff(blobs.colour[order]) != 0]]
+        return float(np.median(blobs.radius_px[first]))
 
     def detect(self, image, *, predicted_px=None, roi_margin_px=None, expected_radius_px=None):
         """Detect the markers of ``image`` (H, W, 3) uint8 BGR.
@@ -210,7 +225,7 @@ class MarkerDetector:
         predicted_px : optional ndarray, shape (M, 2): where each marker is expected (NaN rows for unknown).
         roi_margin_px : with predictions, search only the box around them grown by this many pixels.
         expected_radius_px : optional ndarray, shape (M,): each marker's expected radius in pixels (NaN for
-            unknown); a blob far from it (under 0.55 or over 1.8 times) is not that marker.
+            unknown); a blob far from it (under 0.7 or over 1.45 times) is not that marker.
         Returns a :class:`Detection`.
         """
         check_image(image)
@@ -241,15 +256,16 @@ class MarkerDetector:
         sub = image[y0:y1, x0:x1]
         labels, hsv = self._classify(sub)
         mask[y0:y1, x0:x1] = labels
-        local, pieces = self._blobs(labels, image.shape)
-        blobs = Blobs(local.xy + (x0, y0), local.area_px, local.radius_px, local.coverage, local.fill, local.colour)
+        local, pieces = self._blobs(labels, cv2.extractChannel(hsv, 0), image.shape)
+        blobs = replace(local, xy=local.xy + (x0, y0))
         chosen = self._choose(blobs, pred, expected, conf, ambiguous)
         for j in np.flatnonzero(chosen >= 0):
             b = chosen[j]
-            (x, y), h = self._refiner.centre(hsv, labels, pieces[b], whole=bool(blobs.coverage[b] >= 0.9
-                                                                                  and blobs.fill[b] >= 0.85))
+            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(blobs.coverage[b] >= 0.9
+                                                                            and blobs.fill[b] >= 0.85))
             points[j] = (x + x0, y + y0)
-            area[j], radius[j], coverage[j], hue[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b], h
+            area[j], radius[j], coverage[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b]
+            hue[j] = blobs.hue_deg[b]
         if ambiguous.any():
             logger.debug("ambiguous shared-colour markers: %s",
                          ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))
@@ -257,58 +273,128 @@ class MarkerDetector:
 
     def _choose(self, blobs, pred, expected, conf, ambiguous):
         """Per joint the index of its blob (-1 for none); fills ``conf`` and ``ambiguous``."""
-        m = len(self.marker_names)
-        chosen = np.full(m, -1)
-        typical = self._typical_radius(blobs) if len(blobs.xy) else 1.0
-        for k, rows in enumerate(self._rows):
-            sel = np.flatnonzero(blobs.colour == k)
-            if sel.size == 0:
-                continue
-            # a blob no marker of this colour could be: at the depth the tracker expects, or beside the others
-            want = expected[rows] if expected is not None else np.full(len(rows), np.nan)
-            lo, hi = EXPECTED_RADIUS_RANGE
-            if not np.all(np.isfinite(want)):
-                want = np.full(len(rows), typical)
-                lo, hi = TYPICAL_RADIUS_RANGE
-            r = blobs.radius_px[sel]
-            sel = sel[np.any((r[:, None] >= lo * want[None]) & (r[:, None] <= hi * want[None]), axis=1)]
-            if sel.size == 0:
-                continue
-            xy = blobs.xy[sel]
-            quality = blobs.roundness[sel]
-            if len(rows) == 1:
-                j = rows[0]
-                if pred is not None and np.isfinite(pred[j]).all():
-                    diff = xy - pred[j]
-                    d = np.sqrt(diff[:, 0] ** 2 + diff[:, 1] ** 2)
-                    best = int(np.argmin(d))
-                    if d[best] > self.gate_px:
+        chosen = np.full(len(self.marker_names), -1)
+        if not len(blobs.xy):
+            return chosen
+        typical = self._typical_radius(blobs)
+        colour, r, quality = blobs.colour, blobs.radius_px, blobs.roundness
+        joint = self._unique_joint[colour]  # the joint wearing each blob's colour (-1: a shared colour)
+        # a blob no marker of its colour could be: at the depth the tracker expects, or beside the others
+        want = np.full(len(r), typical)
+        lo, hi = np.full(len(r), TYPICAL_RADIUS_RANGE[0]), np.full(len(r), TYPICAL_RADIUS_RANGE[1])
+        if expected is not None:
+            e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
+            known = np.isfinite(e)
+            want[known], lo[known], hi[known] = e[known], EXPECTED_RADIUS_RANGE[0], EXPECTED_RADIUS_RANGE[1]
+        size_ok = (r >= lo * want) & (r <= hi * want)
+        score = quality - np.abs(np.log(r / typical))
+        if pred is not None:
+            pj = np.where((joint >= 0)[:, None], pred[np.maximum(joint, 0)], np.nan)
+            d = np.hypot(blobs.xy[:, 0] - pj[:, 0], blobs.xy[:, 1] - pj[:, 1])
+            with_pred = np.isfinite(d)
+        else:
+            d = np.full(len(r), np.inf)
+            with_pred = np.zeros(len(r), dtype=bool)
+        cand = np.flatnonzero((joint >= 0) & size_ok)
+        if cand.size:
+            key = np.where(with_pred[cand], d[cand], -score[cand])  # the nearest, else the best disc
+            order = cand[np.lexsort((key, colour[cand]))]
+            first = np.r_[True, colour[order][1:] != colour[order][:-1]]
+            counts = np.diff(np.r_[np.flatnonzero(first), len(order)])
+            for pos, n in zip(np.flatnonzero(first), counts):
+                b = order[pos]
+                j = joint[b]
+                if with_pred[b]:
+                    if d[b] > self.gate_px:
                         continue
-                    near = d.size > 1 and np.partition(d, 1)[1] - d[best] < self.margin_px
-                    c = quality[best] * (0.5 if near else 1.0)
+                    near = n > 1 and d[order[pos + 1]] - d[b] < self.margin_px
+                    c = quality[b] * (0.5 if near else 1.0)
                 else:
-                    score = quality - np.abs(np.log(blobs.radius_px[sel] / typical))
-                    best = int(np.argmax(score))
-                    c = quality[best] / sel.size
-                chosen[j] = sel[best]
+                    c = quality[b] / n
+                chosen[j] = b
                 conf[j] = min(1.0, c)
+        for k in self._shared:
+            sel = np.flatnonzero((colour == k) & size_ok)
+            if sel.size == 0:
                 continue
+            rows = self._rows[k]
             p = pred[rows] if pred is not None else np.full((len(rows), 2), np.nan)
-            result = assign_by_prediction(xy, p, gate_px=self.gate_px, margin_px=self.margin_px)
+            result = assign_by_prediction(blobs.xy[sel], p, gate_px=self.gate_px, margin_px=self.margin_px)
             ambiguous[rows] = result.ambiguous
             for j, idx in zip(rows, result.index):
                 if idx >= 0:
                     chosen[j] = sel[idx]
-                    conf[j] = min(1.0, quality[idx])
+                    conf[j] = min(1.0, quality[sel[idx]])
+        if pred is not None and (chosen < 0).any():
+            self._claim_by_position(blobs, pred, expected, typical, chosen, conf, ambiguous)
+            self._far_from_prediction(blobs, pred, expected, typical, chosen, conf)
         return chosen
 
+    def _far_from_prediction(self, blobs, pred, expected, typical, chosen, conf):
+        """A joint with nothing near its prediction, of a colour no other joint wears, takes its colour's one
+        clear disc in the region searched (the prediction may come from a pose that went wrong where one camera
+        could not tell), with low confidence; the tracker checks it against the fit. Not a blob that sits where
+        another joint is predicted."""
+        free = self._free_blobs(blobs, chosen, expected, typical) & (blobs.roundness >= FAR_QUALITY_MIN)
+        if not free.any():
+            return
+        joint = self._unique_joint[blobs.colour]
+        # a blob where another joint is predicted is that joint's, whatever its colour says
+        d = np.hypot(blobs.xy[:, None, 0] - pred[None, :, 0], blobs.xy[:, None, 1] - pred[None, :, 1])
+        d[np.arange(len(joint)), np.maximum(joint, 0)] = np.inf
+        free &= ~np.any(np.nan_to_num(d, nan=np.inf) <= 0.5 * self.gate_px, axis=1)
+        for j in np.flatnonzero((chosen < 0) & np.isfinite(pred[:, 0])):
+            sel = np.flatnonzero(free & (joint == j))
+            if sel.size == 1:
+                chosen[j] = sel[0]
+                conf[j] = 0.25 * blobs.roundness[sel[0]]
 
-def _join_pieces(members, xy, centre, radius, cover, areas, colour):
+    def _free_blobs(self, blobs, chosen, expected, typical):
+        """(K,) bool: blobs no joint took, of a size some missing joint of their colour could have."""
+        free = np.ones(len(blobs.xy), dtype=bool)
+        free[chosen[chosen >= 0]] = False
+        joint = self._unique_joint[blobs.colour]
+        want = np.full(len(free), typical)
+        if expected is not None:
+            e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
+            want = np.where(np.isfinite(e), e, want)
+        lo, hi = EXPECTED_RADIUS_RANGE
+        return free & (blobs.radius_px >= lo * want) & (blobs.radius_px <= hi * want)
+
+    def _claim_by_position(self, blobs, pred, expected, typical, chosen, conf, ambiguous):
+        """A joint with no blob of its colour near its prediction takes an unclaimed blob of a neighbouring
+        colour right there whose pixels' hue is near its own: white balance drifting in a take moves a hue
+        across the line between two colours' windows before the hue adaptation has followed it."""
+        if blobs.hue_deg is None:
+            return
+        missing = np.flatnonzero((chosen < 0) & ~ambiguous & np.isfinite(pred[:, 0]))
+        if not missing.size:
+            return
+        taken = np.zeros(len(blobs.xy), dtype=bool)
+        taken[chosen[chosen >= 0]] = True
+        for j in missing:
+            c = self._colour_of_joint[j]
+            want = expected[j] if expected is not None and np.isfinite(expected[j]) else typical
+            d = np.hypot(blobs.xy[:, 0] - pred[j, 0], blobs.xy[:, 1] - pred[j, 1])
+            ok = (~taken & (d <= 0.5 * self.gate_px)
+                  & (hue_distance(blobs.hue_deg, c.hue_deg) <= 1.5 * c.hue_tolerance_deg)
+                  & (blobs.radius_px >= EXPECTED_RADIUS_RANGE[0] * want)
+                  & (blobs.radius_px <= EXPECTED_RADIUS_RANGE[1] * want))
+            if not ok.any():
+                continue
+            b = int(np.flatnonzero(ok)[np.argmin(d[ok])])
+            chosen[j] = b
+            conf[j] = 0.5 * min(1.0, blobs.roundness[b])
+            taken[b] = True
+
+
+def _join_pieces(members, xy, centre, radius, cover, areas, colour, hue_xy):
     """Join blobs of one colour lying on one circle (a marker cut in two or three by an occluder)."""
-    n = len(members)
-    if n < 2:
-        return members, xy, centre, radius, cover, areas, colour
-    parent = list(range(n))
+    cols, counts = np.unique(colour, return_counts=True)
+    shared = cols[counts > 1]
+    if not shared.size:
+        return members, xy, centre, radius, cover, areas, colour, hue_xy
+    parent = list(range(len(members)))
 
     def root(i):
         while parent[i] != i:
@@ -317,22 +403,21 @@ def _join_pieces(members, xy, centre, radius, cover, areas, colour):
         return i
 
     joined = False
-    for col in np.unique(colour):
+    for col in shared:
         idx = np.flatnonzero(colour == col)
-        for u in range(len(idx)):
-            for v in range(u + 1, len(idx)):
-                a, b = idx[u], idx[v]
-                rr = max(radius[a], radius[b])
-                if np.hypot(*(centre[a] - centre[b])) <= 0.25 * rr + 1.0 and abs(radius[a] - radius[b]) <= 0.25 * rr + 1.0 \
-                        and cover[a] + cover[b] <= 1.15:
-                    parent[root(a)] = root(b)
-                    joined = True
+        c, r, cv = centre[idx], radius[idx], cover[idx]
+        rr = np.maximum(r[:, None], r[None, :])
+        same = ((np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1]) <= 0.25 * rr + 1.0)
+                & (np.abs(r[:, None] - r[None, :]) <= 0.25 * rr + 1.0) & (cv[:, None] + cv[None, :] <= 1.15))
+        for u, v in zip(*np.nonzero(np.triu(same, 1))):
+            parent[root(idx[u])] = root(idx[v])
+            joined = True
     if not joined:
-        return members, xy, centre, radius, cover, areas, colour
+        return members, xy, centre, radius, cover, areas, colour, hue_xy
     groups = {}
-    for i in range(n):
+    for i in range(len(members)):
         groups.setdefault(root(i), []).append(i)
-    out = [[], [], [], [], [], [], []]
+    out = [[], [], [], [], [], [], [], []]
     for g in groups.values():
         w = areas[g] / areas[g].sum()
         out[0].append([mem for i in g for mem in members[i]])
@@ -342,5 +427,6 @@ def _join_pieces(members, xy, centre, radius, cover, areas, colour):
         out[4].append(float(cover[g].sum()))
         out[5].append(float(areas[g].sum()))
         out[6].append(int(colour[g[0]]))
+        out[7].append(hue_xy[g].sum(axis=0))
     return (out[0], np.array(out[1]), np.array(out[2]), np.array(out[3]), np.array(out[4]), np.array(out[5]),
-            np.array(out[6]))
+            np.array(out[6]), np.array(out[7]))

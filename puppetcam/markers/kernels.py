@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-N_STATS = 7  # (1, x, y, x*x, y*y, x*y, rim points)
+N_STATS = 9  # (1, x, y, x*x, y*y, x*y, rim points, cos hue, sin hue)
 FIT_ITERATIONS = 8
 
 
@@ -136,29 +136,36 @@ def fit_rim_circle(xs, ys, n, out):
 
 
 @njit(cache=True, nogil=True)
-def piece_stats(labels, cc, boxes, comps, min_area):
+def piece_stats(labels, cc, hue, boxes, comps, min_area):
     """Statistics of each *piece* of the listed components: a piece is a 4-connected set of pixels of one colour
     label inside one component (so touching markers of different colours, and stray pixels of a colour
     elsewhere in the component, stay apart).
 
-    labels : (H, W) uint8 colour labels (0 none); cc : (H, W) int32 component labels; boxes : (K, 4) int x, y,
-    width, height of components ``comps`` (K,); pieces under ``min_area`` pixels are left out.
+    labels : (H, W) uint8 colour labels (0 none); cc : (H, W) int32 component labels; hue : (H, W) uint8 hue
+    (the full byte range, OpenCV's HSV_FULL); boxes : (K, 4) int x, y, width, height of components ``comps``
+    (K,); pieces under ``min_area`` pixels are left out.
     Returns
-      info (P, 4) int64: component index k (into ``comps``), colour label, and a seed pixel x, y of the piece;
-      sums (P, 7): (1, x, y, x*x, y*y, x*y, rim points) over the piece's pixels;
+      info (P, 5) int64: component index k (into ``comps``), colour label, a seed pixel x, y of the piece, and 1
+        when it is the component's only piece of its colour (0 when the component holds others);
+      sums (P, 9): (1, x, y, x*x, y*y, x*y, rim points, cos hue, sin hue) over the piece's pixels;
       box (P, 4) int64: x0, y0, x1, y1 inclusive;
       circle (P, 6): :func:`fit_rim_circle` of the piece's rim pixels (a pixel with a 4-neighbour outside the
         piece), leaving out pixels on the image's border (there the frame cuts the marker: no rim).
     """
     h, w = labels.shape
+    cos_t = np.cos((np.arange(256) + 0.5) * 2.0 * np.pi / 256.0)
+    sin_t = np.sin((np.arange(256) + 0.5) * 2.0 * np.pi / 256.0)
     cap = 64
-    info = np.empty((cap, 4), dtype=np.int64)
+    info = np.empty((cap, 5), dtype=np.int64)
+    per_colour = np.zeros(256, dtype=np.int64)
     sums = np.zeros((cap, N_STATS))
     box = np.empty((cap, 4), dtype=np.int64)
     circle = np.full((cap, 6), np.nan)
     n_out = 0
     for k in range(comps.shape[0]):
         comp = comps[k]
+        first_out = n_out
+        per_colour[:] = 0
         bx, by, bw, bh = boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3]
         seen = np.zeros((bh, bw), dtype=np.bool_)
         stack = np.empty((bw * bh, 2), dtype=np.int64)
@@ -190,6 +197,8 @@ def piece_stats(labels, cc, boxes, comps, min_area):
                     st[3] += x * x
                     st[4] += y * y
                     st[5] += x * y
+                    st[7] += cos_t[hue[y, x]]
+                    st[8] += sin_t[hue[y, x]]
                     b0 = min(b0, x)
                     b1 = min(b1, y)
                     b2 = max(b2, x)
@@ -215,11 +224,12 @@ def piece_stats(labels, cc, boxes, comps, min_area):
                         ry[nr] = y
                         nr += 1
                 st[6] = nr
+                per_colour[c] += 1
                 if st[0] < min_area:
                     continue
                 if n_out == cap:
                     cap *= 2
-                    info2 = np.empty((cap, 4), dtype=np.int64)
+                    info2 = np.empty((cap, 5), dtype=np.int64)
                     sums2 = np.zeros((cap, N_STATS))
                     box2 = np.empty((cap, 4), dtype=np.int64)
                     circle2 = np.full((cap, 6), np.nan)
@@ -240,12 +250,27 @@ def piece_stats(labels, cc, boxes, comps, min_area):
                 if nr >= 5:
                     fit_rim_circle(rx, ry, nr, circle[n_out])
                 n_out += 1
+        for i in range(first_out, n_out):
+            info[i, 4] = 1 if per_colour[info[i, 1]] == 1 else 0
     return info[:n_out], sums[:n_out], box[:n_out], circle[:n_out]
 
 
 @njit(cache=True, nogil=True)
-def fit_points(xs, ys):
-    """:func:`fit_rim_circle` of float point arrays: (cx, cy, r, coverage, outside, inliers)."""
+def fit_contour(points, x0, y0, width, height):
+    """:func:`fit_rim_circle` of a contour's points (N, 2) int, shifted by (x0, y0) into an image of ``width`` x
+    ``height``, leaving out the points on its border: (cx, cy, r, coverage, outside, inliers)."""
     out = np.full(6, np.nan)
-    fit_rim_circle(xs, ys, xs.shape[0], out)
+    n = points.shape[0]
+    xs = np.empty(n)
+    ys = np.empty(n)
+    k = 0
+    for i in range(n):
+        x = points[i, 0] + x0
+        y = points[i, 1] + y0
+        if 0 < x < width - 1 and 0 < y < height - 1:
+            xs[k] = x
+            ys[k] = y
+            k += 1
+    if k >= 8:
+        fit_rim_circle(xs, ys, k, out)
     return out

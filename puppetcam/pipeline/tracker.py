@@ -2,14 +2,23 @@
 
 The tracker is the streaming heart of replay and of the app's live view. Each step:
 
-1. predicts every marker's pixel position from the previous solve (its pose through its views), so the
-   detector can pick the right blob and search only around the prediction;
-2. detects the markers in each camera's image;
-3. solves warm from the previous frame, or cold on the first frame and whenever the fit was lost;
+1. predicts every marker's pixel position and apparent size from the previous solve, so the detector can pick
+   the right blob and search only around the predictions;
+2. detects the markers in each camera's image; a camera whose search comes back with fewer markers than it
+   had (a big move, a dropped frame, a cut in the recording) is searched again over its whole image, and so
+   is one that has been missing markers for a few frames (they may have left the region searched);
+3. solves warm from the previous frame. When that fails, leaves found markers unexplained, or followed a thin
+   detection, the whole images are searched and solved cold as well, and the answer that explains more markers
+   with a sane residual is kept: a jump between frames costs that frame some extra work, not the frame;
 4. once enough frames have been solved with free views, estimates the cameras' relative poses from them and
-   from then on solves with the rig locked (6 unknowns a frame instead of 6 per camera).
+   from then on solves with the rig locked (6 unknowns a frame instead of 6 per camera); an estimated rig that
+   stops fitting (the cameras were moved) is dropped and learned again;
+5. follows each camera's marker hues as its white balance drifts (:class:`puppetcam.markers.HueAdapter`), from
+   the markers the solve confirmed, and learns the markers' physical size for the size predictions.
 
-It keeps only the previous result, so memory stays flat however long the recording is.
+It keeps only the previous result, so memory stays flat however long the recording is. A bad frame (an image
+of the wrong size, all black, all one colour, not an image at all) never raises: the camera sits the frame out
+and the FrameFit's ``notes`` say why.
 """
 
 from __future__ import annotations
@@ -19,14 +28,24 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..markers.adapt import HueAdapter
 from ..markers.detector import MarkerDetector
+from ..markers.image import check_image
 from ..model.camera import Intrinsics
 from ..model.kinematics import Skeleton
 from ..model.puppet import Puppet
 from ..model.views import Rig, View
-from ..solve import SolveResult, SolverOptions, rig_from_solves, solve
+from ..solve import SolveResult, SolverOptions, rig_from_solves, skeleton, solve
 
 log = logging.getLogger(__name__)
+
+INLIER_PX = 3.0  # a marker the fit explains lies this close to where the pose puts it (or 4 x the fit's RMS)
+ROBUST_HUBER_PX = 2.0  # the robust refit's loss: residuals beyond this count linearly, so a wrong blob cannot pull
+THIN_LOSS = 2  # a camera finding this many markers fewer than last frame is searched over its whole image
+REACQUIRE_EVERY = 10  # a camera missing markers is searched over its whole image at least every this many frames
+JUMPY = (2, 5)  # when this many of the last frames needed recovering, every frame is searched whole and solved
+# cold as well (independent poses, a 5 fps capture of fast motion): predictions have stopped predicting
+MAX_RADIUS_SAMPLES = 400
 
 
 @dataclass(frozen=True)
@@ -35,7 +54,10 @@ class FrameFit:
 
     index : frame-set number; time_s : its time; points_px : (C, M, 2) detected markers, NaN where not found;
     result : the SolveResult (None when nothing could be solved); failed : True when there is no usable pose;
-    reason : why it failed, empty otherwise; locked : solved with the rig locked.
+    reason : why it failed, empty otherwise; locked : solved with the rig locked; recovered : the whole images
+    were searched again and solved cold this frame (after a jump or a lost fit); notes : per-camera problems
+    with this frame-set's images (a camera that sat it out because its image was missing, of the wrong size or
+    not an image), as "cam N: ..." strings.
     """
 
     index: int
@@ -45,6 +67,8 @@ class FrameFit:
     failed: bool
     reason: str = ""
     locked: bool = False
+    recovered: bool = False
+    notes: tuple = ()
 
     @property
     def rms_px(self):
@@ -53,14 +77,32 @@ class FrameFit:
 
 def predict_px(puppet: Puppet, result: SolveResult, cameras):
     """Where the markers of ``result`` fall in each camera: (C, M, 2) pixels, NaN behind a camera."""
-    P = Skeleton(puppet).marker_positions(result.pose.R_local)
-    out = []
+    return predict_markers(puppet, result, cameras)[0]
+
+
+def predict_markers(puppet: Puppet, result: SolveResult, cameras):
+    """(pixels (C, M, 2), depth (C, M) metres) of the markers of ``result`` in each camera; NaN behind a camera
+    or for a camera without a view."""
+    P = skeleton(puppet).marker_positions(result.pose.R_local)
+    px, depth = [], []
     for view, cam in zip(result.views, cameras):
         if view is None:
-            out.append(np.full((len(P), 2), np.nan))
+            px.append(np.full((len(P), 2), np.nan))
+            depth.append(np.full(len(P), np.nan))
             continue
-        out.append(cam.project(P @ view.R_cam_from_root.T + view.t_cam_from_root))
-    return np.stack(out)
+        X = P @ view.R_cam_from_root.T + view.t_cam_from_root
+        px.append(cam.project(X))
+        depth.append(np.where(X[:, 2] > 1e-9, X[:, 2], np.nan))
+    return np.stack(px), np.stack(depth)
+
+
+def inliers(result: SolveResult, *, floor_px=INLIER_PX):
+    """(C, M) bool: the observed markers the fit explains (residual within max(floor, 4 x its RMS))."""
+    if result is None or result.pose is None:
+        return np.zeros((0, 0), dtype=bool)
+    r = result.residuals_px
+    limit = max(floor_px, 4.0 * result.rms_px) if np.isfinite(result.rms_px) else floor_px
+    return np.isfinite(r) & (r <= limit)
 
 
 class Tracker:
@@ -69,14 +111,18 @@ class Tracker:
     cameras : C Intrinsics, in the order images are passed to :meth:`step`
     detector : a MarkerDetector for the puppet's markers, shared by all cameras, or a sequence of C of them (one
         per camera: cameras see hues differently, so each can have its own learned colours)
-    rig : a known rig to lock from the start (None: free views)
+    rig : a known rig to lock from the start (None: free views); a given rig is never dropped
     lock_rig_after : after this many good free-view solves, estimate the rig and lock it (None: never)
     roi_margin_px : search only this far around predicted markers (None: the whole image)
+    recover : search the whole images and solve cold when tracking around the predictions fails (see above)
+    adapt_colours : follow each camera's hues as its white balance drifts
     """
 
-    def __init__(self, puppet: Puppet, cameras, detector: MarkerDetector, *, options: SolverOptions | None = None,
-                 rig: Rig | None = None, lock_rig_after: int | None = 15, roi_margin_px: float | None = 40.0):
+    def __init__(self, puppet: Puppet, cameras, detector, *, options: SolverOptions | None = None,
+                 rig: Rig | None = None, lock_rig_after: int | None = 15, roi_margin_px: float | None = 40.0,
+                 recover: bool = True, adapt_colours: bool = True):
         self.puppet = puppet
+        self._skeleton = skeleton(puppet)
         self.cameras = list(cameras)
         if not self.cameras or not all(isinstance(c, Intrinsics) for c in self.cameras):
             raise ValueError("cameras must be a non-empty list of Intrinsics")
@@ -93,17 +139,34 @@ class Tracker:
             raise ValueError(f"the rig has {rig.n_cameras} cameras, the tracker {len(self.cameras)}")
         if lock_rig_after is not None and lock_rig_after < 1:
             raise ValueError(f"lock_rig_after must be positive or None, got {lock_rig_after}")
+        if roi_margin_px is not None and not roi_margin_px > 0:
+            raise ValueError(f"roi_margin_px must be positive or None, got {roi_margin_px}")
         self.detectors = detectors
         self.options = options or SolverOptions()
+        self._warm_options = replace(self.options, cold_fallback=False)
         self.rig = rig
+        self._rig_given = rig is not None
         self.lock_rig_after = lock_rig_after
         self.roi_margin_px = roi_margin_px
+        self.recover = bool(recover)
+        self.adapt_colours = bool(adapt_colours)
+        self._adapters = [None] * len(self.cameras)
         self._previous = None
+        self._previous_found = None  # (C,) markers each camera found last frame
+        self._since_whole = np.zeros(len(self.cameras), dtype=int)  # frames since each camera was searched whole
+        self._troubled = []  # per recent frame: whether it needed recovering
         self._free_solves = []  # good free-view results kept until the rig is estimated
+        self._radius_samples = []  # marker radius in metres, from well-seen markers of good fits
+        self._marker_radius_m = None
 
     @property
     def rig_locked(self):
         return self.rig is not None
+
+    @property
+    def marker_radius_m(self):
+        """The markers' radius learned from the fits so far (metres), or None before there is enough."""
+        return self._marker_radius_m
 
     def set_detector(self, camera, detector: MarkerDetector):
         """Detect camera ``camera``'s markers with ``detector`` from the next frame on (a new colour profile)."""
@@ -112,77 +175,262 @@ class Tracker:
         detectors = list(self.detectors)
         detectors[camera] = detector
         self.detectors = tuple(detectors)
+        self._adapters[camera] = None
 
     def reset(self):
         """Forget the previous pose: the next frame is solved cold."""
         self._previous = None
+        self._previous_found = None
+        self._troubled = []
 
-    def detect(self, images):
-        """(C, M, 2) marker pixels in each camera's image (None for a camera without a frame)."""
+    # --- detection ---------------------------------------------------------------------------------------------
+    def _check_images(self, images):
+        """The usable images (None for a camera that sits out) and notes saying why a camera sat out."""
         if len(images) != len(self.cameras):
             raise ValueError(f"got {len(images)} images for {len(self.cameras)} cameras")
-        predicted = None if self._previous is None else predict_px(self.puppet, self._previous, self.cameras)
-        M = len(self.puppet.marker_joints)
-        points = np.full((len(images), M, 2), np.nan)
-        for c, image in enumerate(images):
+        out, notes = [], []
+        for c, (image, cam) in enumerate(zip(images, self.cameras)):
             if image is None:
+                out.append(None)
                 continue
-            det = self.detectors[c].detect(image, predicted_px=None if predicted is None else predicted[c],
-                                       roi_margin_px=None if predicted is None else self.roi_margin_px)
-            points[c] = det.points_px
-        return points
+            try:
+                check_image(image)
+            except ValueError as exc:
+                notes.append(f"cam {c}: {exc}; it sat this frame out")
+                out.append(None)
+                continue
+            if image.shape[:2] != (cam.height, cam.width):
+                notes.append(f"cam {c}: image of {image.shape[1]}x{image.shape[0]}, its calibration is for "
+                             f"{cam.width}x{cam.height}; it sat this frame out")
+                out.append(None)
+                continue
+            out.append(image)
+        return out, tuple(notes)
 
+    def _detect(self, images, previous, cameras=None, *, whole=False):
+        """Detections per camera (None for a camera without an image), around ``previous``'s predictions unless
+        ``whole``; only ``cameras`` (default all)."""
+        cams = range(len(images)) if cameras is None else cameras
+        predicted = depth = None
+        if previous is not None and not whole:
+            predicted, depth = predict_markers(self.puppet, previous, self.cameras)
+        out = {}
+        for c in cams:
+            if images[c] is None:
+                out[c] = None
+                continue
+            kw = {}
+            if predicted is not None:
+                kw = {"predicted_px": predicted[c], "roi_margin_px": self.roi_margin_px}
+                if self._marker_radius_m is not None:
+                    kw["expected_radius_px"] = self.cameras[c].focal_px * self._marker_radius_m / depth[c]
+            out[c] = self.detectors[c].detect(images[c], **kw)
+        return out
+
+    def detect(self, images):
+        """(C, M, 2) marker pixels in each camera's image (None for a camera without a frame), searched around
+        the previous pose's predictions."""
+        images, _ = self._check_images(images)
+        return _points(self._detect(images, self._previous), len(self.cameras), len(self.puppet.marker_joints))
+
+    # --- the step ----------------------------------------------------------------------------------------------
     def step(self, images, *, index=0, time_s=0.0) -> FrameFit:
         """Detect and solve one frame-set; never raises for a bad frame (the FrameFit says what went wrong).
 
-        A camera without a frame, or (with free views) with fewer than three markers found, sits this frame
-        out: the others are solved and its view in the result is None.
+        A camera without a usable image, or (with free views) with fewer than three markers found, sits this
+        frame out: the others are solved and its view in the result is None. Markers the final fit does not
+        explain (a wrong blob) are left out of the fit and of ``points_px``.
         """
-        points = self.detect(images)
-        if not np.isfinite(points).any():
-            self._previous = None
-            return FrameFit(index, time_s, points, None, True, "no marker found in any camera", self.rig_locked)
-        result = self._solve(points, self._previous)
-        if not result and self._previous is not None and self.roi_margin_px is not None:
-            # the prediction may have led the detector astray: look at the whole images, solve cold
-            self._previous = None
-            points = self.detect(images)
-            result = self._solve(points, None)
+        images, notes = self._check_images(images)
+        C, M = len(self.cameras), len(self.puppet.marker_joints)
+        previous = self._previous
+        dets = self._detect(images, previous)
+        thin, forced = [], False
+        if previous is None or self.roi_margin_px is None:
+            self._since_whole[:] = 0
+        elif self.recover and sum(self._troubled[-JUMPY[1]:]) >= JUMPY[0]:
+            thin, forced = [c for c in range(C) if images[c] is not None], True
+            dets.update(self._detect(images, None, thin, whole=True))
+            self._since_whole[:] = 0
+        elif self.recover:
+            thin = self._thin(dets)
+            # markers missing for a while may have left the region searched (a figure turned, a pose jumped)
+            again = [c for c, det in dets.items() if det is not None and c not in thin and not det.found.all()
+                     and self._since_whole[c] >= REACQUIRE_EVERY]
+            if thin or again:  # a big move: the search around the predictions missed what the whole image shows
+                dets.update(self._detect(images, None, thin + again, whole=True))
+            self._since_whole += 1
+            self._since_whole[thin + again] = 0
+        found = _points(dets, C, M)
+        result, points = self._fit(found, previous)
+        recovered = False
+        dropped = np.isfinite(found[..., 0]).sum() > np.isfinite(points[..., 0]).sum()
+        if self.recover and previous is not None and (thin or dropped or self._doubtful(result, points)):
+            if self.roi_margin_px is not None:
+                rest = [c for c in range(C) if self._since_whole[c] > 0]
+                dets.update(self._detect(images, None, rest, whole=True))
+                self._since_whole[rest] = 0
+            cold, cold_points = self._fit(_points(dets, C, M), None)
+            if _better(cold, result):
+                result, points, recovered = self._nearest_twin(cold, previous), cold_points, True
+        if previous is not None and self.recover:
+            troubled = bool((thin and not forced) or dropped or recovered or not result)
+            self._troubled = self._troubled[-JUMPY[1]:] + [troubled]
+        if not result and self.rig is not None and not self._rig_given and self.recover:
+            result, points = self._try_unlocking(points, result)
         if not result:
-            self._previous = None
-            return FrameFit(index, time_s, points, result, True, result.message, self.rig_locked)
+            self.reset()
+            reason = "no marker found in any camera" if not np.isfinite(points).any() else result.message
+            return FrameFit(index, time_s, points, result if result.pose is not None or np.isfinite(points).any()
+                            else None, True, reason, self.rig_locked, recovered, notes)
         self._previous = result if all(v is not None for v in result.views) else None
+        self._previous_found = np.isfinite(points[..., 0]).sum(axis=1)
+        self._learn(result, dets, points)
         self._maybe_lock(result)
-        return FrameFit(index, time_s, points, result, False, "", self.rig_locked)
+        return FrameFit(index, time_s, points, result, False, "", self.rig_locked, recovered, notes)
 
-    def _solve(self, points, previous):
+    def _fit(self, points, previous, *, rig="tracker"):
+        """(result, points used): solve warm from ``previous`` (cold when None); a fit that leaves found markers
+        unexplained is fitted again robustly and without them."""
+        options = self._warm_options if previous is not None and self.recover else self.options
+        result = self._solve(points, previous, options, rig=rig)
+        if not self.recover or not self._doubtful(result, points):
+            return result, points
+        clean, clean_points = self._robust(points, result, previous, rig)
+        if clean and (not result or int(inliers(clean).sum()) >= int(inliers(result).sum())):
+            return clean, clean_points
+        return result, points
+
+    def _robust(self, points, result, previous, rig):
+        """A fit with a Huber loss from the previous pose (or from ``result``), then without the markers it
+        leaves unexplained: (result, points without them)."""
+        seed = previous if previous is not None else (result if result.pose is not None else None)
+        if seed is None:
+            return result, points
+        robust = self._solve(points, seed, replace(self._warm_options, huber_px=ROBUST_HUBER_PX), rig=rig)
+        if robust.pose is None:
+            return result, points
+        r = robust.residuals_px
+        bad = np.isfinite(r) & (r > max(INLIER_PX, 4.0 * float(np.nanmedian(r))))
+        if not bad.any():
+            return self._solve(points, robust, self._warm_options, rig=rig), points
+        kept = points.copy()
+        kept[bad] = np.nan
+        return self._solve(kept, robust, self._warm_options, rig=rig), kept
+
+    def _nearest_twin(self, result, previous):
+        """Of a cold fit and its alternatives that fit as well (limbs only one camera saw, mirrored in depth),
+        the one nearest the previous pose: the images cannot tell them apart, continuity can."""
+        alternatives = [h for h in result.hypotheses if h and h.rms_px <= 1.1 * result.rms_px + 0.05]
+        if not alternatives:
+            return result
+        skel = self._skeleton
+        before = skel.marker_positions(previous.pose.R_local)
+        best = min([result] + alternatives,
+                   key=lambda h: float(np.linalg.norm(skel.marker_positions(h.pose.R_local) - before, axis=1).sum()))
+        return best if best is result else replace(best, hypotheses=result.hypotheses)
+
+    def _thin(self, dets):
+        """Cameras whose search around the predictions found far fewer markers than they had last frame."""
+        if self._previous_found is None:
+            return []
+        out = []
+        for c, det in dets.items():
+            if det is None:
+                continue
+            had = int(self._previous_found[c])
+            if had and int(det.found.sum()) <= had - THIN_LOSS:
+                out.append(c)
+        return out
+
+    def _doubtful(self, result, points):
+        """A warm fit not to trust: failed, or leaving a found marker unexplained (a wrong blob, or a pose that
+        went the wrong way where one camera could not tell: the other camera's view of it disagrees)."""
+        if not result:
+            return True
+        return int(inliers(result).sum()) < int(np.isfinite(points[..., 0]).sum())
+
+    def _try_unlocking(self, points, result):
+        """An estimated rig that no longer fits (the cameras were moved): solve with free views; if that works,
+        drop the rig and learn it again. Returns (result, points)."""
+        free, free_points = self._fit(points, None, rig=None)
+        if not free:
+            return result, points
+        log.info("the estimated camera rig no longer fits (%s); solving with free views and estimating it again",
+                 result.message)
+        self.rig = None
+        self._free_solves = []
+        return free, free_points
+
+    def _solve(self, points, previous, options, *, rig="tracker"):
+        rig = self.rig if rig == "tracker" else rig
         found = np.isfinite(points[..., 0]).sum(axis=1)
-        active = np.flatnonzero(found >= (1 if self.rig is not None else 3))
-        if active.size == len(self.cameras):
-            return solve(self.puppet, points, self.cameras, rig=self.rig, start=previous, options=self.options)
-        if active.size == 0:
-            return solve(self.puppet, points, self.cameras, rig=self.rig, options=self.options)  # says why
-        cams = [self.cameras[c] for c in active]
-        rig = None if self.rig is None else Rig(self.rig.R_cam_from_rig[active], self.rig.t_cam_from_rig[active])
-        start = None
-        if previous is not None:
-            start = (previous.pose, tuple(previous.views[c] for c in active))
-        sub = solve(self.puppet, points[active], cams, rig=rig, start=start, options=self.options)
+        active = np.flatnonzero(found >= (1 if rig is not None else 3))
+        if previous is not None and (len(previous.views) != len(self.cameras)
+                                     or any(previous.views[c] is None for c in active)):
+            previous = None
+        try:
+            if active.size == len(self.cameras):
+                return solve(self.puppet, points, self.cameras, rig=rig, start=previous, options=options)
+            if active.size == 0:
+                return solve(self.puppet, points, self.cameras, rig=rig, options=options)  # says why
+            cams = [self.cameras[c] for c in active]
+            sub_rig = None if rig is None else Rig(rig.R_cam_from_rig[active], rig.t_cam_from_rig[active])
+            start = None
+            if previous is not None:
+                start = (previous.pose, tuple(previous.views[c] for c in active))
+            sub = solve(self.puppet, points[active], cams, rig=sub_rig, start=start, options=options)
+        except ValueError as exc:  # a frame the solver refuses (absurd points): a failed frame, not a crash
+            from ..solve.fitter import failed_result
+            from ..solve.solver import build_problem
+
+            log.warning("solve refused the frame: %s", exc)
+            problem = build_problem(self.puppet, np.full_like(points, np.nan), self.cameras)
+            return failed_result(problem, f"the solver refused this frame: {exc}", 0, "none")
         # back to all cameras: the ones that sat out have no view and no residuals
         views = [None] * len(self.cameras)
         residuals = np.full(points.shape[:2], np.nan)
         for k, c in enumerate(active):
             views[c] = sub.views[k]
             residuals[c] = sub.residuals_px[k]
-        if rig is not None and sub.root_in_rig is not None:
+        if sub_rig is not None and sub.root_in_rig is not None:
             # a locked rig still knows where the figure stands for the cameras that sat out
             root = sub.root_in_rig
             for c in np.setdiff1d(np.arange(len(self.cameras)), active):
-                R_cr, t_cr = self.rig.R_cam_from_rig[c], self.rig.t_cam_from_rig[c]
+                R_cr, t_cr = rig.R_cam_from_rig[c], rig.t_cam_from_rig[c]
                 views[c] = View(R_cr @ root.R_cam_from_root, R_cr @ root.t_cam_from_root + t_cr)
         note = f"camera(s) {[int(c) for c in np.setdiff1d(np.arange(len(self.cameras)), active)]} sat this frame out"
         return replace(sub, views=tuple(views), residuals_px=residuals, message=f"{sub.message}; {note}",
                        hypotheses=())
+
+    # --- what good frames teach ---------------------------------------------------------------------------------
+    def _learn(self, result, dets, points):
+        good = inliers(result)
+        if not good.size:
+            return
+        _, depth = predict_markers(self.puppet, result, self.cameras)
+        for c, det in dets.items():
+            if det is None or det.radius_px is None:
+                continue
+            ok = good[c] & np.isfinite(points[c, :, 0])
+            whole = ok & (det.coverage >= 0.9) & np.isfinite(depth[c])
+            if whole.any():  # the physical radius, from markers seen whole: radius_px * depth / focal
+                self._radius_samples.extend((det.radius_px[whole] * depth[c][whole] / self.cameras[c].focal_px))
+            if self.adapt_colours and ok.any():
+                adapter = self._adapters[c]
+                if adapter is None:
+                    adapter = self._adapters[c] = HueAdapter(self.detectors[c].profile)
+                prof = self.detectors[c].profile
+                colours = [prof.colour_of(self.puppet.marker_names[m]) for m in np.flatnonzero(ok)]
+                new = adapter.update(colours, det.hue_deg[ok])
+                if new is not None:
+                    detectors = list(self.detectors)
+                    d = self.detectors[c]
+                    detectors[c] = MarkerDetector(new, d.marker_names, gate_px=d.gate_px, margin_px=d.margin_px)
+                    self.detectors = tuple(detectors)
+        if len(self._radius_samples) >= 20:
+            del self._radius_samples[:-MAX_RADIUS_SAMPLES]
+            self._marker_radius_m = float(np.median(self._radius_samples))
 
     def _maybe_lock(self, result):
         if self.rig is not None or self.lock_rig_after is None or len(self.cameras) < 2:
@@ -194,3 +442,30 @@ class Tracker:
             self.rig = rig_from_solves(self._free_solves)
             self._free_solves = []
             log.info("camera rig estimated from %d frames; solving with it locked from now on", self.lock_rig_after)
+
+
+def _points(dets, C, M):
+    points = np.full((C, M, 2), np.nan)
+    for c, det in dets.items():
+        if det is not None:
+            points[c] = det.points_px
+    return points
+
+
+def _better(cold, warm):
+    """Whether the cold fit explains the frame better than the warm one: a sane residual first, then more
+    markers within INLIER_PX, then a clearly lower RMS. Otherwise the warm fit stays: it carries the previous
+    frames' choice where one camera cannot tell (the mirror twins fit equally well)."""
+    if not cold:
+        return False
+    if not warm:
+        return True
+    nc, nw = int(_within(cold).sum()), int(_within(warm).sum())
+    if nc != nw:
+        return nc > nw
+    return cold.rms_px < 0.8 * warm.rms_px
+
+
+def _within(result, limit=INLIER_PX):
+    r = result.residuals_px
+    return np.isfinite(r) & (r <= limit)
