@@ -18,11 +18,25 @@ class PuppetcamWarning(UserWarning):
 
 
 class FileFormatError(ValueError):
-    """A file puppetcam reads is malformed; the message names the file and the field."""
+    """A file puppetcam reads is malformed; the message names the file and the field.
+
+    ``path``, ``field`` (empty when the problem is the whole file, ``"line 3"`` for a syntax error) and
+    ``problem`` are kept as given; the message is always one short line (whitespace runs, newlines included,
+    become one space, and an over-long problem is cut), so a command line tool can print it as it is.
+    """
+
+    MAX_PROBLEM = 240
+    MAX_FIELD = 120
 
     def __init__(self, path, field, problem):
         self.path = str(path)
         self.field = field
         self.problem = problem
-        where = f"{self.path}: {field}" if field else self.path
-        super().__init__(f"{where}: {problem}")
+        shown = " ".join(self.path.split()) if any(c in self.path for c in "\n\r\t\v\f") else self.path
+        where = f"{shown}: {_one_line(field, self.MAX_FIELD)}" if field else shown
+        super().__init__(f"{where}: {_one_line(problem, self.MAX_PROBLEM)}")
+
+
+def _one_line(text, limit):
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 1] + "\u2026"

@@ -17,13 +17,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import FileFormatError
-from ..fileio import atomic_write_bytes, atomic_write_json, read_versioned_json
+from ..fileio import FieldReader, atomic_write_bytes, atomic_write_json, read_versioned_json
 
 BOARD_FORMAT = "puppetcam.board"
 BOARD_VERSION = 1
 KINDS = ("charuco", "chessboard")
 MM_PER_INCH = 25.4
+MAX_FILE_BYTES = 2**20  # a board description is a few hundred bytes
 
 
 def aruco_dictionary_names():
@@ -127,17 +127,24 @@ class BoardSpec:
         return d
 
     @classmethod
-    def from_dict(cls, d, *, path="board"):
-        if not isinstance(d, dict):
-            raise FileFormatError(path, "board", f"expected a mapping, got {type(d).__name__}")
-        known = set(cls.__dataclass_fields__)
-        unknown = set(d) - known - {"format", "version"}
-        if unknown:
-            raise FileFormatError(path, sorted(unknown)[0], f"unknown board field (known: {sorted(known)})")
-        try:
-            return cls(**{k: v for k, v in d.items() if k in known})
-        except (TypeError, ValueError) as exc:
-            raise FileFormatError(path, "board", str(exc)) from None
+    def from_dict(cls, d, *, path="board", where=""):
+        """The board described by the mapping ``d`` read from ``path`` (its fields under ``where``, e.g.
+        ``"board"`` inside a rig file); missing fields take the defaults; FileFormatError names the field."""
+        r = FieldReader(path)
+        d = r.object(d, None, where or "board")
+        r.known(d, set(cls.__dataclass_fields__) | {"format", "version"}, where)
+        default = cls()
+        kind = r.string(d, "kind", where, choices=KINDS, default=default.kind)
+        values = {"kind": kind,
+                  "squares_x": r.integer(d, "squares_x", where, lo=3, hi=1000, default=default.squares_x),
+                  "squares_y": r.integer(d, "squares_y", where, lo=3, hi=1000, default=default.squares_y),
+                  "square_m": r.number(d, "square_m", where, positive=True, hi=1, default=default.square_m)}
+        if kind == "charuco":
+            values.update(marker_m=r.number(d, "marker_m", where, positive=True, hi=1, default=default.marker_m),
+                          dictionary=r.string(d, "dictionary", where, default=default.dictionary),
+                          legacy=r.boolean(d, "legacy", where, default=default.legacy))
+        with r.checking(where or "board"):
+            return cls(**values)
 
 
 def save_board_json(spec, path):
@@ -146,8 +153,9 @@ def save_board_json(spec, path):
 
 
 def load_board_json(path):
+    """Read a board description written by :func:`save_board_json`; FileFormatError names the file and field."""
     path = Path(path)
-    doc = read_versioned_json(path, BOARD_FORMAT, BOARD_VERSION, what="board file")
+    doc = read_versioned_json(path, BOARD_FORMAT, BOARD_VERSION, what="board file", max_bytes=MAX_FILE_BYTES)
     return BoardSpec.from_dict(doc, path=path)
 
 

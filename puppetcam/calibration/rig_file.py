@@ -24,14 +24,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import FileFormatError
-from ..fileio import atomic_write_json, read_versioned_json, require_field
+from ..fileio import FieldReader, atomic_write_json, describe, read_json
 from ..model.camera import Intrinsics
 from ..model.views import Rig
 from .board import BoardSpec
+from .sanity import read_intrinsics
 
 RIG_FORMAT = "puppetcam.rig"
 RIG_VERSION = 1
+MAX_FILE_BYTES = 4 * 2**20
+MAX_CAMERAS = 64
+MAX_DISTANCE_M = 1e4  # a camera 10 km from the reference is no rig
 
 
 @dataclass(frozen=True)
@@ -127,40 +130,30 @@ def save_rig(path, rig):
 def load_rig(path):
     """Read a rig JSON; FileFormatError names the file and the field."""
     path = Path(path)
-    doc = read_versioned_json(path, RIG_FORMAT, RIG_VERSION, what="rig file")
-    if doc.get("units", "m") != "m":
-        raise FileFormatError(path, "units", f"expected 'm', got {doc.get('units')!r}")
-    cams_doc = require_field(path, doc, "cameras")
-    if not isinstance(cams_doc, list) or len(cams_doc) < 2:
-        raise FileFormatError(path, "cameras", "expected a list of at least two cameras")
+    r = FieldReader(path)
+    doc = read_json(path, what="rig file", max_bytes=MAX_FILE_BYTES)
+    r.header(doc, RIG_FORMAT, RIG_VERSION)
+    r.string(doc, "units", default="m", choices=("m",))
     cameras = []
-    for i, c in enumerate(cams_doc):
-        where = f"cameras[{i}]."
-        if not isinstance(c, dict):
-            raise FileFormatError(path, f"cameras[{i}]", "expected an object")
-        def field(key):
-            return require_field(path, c, key, where=where)
-
-        cid = field("id")
-        try:
-            intr = Intrinsics(np.array(field("K"), float), np.array(c.get("dist", []), float),
-                              int(field("image_width")), int(field("image_height")),
-                              calibrated=bool(c.get("calibrated", True)))
-            rms = c.get("rms_px")
-            cameras.append(RigCamera(camera_id=str(cid),
-                                     R_cam_from_rig=np.array(field("R_cam_from_rig"), float),
-                                     t_cam_from_rig=np.array(field("t_cam_from_rig"), float),
-                                     intrinsics=intr, rms_px=math.nan if rms is None else float(rms),
-                                     observations=int(c.get("observations", 0))))
-        except (TypeError, ValueError) as exc:
-            raise FileFormatError(path, f"cameras[{i}]", str(exc)) from None
+    for i, c in enumerate(r.list(doc, "cameras", min_len=2, max_len=MAX_CAMERAS)):
+        where = f"cameras[{i}]"
+        r.object(c, None, where)
+        cid = r.string(c, "id", where, nonempty=True, max_len=200)
+        intr = read_intrinsics(r, c, where, width="image_width", height="image_height")
+        R = r.rotation(c, "R_cam_from_rig", where)
+        t = r.array(c, "t_cam_from_rig", where, shape=(3,), lo=-MAX_DISTANCE_M, hi=MAX_DISTANCE_M)
+        with r.checking(where):
+            cameras.append(RigCamera(camera_id=cid, R_cam_from_rig=R, t_cam_from_rig=t, intrinsics=intr,
+                                     rms_px=r.number(c, "rms_px", where, lo=0, default=math.nan),
+                                     observations=r.integer(c, "observations", where, lo=0, default=0)))
     ids = [c.camera_id for c in cameras]
     if len(set(ids)) != len(ids):
-        raise FileFormatError(path, "cameras", f"camera ids repeat: {ids}")
-    reference = require_field(path, doc, "reference")
+        raise r.fail("cameras", f"camera ids repeat: {', '.join(ids)}")
+    reference = r.string(doc, "reference")
     if reference not in ids:
-        raise FileFormatError(path, "reference", f"{reference!r} is not one of the cameras {ids}")
-    board = doc.get("board")
+        raise r.fail("reference", f"{describe(reference)} is not one of the cameras {', '.join(ids)}")
+    board = r.object(doc, "board", default=None)
     return RigCalibration(reference=reference, cameras=tuple(cameras),
-               rms_px=doc.get("rms_px") if doc.get("rms_px") is not None else math.nan, sets=int(doc.get("sets", 0)),
-               board=BoardSpec.from_dict(board, path=f"{path}: board") if board is not None else None)
+                          rms_px=r.number(doc, "rms_px", lo=0, default=math.nan),
+                          sets=r.integer(doc, "sets", lo=0, default=0),
+                          board=None if board is None else BoardSpec.from_dict(board, path=path, where="board"))

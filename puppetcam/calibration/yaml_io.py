@@ -7,7 +7,9 @@ k1 k2 p1 p2 k3), ``rms`` (RMS reprojection error in pixels, -1 if unknown), ``ca
 no-calibration default guess), ``views`` and a ``board`` map describing the board used.
 
 Files without a ``format`` field (written by OpenCV's calibration samples and other tools) are read too, as
-long as they hold camera_matrix, distortion_coefficients, image_width and image_height.
+long as they hold camera_matrix, distortion_coefficients, image_width and image_height; their other fields are
+ignored. Files are written by ``cv2.FileStorage`` and read by the pure-Python :mod:`.cvyaml` (OpenCV's parser
+can corrupt memory on a malformed file); OpenCV's XML and JSON storage formats are not read.
 """
 
 from __future__ import annotations
@@ -21,10 +23,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import FileFormatError
-from ..fileio import atomic_write_text
+from ..fileio import FieldReader, atomic_write_text, describe, read_text
 from ..model.camera import Intrinsics
+from . import cvyaml
 from .board import BoardSpec
+from .sanity import MAX_IMAGE_SIDE, check_intrinsics
 
 logger = logging.getLogger(__name__)
 
@@ -88,96 +91,62 @@ def save_calibration_result(path, result, *, camera_name=""):
                     views=len(result.frame_indices))
 
 
-def _number(path, fs, key, *, required=True, integer=False):
-    node = fs.getNode(key)
-    if node.isNone() or node.empty():
-        if required:
-            raise FileFormatError(path, key, "missing")
+def _matrix(r, doc, key):
+    value = r.value(doc, key)
+    if not isinstance(value, cvyaml.Matrix):
+        raise r.fail(key, f"expected an !!opencv-matrix, got {describe(value)}")
+    if value.channels != 1:
+        raise r.fail(key, f"must have one channel, got dt {value.channels}{value.dt}")
+    return value.data.astype(float)
+
+
+def _board(r, doc):
+    fields = r.object(doc, "board", default=None)
+    if fields is None:
         return None
-    if not (node.isInt() or node.isReal()):
-        raise FileFormatError(path, key, "expected a number")
-    value = node.real()
-    if integer and (not node.isInt() or value != int(value)):
-        raise FileFormatError(path, key, f"expected an integer, got {value}")
-    return int(value) if integer else float(value)
+    fields = dict(fields)
+    if "legacy" in fields:  # FileStorage has no booleans: written as 0 or 1
+        fields["legacy"] = bool(r.integer(fields, "legacy", "board", lo=0, hi=1))
+    return BoardSpec.from_dict(fields, path=r.path, where="board")
 
 
-def _matrix(path, fs, key):
-    node = fs.getNode(key)
-    if node.isNone() or node.empty():
-        raise FileFormatError(path, key, "missing")
-    try:
-        mat = node.mat()
-    except cv2.error:
-        mat = None
-    if mat is None:
-        raise FileFormatError(path, key, "expected an !!opencv-matrix")
-    return np.asarray(mat, dtype=float)
+def calibration_from_text(text, path="<text>"):
+    """A :class:`CalibrationFile` from the text of an intrinsics YAML (see :func:`load_calibration`)."""
+    doc = cvyaml.parse(text, path)
+    r = FieldReader(path)
+    if "format" in doc:
+        r.header(doc, INTRINSICS_FORMAT, INTRINSICS_VERSION)
+    else:
+        logger.info("%s: no 'format' field; reading it as a plain OpenCV calibration file", path)
+    K = _matrix(r, doc, "camera_matrix")
+    dist = _matrix(r, doc, "distortion_coefficients")
+    if dist.ndim != 2 or min(dist.shape) > 1:
+        raise r.fail("distortion_coefficients", f"must be a 1xN or Nx1 matrix, got {dist.shape[0]}x{dist.shape[1]}")
+    width = r.integer(doc, "image_width", lo=1, hi=MAX_IMAGE_SIDE)
+    height = r.integer(doc, "image_height", lo=1, hi=MAX_IMAGE_SIDE)
+    calibrated = r.integer(doc, "calibrated", lo=0, hi=1, default=1)
+    intrinsics = check_intrinsics(r, K, dist, width, height, calibrated=bool(calibrated), K_name="camera_matrix",
+                                  dist_name="distortion_coefficients")
+    rms = r.number(doc, "rms", default=None)
+    if rms is None:
+        rms = r.number(doc, "avg_reprojection_error", default=None)  # OpenCV's calibration sample writes this
+    return CalibrationFile(
+        intrinsics=intrinsics, rms_px=rms if rms is not None and rms >= 0 else math.nan, board=_board(r, doc),
+        camera_name=r.string(doc, "camera_name", default=""),
+        calibration_time=r.string(doc, "calibration_time", default=""),
+        views=r.integer(doc, "views", lo=0, default=0),
+    )
 
 
 def load_calibration(path):
     """Read an intrinsics YAML (ours or OpenCV's) into a :class:`CalibrationFile`; FileFormatError names the
-    file and the field that is wrong."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileFormatError(path, "", "no such file")
-    try:
-        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except (cv2.error, SystemError) as exc:  # the binding reports some parse errors as SystemError
-        cause = exc.__cause__ if isinstance(exc, SystemError) and exc.__cause__ is not None else exc
-        # OpenCV puts "<file>(<line>): <what>" of a parse error in the 'func' field
-        where = str(getattr(cause, "func", "") or "")
-        detail = where.rpartition("): ")[2] if "): " in where else (getattr(cause, "err", "") or str(cause))
-        line = where.rpartition("(")[2].partition(")")[0] if "): " in where else ""
-        raise FileFormatError(path, f"line {line}" if line.isdigit() else "",
-                              f"not an OpenCV YAML/XML/JSON file ({detail.strip()})") from None
-    if not fs.isOpened():
-        raise FileFormatError(path, "", "cannot be read as an OpenCV FileStorage file")
-    try:
-        fmt = fs.getNode("format")
-        if not fmt.isNone():
-            if fmt.string() != INTRINSICS_FORMAT:
-                raise FileFormatError(path, "format", f"expected {INTRINSICS_FORMAT!r}, got {fmt.string()!r}")
-            version = _number(path, fs, "version", integer=True)
-            if version != INTRINSICS_VERSION:
-                raise FileFormatError(path, "version", f"unsupported version {version} (this puppetcam reads "
-                                                       f"version {INTRINSICS_VERSION})")
-        else:
-            logger.info("%s: no 'format' field; reading it as a plain OpenCV calibration file", path)
-        K = _matrix(path, fs, "camera_matrix")
-        dist = _matrix(path, fs, "distortion_coefficients").ravel()
-        width = _number(path, fs, "image_width", integer=True)
-        height = _number(path, fs, "image_height", integer=True)
-        calibrated = _number(path, fs, "calibrated", required=False, integer=True)
-        try:
-            intrinsics = Intrinsics(K, dist, width, height, calibrated=True if calibrated is None else bool(calibrated))
-        except ValueError as exc:
-            raise FileFormatError(path, "camera_matrix", str(exc)) from None
-        rms = _number(path, fs, "rms", required=False)
-        if rms is None:
-            rms = _number(path, fs, "avg_reprojection_error", required=False)  # OpenCV's sample writes this
-        board = None
-        node = fs.getNode("board")
-        if not node.isNone():
-            if not node.isMap():
-                raise FileFormatError(path, "board", "expected a map")
-            fields = {}
-            for key in node.keys():
-                sub = node.getNode(key)
-                fields[key] = sub.string() if sub.isString() else (int(sub.real()) if sub.isInt() else sub.real())
-            if "legacy" in fields:
-                fields["legacy"] = bool(fields["legacy"])
-            board = BoardSpec.from_dict(fields, path=f"{path}: board")
-        views = _number(path, fs, "views", required=False, integer=True) or 0
-        name = fs.getNode("camera_name")
-        when = fs.getNode("calibration_time")
-        return CalibrationFile(
-            intrinsics=intrinsics, rms_px=rms if rms is not None and rms >= 0 else math.nan, board=board,
-            camera_name=name.string() if name.isString() else "",
-            calibration_time=when.string() if when.isString() else "", views=views,
-        )
-    finally:
-        fs.release()
+    file and the field (or line) that is wrong.
+
+    The file is parsed by :mod:`.cvyaml`, never by ``cv2.FileStorage`` (whose parser a malformed file can make
+    corrupt memory), and every number is checked (:mod:`.sanity`).
+    """
+    text = read_text(path, what="calibration file", max_bytes=cvyaml.MAX_BYTES)
+    return calibration_from_text(text, Path(path))
 
 
 def load_intrinsics(path):

@@ -52,6 +52,14 @@ def main(argv=None):
         print("interrupted", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
-        # bad input: one clear line naming the file, field or device, no traceback
-        print(f"puppetcam {args.command}: error: {exc}", file=sys.stderr)
+        # bad input (a FileFormatError is a ValueError): one clear line naming the file, field or device, no
+        # traceback. Readers turn every fault of a file into a FileFormatError themselves; nothing broader is
+        # caught here, so a bug still shows its traceback.
+        print(f"puppetcam {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 2
+
+
+def error_line(exc, limit=400):
+    """The one-line message of an error for the command line (whitespace runs and newlines become one space)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[:limit - 1] + "\u2026"

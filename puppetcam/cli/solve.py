@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 import numpy as np
+
+from ..fileio import atomic_write_json
 
 
 def register(sub):
@@ -76,8 +77,18 @@ def _run(args):
                "message": result.message, "rms_px": result.rms_px, "iterations": result.iterations,
                "angles_deg": fit.tolist(), "joint_std_deg": result.joint_std_deg.tolist(),
                "mean_joint_error_pct_height": float(100 * err.mean() / puppet.height_m),
-               "residuals_px": [[None if math.isnan(x) else x for x in row] for row in result.residuals_px.tolist()]}
-        with open(args.json, "w") as fh:
-            json.dump(doc, fh, indent=2)
+               "residuals_px": result.residuals_px.tolist()}
+        atomic_write_json(args.json, _json_ready(doc))  # replaces a symlink itself, never the file it points to
         print(f"wrote {args.json}")
     return 0 if result else 1
+
+
+def _json_ready(value):
+    """``value`` with every NaN or infinity replaced by null (JSON has neither)."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -6,22 +6,26 @@ A :class:`Puppet` is an immutable value; the kinematics in :mod:`puppetcam.model
 
 from __future__ import annotations
 
-import math
 import re
 import sys
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .. import FileFormatError
+from ..fileio import FieldReader, describe, read_toml
 from .rotations import _check_sequence
 
 FORMAT = "puppetcam.puppet"
 VERSION = 1
 DOF_COUNT = {"fixed": 0, "hinge": 1, "ball": 3}
-_HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
+_HEX = re.compile(r"#[0-9a-fA-F]{6}")
+MAX_FILE_BYTES = 2**20  # the mannequin is 5 KiB
+MIN_HEIGHT_M, MAX_HEIGHT_M = 0.01, 10.0  # a 1 cm figurine to a 10 m parade float
+MAX_OFFSET_M = 10.0
+MAX_ANGLE_DEG = 720.0  # limits and sigmas; a joint turns at most +-180 degrees about one axis, twice that unwrapped
+MAX_JOINTS = 256
+MAX_NAME = 200
 
 
 @dataclass(frozen=True)
@@ -132,14 +136,7 @@ class Puppet:
 
 def load_puppet(path):
     """Read a puppet TOML file; :class:`puppetcam.FileFormatError` names the file and field when it is bad."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such puppet file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FileFormatError(path, "", f"not valid TOML ({exc})") from None
+    doc = read_toml(path, what="puppet file", max_bytes=MAX_FILE_BYTES)
     return puppet_from_dict(doc, source=str(path))
 
 
@@ -157,115 +154,79 @@ def default_puppet():
     return load_puppet(default_puppet_path())
 
 
-def _vector(value, where, err, n=3):
-    if not (isinstance(value, list) and len(value) == n
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
-        raise err(where, f"must be a list of {n} finite numbers, got {value!r}")
-    return np.array(value, dtype=float)
+_JOINT_FIELDS = {"name", "parent", "offset_m", "dof", "axis", "euler", "limits_deg", "sigma_deg", "marker",
+                 "colour_hex"}
+
+
+def _joint(r, entry, n, index):
+    """The n-th [[joints]] table as a Joint; ``index`` maps the names of the joints before it to their index."""
+    where = f"joints[{n}]"
+    r.object(entry, None, where)
+    name = r.string(entry, "name", where, nonempty=True, max_len=MAX_NAME)
+    where = f"joints[{n}] ({name})"
+    if name in index:
+        raise r.fail(f"{where}.name", "duplicate joint name")
+    r.known(entry, _JOINT_FIELDS, where)
+    if n == 0:
+        if "parent" in entry:
+            raise r.fail(f"{where}.parent", "the first joint is the root and has no parent")
+        parent = -1
+    else:
+        parent_name = r.string(entry, "parent", where, hint=" naming a joint listed before it")
+        if parent_name not in index:
+            raise r.fail(f"{where}.parent", f"names no joint listed before it: {describe(parent_name)}")
+        parent = index[parent_name]
+    offset = r.array(entry, "offset_m", where, shape=(3,), lo=-MAX_OFFSET_M, hi=MAX_OFFSET_M, default=np.zeros(3))
+    dof = r.string(entry, "dof", where, choices=tuple(DOF_COUNT), default="fixed")
+    if n == 0 and dof != "fixed":
+        raise r.fail(f"{where}.dof", "the root must be fixed: its 6 DOF are the view parameters")
+    k = DOF_COUNT[dof]
+    axis, euler, limits, sigma = np.zeros(3), "", np.zeros((k, 2)), np.zeros(k)
+    if dof == "fixed":
+        for key in ("axis", "limits_deg", "sigma_deg", "euler"):
+            if key in entry:
+                raise r.fail(f"{where}.{key}", "only hinge and ball joints take this field")
+    if dof == "hinge":
+        axis = r.array(entry, "axis", where, shape=(3,), lo=-1e6, hi=1e6)
+        norm = float(np.linalg.norm(axis))
+        if not norm > 1e-9:
+            raise r.fail(f"{where}.axis", "must not be zero")
+        axis = axis / norm
+        limits[0] = r.array(entry, "limits_deg", where, shape=(2,), lo=-MAX_ANGLE_DEG, hi=MAX_ANGLE_DEG,
+                            default=np.array([-180.0, 180.0]))
+        sigma[0] = r.number(entry, "sigma_deg", where, positive=True, hi=MAX_ANGLE_DEG, default=60.0)
+    elif dof == "ball":
+        euler = r.string(entry, "euler", where, default="ZXY")
+        with r.checking(f"{where}.euler"):
+            _check_sequence(euler)
+        limits[:] = r.array(entry, "limits_deg", where, shape=(3, 2), lo=-MAX_ANGLE_DEG, hi=MAX_ANGLE_DEG,
+                            default=np.array([[-180.0, 180.0]] * 3))
+        sigma[:] = r.array(entry, "sigma_deg", where, shape=(3,), lo=0, hi=MAX_ANGLE_DEG, default=np.full(3, 60.0))
+        if not np.all(sigma > 0):
+            raise r.fail(f"{where}.sigma_deg", f"must be positive, got {describe(sigma.tolist())}")
+    if not np.all(limits[:, 0] <= limits[:, 1]):
+        raise r.fail(f"{where}.limits_deg", "each range must be [min, max] with min <= max")
+    colour = r.string(entry, "colour_hex", where, pattern=_HEX, hint="'#ff8000'", default="#ffffff")
+    return Joint(name=name, parent=parent, offset_m=offset, dof=dof, axis=axis, euler=euler,
+                 limits=np.radians(limits), sigma=np.radians(sigma),
+                 marker=r.boolean(entry, "marker", where, default=False), colour_hex=colour.lower())
 
 
 def puppet_from_dict(doc, *, source="<dict>"):
-    """Build a :class:`Puppet` from the parsed file; every problem names ``source`` and the field."""
-
-    def err(where, problem):
-        return FileFormatError(source, where, problem)
-
-    if doc.get("format") != FORMAT:
-        raise err("format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
-    version = doc.get("version")
-    if version != VERSION:
-        raise err("version", f"this puppetcam reads version {VERSION}, the file has {version!r}"
-                  + (" (written by a newer puppetcam: upgrade)" if isinstance(version, int) and version > VERSION else ""))
-    height = doc.get("height_m")
-    if not isinstance(height, (int, float)) or not height > 0:
-        raise err("height_m", f"must be a positive number of metres, got {height!r}")
-    raw = doc.get("joints")
-    if not isinstance(raw, list) or not raw:
-        raise err("joints", "must be a non-empty array of [[joints]] tables")
-
+    """Build a :class:`Puppet` from the parsed file (a TOML document, or the copy a project embeds); every
+    problem is a FileFormatError naming ``source`` and the field."""
+    r = FieldReader(source)
+    r.header(doc, FORMAT, VERSION)
+    height = r.number(doc, "height_m", lo=MIN_HEIGHT_M, hi=MAX_HEIGHT_M)
+    name = r.string(doc, "name", default=Path(source).stem, max_len=MAX_NAME)
+    raw = r.list(doc, "joints", min_len=1, max_len=MAX_JOINTS)
     index, joints = {}, []
     for n, entry in enumerate(raw):
-        where = f"joints[{n}]"
-        if not isinstance(entry, dict):
-            raise err(where, "must be a table")
-        name = entry.get("name")
-        if not isinstance(name, str) or not name:
-            raise err(f"{where}.name", f"must be a non-empty string, got {name!r}")
-        where = f"joints[{n}] ({name})"
-        if name in index:
-            raise err(f"{where}.name", "duplicate joint name")
-        known = {"name", "parent", "offset_m", "dof", "axis", "euler", "limits_deg", "sigma_deg", "marker", "colour_hex"}
-        unknown = sorted(set(entry) - known)
-        if unknown:
-            raise err(f"{where}.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
-        parent_name = entry.get("parent")
-        if n == 0:
-            if parent_name is not None:
-                raise err(f"{where}.parent", "the first joint is the root and has no parent")
-            parent = -1
-        else:
-            if parent_name not in index:
-                raise err(f"{where}.parent", f"names no joint listed before it: {parent_name!r}")
-            parent = index[parent_name]
-        offset = _vector(entry.get("offset_m", [0.0, 0.0, 0.0]), f"{where}.offset_m", err)
-        dof = entry.get("dof", "fixed")
-        if dof not in DOF_COUNT:
-            raise err(f"{where}.dof", f"must be one of fixed, hinge, ball; got {dof!r}")
-        if n == 0 and dof != "fixed":
-            raise err(f"{where}.dof", "the root must be fixed: its 6 DOF are the view parameters")
-        k = DOF_COUNT[dof]
-        axis = np.zeros(3)
-        euler = ""
-        limits = np.zeros((k, 2))
-        sigma = np.zeros(k)
-        if dof == "hinge":
-            axis = _vector(entry.get("axis"), f"{where}.axis", err)
-            norm = np.linalg.norm(axis)
-            if norm < 1e-9:
-                raise err(f"{where}.axis", "must not be zero")
-            axis = axis / norm
-            lim = entry.get("limits_deg", [-180.0, 180.0])
-            limits[0] = np.radians(_vector(lim, f"{where}.limits_deg", err, n=2))
-            sig = entry.get("sigma_deg", 60.0)
-            if not isinstance(sig, (int, float)) or not sig > 0:
-                raise err(f"{where}.sigma_deg", f"must be a positive number, got {sig!r}")
-            sigma[0] = math.radians(sig)
-        elif dof == "ball":
-            euler = entry.get("euler", "ZXY")
-            try:
-                _check_sequence(euler)
-            except ValueError as exc:
-                raise err(f"{where}.euler", str(exc)) from None
-            lim = entry.get("limits_deg", [[-180.0, 180.0]] * 3)
-            if not isinstance(lim, list) or len(lim) != 3:
-                raise err(f"{where}.limits_deg", "a ball joint needs three [min, max] pairs")
-            for a in range(3):
-                limits[a] = np.radians(_vector(lim[a], f"{where}.limits_deg[{a}]", err, n=2))
-            sigma[:] = np.radians(_vector(entry.get("sigma_deg", [60.0] * 3), f"{where}.sigma_deg", err))
-            if not np.all(sigma > 0):
-                raise err(f"{where}.sigma_deg", "must be positive")
-        else:
-            for key in ("axis", "limits_deg", "sigma_deg", "euler"):
-                if key in entry:
-                    raise err(f"{where}.{key}", "only hinge and ball joints take this field")
-        for a in range(k):
-            if not limits[a, 0] <= limits[a, 1]:
-                raise err(f"{where}.limits_deg", "each range must be [min, max] with min <= max")
-        marker = entry.get("marker", False)
-        if not isinstance(marker, bool):
-            raise err(f"{where}.marker", f"must be true or false, got {marker!r}")
-        colour = entry.get("colour_hex", "#ffffff")
-        if not isinstance(colour, str) or not _HEX.match(colour):
-            raise err(f"{where}.colour_hex", f"must look like '#ff8000', got {colour!r}")
-        index[name] = n
-        joints.append(Joint(name=name, parent=parent, offset_m=offset, dof=dof, axis=axis, euler=euler,
-                            limits=limits, sigma=sigma, marker=marker, colour_hex=colour.lower()))
+        joints.append(_joint(r, entry, n, index))
+        index[joints[-1].name] = n
     if not any(j.marker for j in joints):
-        raise err("joints", "no joint carries a marker")
+        raise r.fail("joints", "no joint carries a marker")
     for j in joints:
         for arr in (j.offset_m, j.axis, j.limits, j.sigma):
             arr.setflags(write=False)
-    name = doc.get("name", Path(source).stem)
-    if not isinstance(name, str):
-        raise err("name", f"must be a string, got {name!r}")
-    return Puppet(name=name, height_m=float(height), joints=tuple(joints), source=source)
+    return Puppet(name=name, height_m=height, joints=tuple(joints), source=source)

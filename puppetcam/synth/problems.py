@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import FileFormatError
+from ..calibration.sanity import read_intrinsics
+from ..fileio import FieldReader, atomic_write_text, read_json
 from ..model.camera import Intrinsics
 from ..model.kinematics import Pose, Skeleton, angles_from_pose, pose_from_angles
 from ..model.puppet import Puppet
@@ -21,6 +22,11 @@ from ..model.views import View
 
 FORMAT = "puppetcam.problem"
 VERSION = 1
+MAX_FILE_BYTES = 16 * 2**20
+MAX_CAMERAS = 64
+MAX_ANGLE_RAD = 4 * math.pi  # saved angles lie in [-pi, pi]; a hand-written file may unwrap them once
+MAX_DISTANCE_M = 1e4
+MAX_PIXEL = 1e6  # a measured point may lie outside the image, not a million pixels away
 
 
 @dataclass(frozen=True)
@@ -136,9 +142,9 @@ def perturb(puppet: Puppet, problem: SyntheticProblem, rng, *, joint_deg=5.0, vi
     return Pose(R, hinge), tuple(views)
 
 
-def save_problem(path, puppet: Puppet, problem: SyntheticProblem):
-    """Write the pose, cameras and measurements as JSON (``"format": "puppetcam.problem"``)."""
-    doc = {
+def problem_document(puppet: Puppet, problem: SyntheticProblem):
+    """The file-shaped dictionary of a problem (what :func:`save_problem` writes)."""
+    return {
         "format": FORMAT, "version": VERSION, "puppet": puppet.name,
         "angles_rad": angles_from_pose(puppet, problem.pose).tolist(),
         "cameras": [{"K": cam.K.tolist(), "dist": cam.dist.tolist(), "width": cam.width, "height": cam.height,
@@ -146,36 +152,35 @@ def save_problem(path, puppet: Puppet, problem: SyntheticProblem):
                     for cam, v in zip(problem.cameras, problem.views)],
         "points_px": np.where(np.isfinite(problem.points_px), problem.points_px, None).tolist(),
     }
-    Path(path).write_text(json.dumps(doc, indent=1))
+
+
+def save_problem(path, puppet: Puppet, problem: SyntheticProblem):
+    """Write the pose, cameras and measurements as JSON (``"format": "puppetcam.problem"``), atomically."""
+    atomic_write_text(path, json.dumps(problem_document(puppet, problem), indent=1, allow_nan=False) + "\n")
 
 
 def load_problem(path, puppet: Puppet) -> SyntheticProblem:
     """Read a problem file; the pose and cameras are the ground truth, ``points_px`` the measurements.
-    Without ``points_px`` the exact projections are used."""
+    Without ``points_px`` (or with null) the exact projections are used. FileFormatError names the file and
+    the field of any problem: every number is checked for type, range and finiteness."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise FileFormatError(path, "", f"cannot read a problem file ({exc})") from None
-    if doc.get("format") != FORMAT:
-        raise FileFormatError(path, "format", f"must be {FORMAT!r}, got {doc.get('format')!r}")
-    if doc.get("version") != VERSION:
-        raise FileFormatError(path, "version", f"this puppetcam reads version {VERSION}, got {doc.get('version')!r}")
-    try:
-        pose = pose_from_angles(puppet, np.array(doc["angles_rad"], dtype=float))
-        cams, views = [], []
-        for c, entry in enumerate(doc["cameras"]):
-            cams.append(Intrinsics(np.array(entry["K"], float), np.array(entry.get("dist", []), float),
-                                   int(entry["width"]), int(entry["height"])))
-            views.append(View(np.array(entry["R_cam_from_root"], float), np.array(entry["t_cam_from_root"], float)))
-    except KeyError as exc:
-        raise FileFormatError(path, str(exc.args[0]), "missing field") from None
-    except (TypeError, ValueError) as exc:
-        raise FileFormatError(path, "cameras/angles_rad", str(exc)) from None
+    r = FieldReader(path)
+    doc = read_json(path, what="problem file", max_bytes=MAX_FILE_BYTES)
+    r.header(doc, FORMAT, VERSION)
+    r.string(doc, "puppet", default="", max_len=200)
+    angles = r.array(doc, "angles_rad", shape=(puppet.n_internal,), lo=-MAX_ANGLE_RAD, hi=MAX_ANGLE_RAD)
+    with r.checking("angles_rad"):
+        pose = pose_from_angles(puppet, angles)
+    cams, views = [], []
+    for c, entry in enumerate(r.list(doc, "cameras", min_len=1, max_len=MAX_CAMERAS)):
+        where = f"cameras[{c}]"
+        cams.append(read_intrinsics(r, entry, where, calibrated=None))
+        views.append(View(r.rotation(entry, "R_cam_from_root", where),
+                          r.array(entry, "t_cam_from_root", where, shape=(3,), lo=-MAX_DISTANCE_M,
+                                  hi=MAX_DISTANCE_M)))
     clean = project_points(puppet, pose, views, cams)
-    pts = doc.get("points_px")
-    points = clean if pts is None else np.array([[[np.nan, np.nan] if p is None else p for p in cam] for cam in pts],
-                                                dtype=float)
+    points = r.array(doc, "points_px", shape=(len(cams), len(puppet.marker_joints), 2), nullable=True,
+                     lo=-MAX_PIXEL, hi=MAX_PIXEL, default=clean)
     az = np.array([math.degrees(math.atan2(-v.R_cam_from_root[2, 0], -v.R_cam_from_root[2, 2])) for v in views])
     el = np.zeros(len(views))
     return SyntheticProblem(pose, tuple(views), tuple(cams), points, clean, az, el)

@@ -23,7 +23,7 @@ from ..capture.frames import Frame, SourceProperties
 from ..capture.multi import FrameSet
 from ..capture.recorder import SessionWriter
 from ..capture.session import MANIFEST_NAME, dumps_manifest
-from ..fileio import atomic_write_json, atomic_write_text
+from ..fileio import FieldReader, atomic_write_json, atomic_write_text, read_json
 from ..model.camera import Intrinsics
 from ..model.kinematics import angles_from_pose
 from ..model.puppet import Puppet
@@ -39,6 +39,7 @@ logger = logging.getLogger(__name__)
 TRUTH_FORMAT = "puppetcam.synth_truth"
 TRUTH_VERSION = 1
 TRUTH_NAME = "truth.json"
+MAX_TRUTH_BYTES = 256 * 2**20  # per frame and camera about 500 bytes: a 10-minute four-camera session is 40 MiB
 FIXED_TIME = "2026-01-01T00:00:00Z"  # written into generated files so that regeneration is byte-stable
 
 
@@ -172,21 +173,37 @@ def _fix_manifest(folder, calibrations):
 
 
 def load_truth(path):
-    """Read ``truth.json``: returns the document with ``projections_px`` (F, M, 2) and ``visible_fraction``
-    (F, M) per camera as arrays (NaN for null)."""
-    from .. import FileFormatError
-
+    """Read ``truth.json``: returns the document with ``angles_rad`` (F, n), ``R_world_from_root`` (F, 3, 3) and
+    ``t_world_from_root`` (F, 3) as arrays, and per camera ``R_cam_from_world`` (3, 3), ``t_cam_from_world`` (3,),
+    ``projections_px`` (F, M, 2) and ``visible_fraction`` (F, M) as arrays (NaN for null). Every field is checked;
+    FileFormatError names the file and the field."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise FileFormatError(path, "", f"cannot read a truth file ({exc})") from None
-    if doc.get("format") != TRUTH_FORMAT:
-        raise FileFormatError(path, "format", f"expected {TRUTH_FORMAT!r}, got {doc.get('format')!r}")
-    if doc.get("version") != TRUTH_VERSION:
-        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r}")
-    for cam in doc["cameras"]:
-        cam["projections_px"] = np.array([[[np.nan, np.nan] if p is None else p for p in fr]
-                                          for fr in cam["projections_px"]], dtype=float)
-        cam["visible_fraction"] = np.array(cam["visible_fraction"], dtype=float)
-    return doc
+    r = FieldReader(path)
+    doc = read_json(path, what="truth file", max_bytes=MAX_TRUTH_BYTES)
+    r.header(doc, TRUTH_FORMAT, TRUTH_VERSION)
+    for key in ("puppet", "motion"):
+        r.string(doc, key, max_len=200)
+    r.number(doc, "fps", positive=True, hi=1000)
+    frames = r.integer(doc, "frames", lo=0, hi=10**7)
+    markers = r.list(doc, "markers", min_len=1, max_len=256)
+    for m in range(len(markers)):
+        r.string(markers, m, "markers", nonempty=True)
+    out = dict(doc)
+    angles = r.array(doc, "angles_rad", shape=(frames, None), lo=-4 * math.pi, hi=4 * math.pi)
+    out["angles_rad"] = angles
+    out["R_world_from_root"] = r.array(doc, "R_world_from_root", shape=(frames, 3, 3), lo=-1.01, hi=1.01)
+    out["t_world_from_root"] = r.array(doc, "t_world_from_root", shape=(frames, 3), lo=-1e4, hi=1e4)
+    cams = []
+    for c, cam in enumerate(r.list(doc, "cameras", min_len=1, max_len=64)):
+        where = f"cameras[{c}]"
+        cam = dict(r.object(cam, None, where))
+        r.string(cam, "id", where, nonempty=True, max_len=200)
+        r.string(cam, "calibration", where, default="")
+        cam["R_cam_from_world"] = r.rotation(cam, "R_cam_from_world", where)
+        cam["t_cam_from_world"] = r.array(cam, "t_cam_from_world", where, shape=(3,), lo=-1e4, hi=1e4)
+        cam["projections_px"] = r.array(cam, "projections_px", where, shape=(frames, len(markers), 2),
+                                        nullable=True, lo=-1e6, hi=1e6)
+        cam["visible_fraction"] = r.array(cam, "visible_fraction", where, shape=(frames, len(markers)), lo=0, hi=1)
+        cams.append(cam)
+    out["cameras"] = cams
+    return out

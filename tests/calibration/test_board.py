@@ -64,7 +64,7 @@ def test_board_json_round_trip_and_errors(tmp_path):
     save_board_json(chess, tmp_path / "c.json")
     assert load_board_json(tmp_path / "c.json") == chess
     (tmp_path / "bad.json").write_text('{"format": "puppetcam.board", "version": 1, "squares_x": 2}')
-    with pytest.raises(FileFormatError, match="bad.json: board: squares_x"):
+    with pytest.raises(FileFormatError, match=r"bad.json: squares_x: must be an integer in \[3, 1000\]"):
         load_board_json(tmp_path / "bad.json")
     (tmp_path / "v.json").write_text('{"format": "puppetcam.board", "version": 9}')
     with pytest.raises(FileFormatError, match="version"):

@@ -79,7 +79,7 @@ def test_bad_files_name_the_file_and_field(tmp_path, text, field):
 
 
 def test_not_yaml_and_missing_files(tmp_path):
-    with pytest.raises(FileFormatError, match="no such file"):
+    with pytest.raises(FileFormatError, match="no such calibration file"):
         load_calibration(tmp_path / "nope.yaml")
     path = _write(tmp_path / "junk.yaml", "{{{{ this is : not : yaml ]]]")
     with pytest.raises(FileFormatError, match="junk.yaml"):
@@ -87,7 +87,7 @@ def test_not_yaml_and_missing_files(tmp_path):
     good = tmp_path / "w.yaml"
     save_intrinsics(good, Intrinsics(K, DIST, 640, 480))
     text = good.read_text().replace("image_width: 640", "image_width: 64.5")
-    with pytest.raises(FileFormatError, match="image_width: expected an integer"):
+    with pytest.raises(FileFormatError, match="image_width: must be an integer"):
         load_calibration(_write(good, text))
     with pytest.raises(ValueError, match=r"\.yaml or \.yml"):
         save_intrinsics(tmp_path / "cam0.txt", Intrinsics(K, DIST, 640, 480))
