@@ -74,7 +74,7 @@ def _naming(exc, path):
         named = type(exc)(f"{path}: cannot save: {text}")
     except Exception:  # an OSError subclass with its own constructor
         named = OSError(f"{path}: cannot save: {text}")
-    named.errno, named.strerror, named.filename = exc.errno, exc.strerror, str(path)
+    named.errno = exc.errno  # (strerror and filename left unset: they would replace the message)
     return named
 
 

@@ -147,7 +147,7 @@ class _Parser:
             if ind > indent:
                 raise self.fail(n, "unexpected indentation")
             if not (body == "-" or body.startswith("- ")):
-                raise self.fail(n, "a 'key: value' where a '- item' belongs")
+                break  # the map holding this sequence (at the same indentation) goes on
             rest = body[1:].lstrip(" ")
             if rest and _KEY.match(rest):  # "- key: value": a map whose first line starts after the dash
                 self.lines[self.i] = (n, ind + len(body) - len(rest), rest)
