@@ -237,7 +237,7 @@ class FieldReader:
     def rotation(self, doc, key=None, where="", *, tol=1e-6):
         """A 3x3 rotation matrix (orthonormal within ``tol``, determinant +1)."""
         field = self.name(where, key)
-        R = self.array(doc, key, where, shape=(3, 3))
+        R = self.array(doc, key, where, shape=(3, 3), lo=-2.0, hi=2.0)  # (a rotation's entries lie in [-1, 1])
         err = float(np.abs(R.T @ R - np.eye(3)).max())
         if err > tol or np.linalg.det(R) < 0:
             raise self.fail(field, f"is not a rotation matrix (orthonormality error {err:.2g}, determinant "

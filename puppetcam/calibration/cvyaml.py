@@ -59,7 +59,7 @@ class _Parser:
             body = line.lstrip(" ")
             if body.startswith("\t") or (body and "\t" in line[:len(line) - len(body)]):
                 raise self.fail(n, "a tab in the indentation (YAML indents with spaces)")
-            body = self.strip_comment(body, n).rstrip()
+            body = self.strip_comment(body).rstrip()
             if not body:
                 continue
             if not started and not self.lines:
@@ -80,7 +80,7 @@ class _Parser:
         return FileFormatError(self.path, f"line {line}" if line else "", problem)
 
     @staticmethod
-    def strip_comment(body, n):
+    def strip_comment(body):
         if "#" not in body:
             return body
         quote, escaped = None, False

@@ -101,7 +101,7 @@ def test_a_mutated_file_through_the_command_line(name, seeds, puppet, tmp_path_f
             code = main(fmt.cli(path, out))  # anything but ValueError/OSError would escape here
         errors = [line for line in err.getvalue().splitlines() if line.startswith("puppetcam ")]
         assert "Traceback" not in err.getvalue()
-        if kind == "refused":
+        if kind != "ok":  # refused by the loader (or a fault of a reader not yet hardened)
             assert code == 2, (code, err.getvalue())
             assert len(errors) == 1 and str(path) in errors[0], err.getvalue()
             assert errors[0].startswith(f"puppetcam {fmt.cli(path, out)[0]}: error: ")
