@@ -263,8 +263,15 @@ def _load_profile(path, puppet):
     return load_profile(path)
 
 
+def _numbers_of(value):
+    """The float fields of a dataclass value (the profile's gates change between versions)."""
+    import dataclasses
+
+    return [getattr(value, f.name) for f in dataclasses.fields(value) if isinstance(getattr(value, f.name), float)]
+
+
 def _check_profile(p, puppet):
-    _finite(p.saturation_min, p.value_min, p.min_area_px, p.max_area_px, p.roundness_min)
+    _finite(*_numbers_of(p))
     for c in p.colours:
         _finite(c.hue_deg, c.hue_tolerance_deg)
 
