@@ -17,12 +17,14 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from .. import FileFormatError
 from ..fileio import FieldReader, atomic_write_text, describe, read_text
 from ..model.camera import Intrinsics
 from . import cvyaml
@@ -145,8 +147,11 @@ def load_calibration(path):
     The file is parsed by :mod:`.cvyaml`, never by ``cv2.FileStorage`` (whose parser a malformed file can make
     corrupt memory), and every number is checked (:mod:`.sanity`).
     """
+    path = Path(path)
+    if not os.path.lexists(path):
+        raise FileFormatError(path, "", "no such file")  # (the words the app's messages have always used)
     text = read_text(path, what="calibration file", max_bytes=cvyaml.MAX_BYTES)
-    return calibration_from_text(text, Path(path))
+    return calibration_from_text(text, path)
 
 
 def load_intrinsics(path):

@@ -79,7 +79,7 @@ def test_bad_files_name_the_file_and_field(tmp_path, text, field):
 
 
 def test_not_yaml_and_missing_files(tmp_path):
-    with pytest.raises(FileFormatError, match="no such calibration file"):
+    with pytest.raises(FileFormatError, match="no such file"):
         load_calibration(tmp_path / "nope.yaml")
     path = _write(tmp_path / "junk.yaml", "{{{{ this is : not : yaml ]]]")
     with pytest.raises(FileFormatError, match="junk.yaml"):
