@@ -247,14 +247,15 @@ class ColourCalibrationDialog(QDialog):
 
 def calibrate_colours(window, *, dialog_hook=None):
     """Tools > Calibrate colours: the dialog on the newest frame; on accept the tracker detects with the learned
-    profile. ``dialog_hook(dialog)`` replaces ``exec()`` (tests click through the dialog, then accept or reject).
+    profile in the camera it was learned from (calibrate each camera in turn). ``dialog_hook(dialog)`` replaces ``exec()`` (tests click through the dialog, then accept or reject).
     Returns the profile taken, or None."""
     packet = window.packet
     if packet is None or not any(img is not None for img in packet.images):
         window.inform("Calibrate colours", "There is no camera frame to calibrate on yet.")
         return None
     images = dict(zip(packet.camera_ids, packet.images))
-    puppet = window.document.project.puppet
+    project = window.document.project
+    puppet = project.puppet
     base = window.worker.profile if window.worker is not None else (window.profile or default_profile(puppet))
     dialog = ColourCalibrationDialog(images, puppet, base, inform=window.inform, parent=window)
     if dialog_hook is not None:
@@ -264,7 +265,8 @@ def calibrate_colours(window, *, dialog_hook=None):
     if dialog.result() != QDialog.DialogCode.Accepted.value:
         window.show_message("colour calibration cancelled")
         return None
-    use_profile(window, dialog.profile, f"learned colours ({dialog.camera_id})")  # undoable, saved with the project
+    # the colours of this camera alone (each camera sees hues its own way); undoable, saved with the project
+    use_profile(window, dialog.profile, f"learned colours ({dialog.camera_id})", camera_id=dialog.camera_id)
     window.show_message(f"tracking with the learned colours ({int(dialog.detection.found.sum())} of "
                         f"{len(dialog.joints)} markers found in {dialog.camera_id})")
     return dialog.profile

@@ -18,7 +18,6 @@ from PyQt6.QtGui import QAction, QKeySequence
 from PyQt6.QtWidgets import (QApplication, QDockWidget, QDoubleSpinBox, QFileDialog, QLabel, QMainWindow, QMessageBox,
                              QWidget)
 
-from puppetcam.markers import default_profile
 from puppetcam.model import default_puppet
 from puppetcam.project import SUFFIX, CameraEntry, Project
 from puppetcam.timeline import INTERPOLATIONS
@@ -166,7 +165,7 @@ class MainWindow(QMainWindow):
         self.timeline.message.connect(self.show_message)
         self.view3d.set_time(self.timeline.playhead)
         if self.worker is not None:  # the opened project's colours take over from the next frame
-            self.worker.set_profile(project.colour_profile or default_profile(project.puppet))
+            self.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
         self._update_title()
 
     def _camera_view(self, camera_id):
@@ -268,7 +267,8 @@ class MainWindow(QMainWindow):
         self.stop_capture()
         self.spec = spec
         self.worker = CaptureWorker(opener or spec.open, self.document.project.puppet, pace=self.pace,
-                                    isolate=self.isolate, profile=self.profile)
+                                    isolate=self.isolate, profile=self.profile,
+                                    camera_profiles=self.document.project.camera_colour_profiles)
         self.worker.frame_ready.connect(self._on_frame)
         self.worker.status_changed.connect(self._on_status)
         self.worker.error.connect(self._on_error)

@@ -37,14 +37,29 @@ def set_fps(window, fps=None):
     return True
 
 
-def use_profile(window, profile, text="use learned colours"):
-    """Track with ``profile`` (None: the puppet's own colours) from the next frame on; an undoable project edit,
-    so the colours are saved with the project."""
-    def apply(value):
+def use_profile(window, profile, text="use learned colours", *, camera_id=None):
+    """Track with ``profile`` from the next frame on: in camera ``camera_id`` alone (colours learned from its
+    frame), or with None in every camera (None as ``profile``: the puppet's own colours, which also forgets the
+    cameras' own). An undoable project edit, so the colours are saved with the project."""
+    project = window.document.project
+
+    def apply(_):
         if window.worker is not None:
-            window.worker.set_profile(value or default_profile(window.document.project.puppet))
+            window.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
+    stack = window.document.undo
     try:
-        set_project(window.document.undo, window.document.project, "colour_profile", profile, text, apply=apply)
+        if camera_id is not None:
+            set_project(stack, project, "camera_colour_profiles", {**project.camera_colour_profiles,
+                                                                     camera_id: profile}, text, apply=apply)
+        elif not project.camera_colour_profiles:
+            set_project(stack, project, "colour_profile", profile, text, apply=apply)
+        else:  # every camera: the shared profile, and no camera keeps colours of its own
+            stack.beginMacro(text)
+            try:
+                set_project(stack, project, "colour_profile", profile, text, apply=apply)
+                set_project(stack, project, "camera_colour_profiles", {}, text, apply=apply)
+            finally:
+                stack.endMacro()
     except ValueError as exc:
         window.inform("Colour profile", str(exc))
         return False

@@ -3,7 +3,7 @@
 The solver's numba kernels hold Python's GIL while they run (tens of ms for a cold solve), which would stall
 the GUI thread's Python code for as long; :class:`SolverProcess` runs the tracker in a separate process so the
 GUI thread never waits for it. Both classes have the same interface: ``step(images, index, time_s) -> (FrameFit,
-overlays)`` (overlays: BGR images or None per camera), ``reset()``, ``set_profile(profile)`` and ``close()``.
+overlays)`` (overlays: BGR images or None per camera), ``reset()``, ``set_profiles(profiles)`` and ``close()``.
 """
 
 from __future__ import annotations
@@ -19,12 +19,14 @@ from .overlay import overlay_image
 class LocalSolver:
     """The tracker in the calling thread."""
 
-    def __init__(self, puppet, cameras, profile, camera_ids, tracker_options):
+    def __init__(self, puppet, cameras, profiles, camera_ids, tracker_options):
+        """profiles : one ColourProfile per camera (or one for all)."""
         self.puppet = puppet
         self.cameras = list(cameras)
         self.camera_ids = tuple(camera_ids)
-        detector = MarkerDetector(profile, puppet.marker_names)
-        self.tracker = Tracker(puppet, self.cameras, detector, **dict(tracker_options or {}))
+        self.profiles = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles] * len(self.cameras)
+        detectors = [MarkerDetector(p, puppet.marker_names) for p in self.profiles]
+        self.tracker = Tracker(puppet, self.cameras, detectors, **dict(tracker_options or {}))
 
     def step(self, images, index, time_s):
         fit = self.tracker.step(images, index=index, time_s=time_s)
@@ -36,11 +38,13 @@ class LocalSolver:
     def reset(self):
         self.tracker.reset()
 
-    def set_profile(self, profile):
-        """Detect with the colour profile ``profile`` from the next frame on."""
-        detector = MarkerDetector(profile, self.puppet.marker_names)
-        for c in range(len(self.cameras)):
-            self.tracker.set_detector(c, detector)
+    def set_profiles(self, profiles):
+        """Detect camera c with ``profiles[c]`` from the next frame on (a camera whose profile did not change keeps
+        its detector and the hues it adapted)."""
+        for c, profile in enumerate(profiles):
+            if profile is not self.profiles[c]:
+                self.tracker.set_detector(c, MarkerDetector(profile, self.puppet.marker_names))
+                self.profiles[c] = profile
 
     def close(self):
         pass
@@ -60,8 +64,8 @@ def _serve(conn, args):
         if kind == "reset":
             solver.reset()
             continue
-        if kind == "profile":
-            solver.set_profile(payload)
+        if kind == "profiles":
+            solver.set_profiles(payload)
             continue
         try:
             conn.send(("ok",) + solver.step(*payload))
@@ -79,11 +83,11 @@ class SolverProcess:
     cancel : a threading.Event; while waiting for an answer, its being set raises :class:`Cancelled`.
     """
 
-    def __init__(self, puppet, cameras, profile, camera_ids, tracker_options, *, cancel=None,
+    def __init__(self, puppet, cameras, profiles, camera_ids, tracker_options, *, cancel=None,
                  start_timeout_s=60.0):
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child, (puppet, list(cameras), profile, tuple(camera_ids),
+        self._proc = ctx.Process(target=_serve, args=(child, (puppet, list(cameras), profiles, tuple(camera_ids),
                                                               dict(tracker_options or {}))),
                                  name="puppetcam-solver", daemon=True)
         self._proc.start()
@@ -115,8 +119,8 @@ class SolverProcess:
     def reset(self):
         self._conn.send(("reset", None))
 
-    def set_profile(self, profile):
-        self._conn.send(("profile", profile))
+    def set_profiles(self, profiles):
+        self._conn.send(("profiles", list(profiles)))
 
     def close(self):
         try:

@@ -53,7 +53,8 @@ class CaptureWorker(QThread):
 
     opener : a function returning (MultiCapture not yet open, Intrinsics list (None: guess from the first
         frame), camera ids), called at start and at each loop or seek (it must give a fresh capture)
-    puppet : the puppet; profile : marker colour profile (default: the puppet's colours)
+    puppet : the puppet; profile : marker colour profile (default: the puppet's colours); camera_profiles :
+        {camera id: ColourProfile}, colours learned for one camera, which it is tracked with instead
     loop : start files again when they end; pace : play files at their fps (False: as fast as possible)
     isolate : detect and solve in a separate process, so the solver never holds the GUI thread's GIL
     """
@@ -63,12 +64,13 @@ class CaptureWorker(QThread):
     error = pyqtSignal(str)
     ended = pyqtSignal()
 
-    def __init__(self, opener, puppet, *, profile=None, loop=True, pace=True, tracker_options=None, isolate=False,
-                 parent=None):
+    def __init__(self, opener, puppet, *, profile=None, camera_profiles=None, loop=True, pace=True,
+                 tracker_options=None, isolate=False, parent=None):
         super().__init__(parent)
         self._opener = opener
         self.puppet = puppet
         self.profile = profile or default_profile(puppet)
+        self.camera_profiles = dict(camera_profiles or {})
         self.isolate = bool(isolate)
         self._solver = None
         self.loop = bool(loop)
@@ -82,7 +84,7 @@ class CaptureWorker(QThread):
         self._seek_to = None
         self._step_once = False
         self._reset = False
-        self._new_profile = None
+        self._new_profiles = False
         self._display_sizes = ()  # per camera (width, height) the view shows its picture at, or None
         self.frames_done = 0
         self.fps = float("nan")
@@ -117,10 +119,22 @@ class CaptureWorker(QThread):
             self._reset = True
 
     def set_profile(self, profile):
-        """Detect with the colour profile ``profile`` from the next frame on (also after a loop or seek)."""
+        """Detect with the colour profile ``profile`` from the next frame on (also after a loop or seek), in every
+        camera without colours of its own."""
+        self.set_profiles(profile, self.camera_profiles)
+
+    def set_profiles(self, profile, camera_profiles):
+        """Detect with ``camera_profiles`` ({camera id: ColourProfile}) in those cameras and with ``profile`` (None:
+        the puppet's colours) in the others, from the next frame on."""
         with self._lock:
-            self.profile = profile
-            self._new_profile = profile
+            self.profile = profile or default_profile(self.puppet)
+            self.camera_profiles = dict(camera_profiles or {})
+            self._new_profiles = True
+
+    def profiles_for(self, camera_ids):
+        """The profile each camera is tracked with, in ``camera_ids`` order."""
+        with self._lock:
+            return [self.camera_profiles.get(cid, self.profile) for cid in camera_ids]
 
     def set_display_sizes(self, sizes):
         """Per camera the (width, height) its view draws the picture at (None: full size). The pictures are
@@ -179,11 +193,11 @@ class CaptureWorker(QThread):
                     return "seek"
                 step_once, self._step_once = self._step_once, False
                 reset, self._reset = self._reset, False
-                new_profile, self._new_profile = self._new_profile, None
+                new_profiles, self._new_profiles = self._new_profiles, False
             if reset and self._solver is not None:
                 self._solver.reset()
-            if new_profile is not None and self._solver is not None:
-                self._solver.set_profile(new_profile)
+            if new_profiles and self._solver is not None:
+                self._solver.set_profiles(self.profiles_for(ids))
             if self._paused.is_set() and not step_once:
                 time.sleep(0.02)
                 next_t = time.monotonic()
@@ -204,10 +218,10 @@ class CaptureWorker(QThread):
                 cams = [c if c is not None else default_intrinsics(img.shape[1], img.shape[0])
                         for c, img in zip(cams, images)]
                 if self.isolate:
-                    self._solver = SolverProcess(self.puppet, cams, self.profile, ids, self.tracker_options,
+                    self._solver = SolverProcess(self.puppet, cams, self.profiles_for(ids), ids, self.tracker_options,
                                                  cancel=self._stop)
                 else:
-                    self._solver = LocalSolver(self.puppet, cams, self.profile, ids, self.tracker_options)
+                    self._solver = LocalSolver(self.puppet, cams, self.profiles_for(ids), ids, self.tracker_options)
                 self._cams = cams
             elif first:
                 self._solver.reset()  # looped or sought: the previous pose says nothing about this frame

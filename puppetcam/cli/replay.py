@@ -22,7 +22,9 @@ def register(sub):
     p.add_argument("--nth", type=int, default=10, help="with --keys nth: every this many frames")
     p.add_argument("--calibration", action="append", metavar="YAML",
                    help="intrinsics YAML per camera, in order (default: the session's, else a 60 degree FOV guess)")
-    p.add_argument("--colours", metavar="PROFILE", help="marker colour profile (default: the puppet's colours)")
+    p.add_argument("--colours", action="append", metavar="PROFILE",
+                   help="marker colour profile ('puppetcam colours learn'): once for every camera, or once per camera "
+                        "in camera order (cameras see hues differently); default: the puppet's colours")
     p.add_argument("--puppet", metavar="FILE", help="puppet definition (default: the bundled mannequin)")
     p.add_argument("--overlay", action="store_true", help="also write overlay videos and pictures of the fit")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate of the exported animation")
@@ -43,7 +45,7 @@ def run(args, *, name="animation"):
     if args.nth < 1:
         raise ValueError(f"--nth must be at least 1, got {args.nth}")
     puppet = load_puppet(args.puppet or default_puppet_path())
-    profile = load_profile(args.colours) if args.colours else None
+    profile = [load_profile(p) for p in args.colours] if args.colours else None
     _, _, ids = open_sources(args.sources, calibrations=args.calibration)  # checks the inputs before any work
     total = load_session(args.sources[0]).sets if len(args.sources) == 1 and _is_session(args.sources[0]) else None
     overlay = OverlayVideo(args.out, puppet, ids, fps=args.fps) if args.overlay else None

@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from .. import FileFormatError
+from ..fields import FieldReader
 from ..fileio import atomic_write_json, read_json
 from .image import check_image
 
@@ -41,6 +42,7 @@ logger = logging.getLogger(__name__)
 FORMAT = "puppetcam.colours"
 VERSION = 2
 READS = (1, 2)
+MAX_PROFILE_BYTES = 2**20
 DEFAULT_TOLERANCE_DEG = 12.0
 
 
@@ -192,79 +194,48 @@ def save_profile(path, profile):
     atomic_write_json(path, profile_document(profile))
 
 
-def _number(path, doc, key, lo=-math.inf, hi=math.inf):
-    v = doc.get(key)
-    if not _finite_number(v) or not lo <= v <= hi:
-        raise FileFormatError(path, key, f"expected a number in [{lo}, {hi}], got {v!r:.60}")
-    return float(v)
-
-
 def profile_from_document(doc, *, path="<dict>"):
-    if not isinstance(doc, dict):
-        raise FileFormatError(path, "", "expected a JSON object")
-    if doc.get("format") != FORMAT:
-        raise FileFormatError(path, "format", f"expected {FORMAT!r}, got {doc.get('format')!r}")
-    version = doc.get("version")
-    if isinstance(version, bool) or version not in READS:
-        newer = " (written by a newer puppetcam: upgrade)" if isinstance(version, int) and version > VERSION else ""
-        raise FileFormatError(path, "version", f"unsupported version {version!r:.20}; this puppetcam reads versions "
-                                               f"{', '.join(map(str, READS))}{newer}")
-    gates = _gates_v1(path, doc) if version == 1 else _gates_v2(path, doc)
-    raw = doc.get("colours")
-    if not isinstance(raw, list) or not raw:
-        raise FileFormatError(path, "colours", "expected a non-empty list")
+    """The :class:`ColourProfile` of a parsed profile document (version 1 or 2); FileFormatError names the
+    file (``path``) and the field."""
+    r = FieldReader(path)
+    version = r.header(doc, FORMAT, READS, what="colour profile")
+    gates = _gates_v1(r, doc) if version == 1 else _gates_v2(r, doc)
     colours = []
-    for k, c in enumerate(raw):
+    for k, c in enumerate(r.list(doc, "colours", min_len=1, max_len=256)):
         where = f"colours[{k}]"
-        if not isinstance(c, dict):
-            raise FileFormatError(path, where, "expected an object")
-        joints = c.get("joints")
-        if not (isinstance(joints, list) and joints and all(isinstance(j, str) for j in joints)):
-            raise FileFormatError(path, f"{where}.joints", f"expected a non-empty list of joint names, got {joints!r:.60}")
-        name = c.get("name", "+".join(joints))
-        if not isinstance(name, str):
-            raise FileFormatError(path, f"{where}.name", f"expected a string, got {name!r:.60}")
-        colours.append(MarkerColour(name, _number(path, c, "hue_deg", 0.0, 360.0) % 360.0,
-                                    _number(path, c, "hue_tolerance_deg", 0.0, 90.0), tuple(joints)))
-    try:
-        return ColourProfile(tuple(colours), saturation_min=_number(path, doc, "saturation_min", 0.0, 1.0),
-                             value_min=_number(path, doc, "value_min", 0.0, 1.0), **gates)
-    except ValueError as exc:
-        if isinstance(exc, FileFormatError):
-            raise
-        raise FileFormatError(path, "colours", str(exc)) from None
+        r.object(c, None, where)
+        joints = r.list(c, "joints", where, min_len=1, max_len=64)
+        names = tuple(r.string(joints, i, f"{where}.joints", nonempty=True, max_len=100) for i in range(len(joints)))
+        name = r.string(c, "name", where, default="+".join(names), max_len=200)
+        colours.append(MarkerColour(name, r.number(c, "hue_deg", where, lo=0.0, hi=360.0) % 360.0,
+                                    r.number(c, "hue_tolerance_deg", where, lo=0.0, hi=90.0), names))
+    with r.checking("colours"):
+        return ColourProfile(tuple(colours), saturation_min=r.number(doc, "saturation_min", lo=0.0, hi=1.0),
+                             value_min=r.number(doc, "value_min", lo=0.0, hi=1.0), **gates)
 
 
-def _gates_v1(path, doc):
+def _gates_v1(r, doc):
     """Version 1's ``area_px`` [min, max] and ``roundness_min``: the smallest area gives the smallest radius; the
     largest area and the roundness gate were fitted to puppetcam's renderer, so they give way to the defaults."""
-    area = doc.get("area_px")
-    if not (isinstance(area, list) and len(area) == 2 and all(_finite_number(a) and a > 0 for a in area)
-            and area[0] < area[1]):
-        raise FileFormatError(path, "area_px", f"expected [min, max] positive numbers, got {area!r:.60}")
-    _number(path, doc, "roundness_min", 0.0, 1.0)
+    area = r.array(doc, "area_px", shape=(2,), lo=1e-9)
+    if not area[0] < area[1]:
+        raise r.fail("area_px", f"must be [min, max] with min < max, got {area.tolist()}")
+    r.number(doc, "roundness_min", lo=0.0, hi=1.0)
     return {"min_radius_px": float(min(max(math.sqrt(area[0] / math.pi), 0.5), 1000.0))}
 
 
-def _gates_v2(path, doc):
-    radius = doc.get("marker_radius_px")
-    if not (isinstance(radius, list) and len(radius) == 2 and _finite_number(radius[0])
-            and (radius[1] is None or _finite_number(radius[1]))):
-        raise FileFormatError(path, "marker_radius_px", f"expected [min, max] pixels (max may be null), got "
-                                                        f"{radius!r:.60}")
-    return {"min_radius_px": float(radius[0]), "max_radius_px": None if radius[1] is None else float(radius[1]),
-            "rim_coverage_min": _number(path, doc, "rim_coverage_min", 0.0, 1.0),
-            "fill_min": _number(path, doc, "fill_min", 0.0, 1.0)}
-
-
-def _finite_number(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+def _gates_v2(r, doc):
+    radius = r.list(doc, "marker_radius_px", min_len=2, max_len=2)
+    return {"min_radius_px": r.number(radius, 0, "marker_radius_px", lo=0.5, hi=1000.0),
+            "max_radius_px": r.number(radius, 1, "marker_radius_px", lo=0.5, hi=10000.0, default=None),
+            "rim_coverage_min": r.number(doc, "rim_coverage_min", lo=0.0, hi=1.0),
+            "fill_min": r.number(doc, "fill_min", lo=0.0, hi=1.0)}
 
 
 def load_profile(path):
     """Read a profile file; FileFormatError names the file and the field when it is malformed."""
     path = Path(path)
-    return profile_from_document(read_json(path, what="colour profile"), path=path)
+    return profile_from_document(read_json(path, what="colour profile", max_bytes=MAX_PROFILE_BYTES), path=path)
 
 
 def _circular_median_deg(h):
@@ -275,7 +246,7 @@ def _circular_median_deg(h):
     return (mean + float(np.median(off))) % 360.0, float(np.percentile(np.abs(off - np.median(off)), 95))
 
 
-def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAULT_TOLERANCE_DEG):
+def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAULT_TOLERANCE_DEG, learn_size=True):
     """Sample each marker's hue around a clicked pixel and return ``base`` with the learned hues.
 
     image : ndarray, shape (H, W, 3), uint8 BGR.
@@ -283,7 +254,8 @@ def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAUL
         joints takes the hues of all its clicked joints; colours with no click keep their hue.
     base : the profile to update (its joints, grouping and gates), e.g. :func:`default_profile`.
     Tolerances become the smaller of ``tolerance_deg`` and half the gap to the nearest other colour, and
-    never less than the spread of the sampled hues. ValueError names a joint whose sample holds no
+    never less than the spread of the sampled hues. With ``learn_size`` the markers' radius range is learned too
+    (see :func:`_learn_size`): this camera's markers, not a renderer's. ValueError names a joint whose sample holds no
     saturated pixel, or a position outside the image.
     """
 
@@ -318,19 +290,36 @@ def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAUL
         spreads.append(spread)
     tols = np.maximum(_tolerances(hues, tolerance_deg), np.minimum(spreads, tolerance_deg))
     logger.info("learned %d marker hues from %d clicks", sum(bool(s) for s in samples.values()), len(positions))
-    return replace(base, colours=tuple(replace(c, hue_deg=float(h), hue_tolerance_deg=float(t))
-                                       for c, h, t in zip(base.colours, hues, tols)))
+    learned = replace(base, colours=tuple(replace(c, hue_deg=float(h), hue_tolerance_deg=float(t))
+                                          for c, h, t in zip(base.colours, hues, tols)))
+    return _learn_size(learned, image, positions) if learn_size else learned
+
+
+def _learn_size(profile, image, positions):
+    """The profile with its largest marker radius set from the clicked markers' radii in this camera: four times
+    their median (the puppet may come nearer than when learned), or as it was when fewer than three clicked
+    markers are found as discs."""
+    from .detector import MarkerDetector
+
+    names = profile.joints
+    pred = np.full((len(names), 2), np.nan)
+    for joint, xy in positions.items():
+        pred[names.index(joint)] = xy
+    det = MarkerDetector(profile, names).detect(image, predicted_px=pred)
+    r = det.radius_px[np.isfinite(det.radius_px) & (det.coverage >= 0.8)]
+    if r.size < 3:
+        return profile
+    hi = float(np.clip(4.0 * np.median(r), profile.min_radius_px + 1.0, 10000.0))
+    return replace(profile, max_radius_px=hi)
 
 
 def load_positions(path):
     """Clicked marker positions: a JSON object joint -> [x, y] (or {"points": {...}})."""
     path = Path(path)
-    doc = read_json(path, what="positions file")
+    doc = read_json(path, what="positions file", max_bytes=MAX_PROFILE_BYTES)
     if isinstance(doc, dict) and isinstance(doc.get("points"), dict):
         doc = doc["points"]
     if not isinstance(doc, dict) or not doc:
         raise FileFormatError(path, "", "expected an object of joint name -> [x, y]")
-    for joint, xy in doc.items():
-        if not (isinstance(xy, list) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)):
-            raise FileFormatError(path, joint, f"expected [x, y], got {xy!r:.60}")
-    return {k: (float(v[0]), float(v[1])) for k, v in doc.items()}
+    r = FieldReader(path)
+    return {k: tuple(r.array(doc, k, shape=(2,), lo=-1e6, hi=1e6)) for k in doc}

@@ -41,9 +41,15 @@ def write_outputs(report: ReplayReport, out_dir, *, name="animation", fps=30.0, 
     else:
         sources = [SourceEntry("images" if p.is_dir() else "video", str(p.resolve()), cid)
                    for p, cid in zip(report.paths, report.camera_ids)]
+    profiles = dict(zip(report.camera_ids, report.profiles))
+    if len({id(p) for p in profiles.values()}) <= 1:  # one profile (or none) for every camera
+        shared, own = next(iter(profiles.values()), None), {}
+    else:
+        shared, own = None, {cid: p for cid, p in profiles.items() if p is not None}
     project = Project.for_puppet(
         puppet, name=name, timeline=report.timeline, sources=sources,
-        cameras=[CameraEntry(cid, cam) for cid, cam in zip(report.camera_ids, report.cameras)])
+        cameras=[CameraEntry(cid, cam) for cid, cam in zip(report.camera_ids, report.cameras)],
+        colour_profile=shared, camera_colour_profiles=own)
     paths = {"project": out / f"{name}.puppetcam"}
     save_project(paths["project"], project)
     paths["frames"] = out / "frames.csv"

@@ -43,7 +43,8 @@ class FrameRow:
 @dataclass(frozen=True)
 class ReplayReport:
     """timeline : the keys made; rows : one FrameRow per frame-set; cameras : their Intrinsics; camera_ids : in
-    order; paths : what was replayed (a session folder, or one video per camera); is_session : which."""
+    order; paths : what was replayed (a session folder, or one video per camera); is_session : which;
+    profiles : per camera the colour profile it was tracked with (None: the puppet's own colours)."""
 
     timeline: Timeline
     rows: tuple
@@ -51,6 +52,7 @@ class ReplayReport:
     camera_ids: tuple
     paths: tuple
     is_session: bool
+    profiles: tuple = ()
 
     @property
     def source(self):
@@ -110,19 +112,48 @@ def open_sources(paths, *, calibrations=None):
     return multi, cams, tuple(s.camera_id for s in sources)
 
 
+def camera_profiles(profile, n_cameras, puppet: Puppet):
+    """Per camera the colour profile to track with: ``profile`` is None (the puppet's colours), one
+    ColourProfile for every camera, or a sequence of one per camera (None entries: the puppet's). ValueError
+    when the count does not match the cameras or a profile is for another puppet."""
+    from ..markers.profile import ColourProfile
+
+    if profile is None or isinstance(profile, ColourProfile):
+        profiles = [profile] * n_cameras
+    else:
+        profiles = list(profile)
+        if len(profiles) == 1:
+            profiles = profiles * n_cameras
+        if len(profiles) != n_cameras:
+            raise ValueError(f"{len(profiles)} colour profiles for {n_cameras} cameras: give one for all cameras or "
+                             "one per camera, in camera order")
+    for c, p in enumerate(profiles):
+        if p is None:
+            continue
+        if not isinstance(p, ColourProfile):
+            raise ValueError(f"colour profile {c} must be a ColourProfile or None, got {type(p).__name__}")
+        try:
+            p.check_joints(puppet.marker_names)
+        except ValueError as exc:
+            raise ValueError(f"the colour profile of camera {c} is not for puppet {puppet.name!r}: {exc}") from None
+    return profiles
+
+
 def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibrations=None, progress=None,
            on_frame=None, tracker_options=None) -> ReplayReport:
     """Replay ``paths`` (see :func:`open_sources`) and key it.
 
     keys : "every" (motion capture), "nth" (every ``nth`` frame) or "holds" (one key per held pose)
-    profile : the marker colour profile (default: the puppet's colours)
+    profile : the marker colour profile, one for all cameras or a sequence of one per camera (cameras see hues
+        differently; None entries and the default: the puppet's own colours)
     progress : a Progress bar (or anything with update(n)), advanced once per frame-set
     on_frame : called with each FrameFit, the frame-set's images and the cameras' Intrinsics (for overlays);
         keep nothing heavy
     tracker_options : keyword options for :class:`Tracker`
     """
     multi, cams, camera_ids = open_sources(paths, calibrations=calibrations)
-    detector = MarkerDetector(profile or default_profile(puppet), puppet.marker_names)
+    profiles = camera_profiles(profile, len(camera_ids), puppet)
+    detectors = [MarkerDetector(p or default_profile(puppet), puppet.marker_names) for p in profiles]
     selector = key_selector(keys, puppet, nth=nth)
     rows = []
     made = []
@@ -134,7 +165,7 @@ def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibra
                 # intrinsics of videos without calibration come from the first frames' sizes
                 cams = [c if c is not None else default_intrinsics(img.shape[1], img.shape[0])
                         for c, img in zip(cams, images)]
-                tracker = Tracker(puppet, cams, detector, **(tracker_options or {}))
+                tracker = Tracker(puppet, cams, detectors, **(tracker_options or {}))
             times = [f.timestamp_s for f in frame_set.frames if f is not None]
             # a set where every camera dropped its frame still gets a time, right after the last one
             time_s = float(min(times)) if times else (rows[-1].time_s + 1e-3 if rows else 0.0)
@@ -151,7 +182,7 @@ def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibra
     timeline = Timeline(puppet, made)
     paths = tuple(Path(p) for p in paths)
     is_session = len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file()
-    return ReplayReport(timeline, tuple(rows), tuple(cams), tuple(camera_ids), paths, is_session)
+    return ReplayReport(timeline, tuple(rows), tuple(cams), tuple(camera_ids), paths, is_session, tuple(profiles))
 
 
 def _row(fit: FrameFit):

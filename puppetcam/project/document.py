@@ -179,11 +179,14 @@ class Project:
     it. cameras : CameraEntry values; rig_reference : id of the rig frame's camera, when the rig is calibrated;
     sources : SourceEntry values; world : WorldFrame; timeline : a Timeline of this puppet (default: empty).
     fps : the frame rate of playback, key snapping and export; colour_profile : the marker colours learned for
-    these cameras (a :class:`puppetcam.markers.ColourProfile`), None for the puppet's own colours.
+    these cameras (a :class:`puppetcam.markers.ColourProfile`), None for the puppet's own colours;
+    camera_colour_profiles : {camera id: ColourProfile}, colours learned for one camera, which take precedence
+    over ``colour_profile`` for it (every camera sees hues a little differently).
     """
 
     def __init__(self, puppet_definition, *, name="", cameras=(), rig_reference=None, sources=(), world=None,
-                 timeline=None, fps=DEFAULT_FPS, colour_profile=None, source="<project>"):
+                 timeline=None, fps=DEFAULT_FPS, colour_profile=None, camera_colour_profiles=None,
+                 source="<project>"):
         if not isinstance(puppet_definition, dict):
             raise ValueError(f"puppet_definition must be a dict, got {type(puppet_definition).__name__}")
         self.puppet_definition = copy.deepcopy(puppet_definition)
@@ -213,6 +216,7 @@ class Project:
         self.timeline = timeline
         self.fps = fps
         self.colour_profile = colour_profile
+        self.camera_colour_profiles = camera_colour_profiles or {}
 
     @property
     def fps(self):
@@ -228,9 +232,37 @@ class Project:
 
     @colour_profile.setter
     def colour_profile(self, profile):
-        if profile is not None and not isinstance(profile, ColourProfile):
-            raise ValueError(f"colour_profile must be a ColourProfile or None, got {type(profile).__name__}")
+        if profile is not None:
+            if not isinstance(profile, ColourProfile):
+                raise ValueError(f"colour_profile must be a ColourProfile or None, got {type(profile).__name__}")
+            profile.check_joints(self.puppet.marker_names)
         self._colour_profile = profile
+
+    @property
+    def camera_colour_profiles(self):
+        """{camera id: ColourProfile}: colours learned for one camera (a copy; assign a new dict to change it)."""
+        return dict(self._camera_colour_profiles)
+
+    @camera_colour_profiles.setter
+    def camera_colour_profiles(self, profiles):
+        if not isinstance(profiles, dict):
+            raise ValueError(f"camera_colour_profiles must be a dict of camera id -> ColourProfile, got "
+                             f"{type(profiles).__name__}")
+        for cam, profile in profiles.items():
+            if not isinstance(cam, str) or not cam:
+                raise ValueError(f"camera_colour_profiles: camera ids must be non-empty strings, got {cam!r}")
+            if not isinstance(profile, ColourProfile):
+                raise ValueError(f"camera_colour_profiles[{cam!r}] must be a ColourProfile, got "
+                                 f"{type(profile).__name__}")
+            try:
+                profile.check_joints(self.puppet.marker_names)
+            except ValueError as exc:
+                raise ValueError(f"camera_colour_profiles[{cam!r}]: {exc}") from None
+        self._camera_colour_profiles = dict(profiles)
+
+    def profile_for(self, camera_id):
+        """The colours to track camera ``camera_id`` with: its own, else the project's, else None (the puppet's)."""
+        return self._camera_colour_profiles.get(camera_id, self._colour_profile)
 
     def snapshot(self):
         """A copy to save while this project goes on being edited (in another thread): its values are all frozen

@@ -1,7 +1,7 @@
-"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 2`` (docs/project-format.md).
+"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 3`` (docs/project-format.md).
 
-Version 1 files (no frame rate, colour profile, calibration file names or key review notes) still load, with
-those at their defaults; saving writes version 2.
+Version 1 files (no frame rate, colour profile, calibration file names or key review notes) and version 2 files
+(no colour profiles per camera) still load, with those at their defaults; saving writes version 3.
 
 Saving builds the file-shaped dictionary (:func:`project_document`) and writes it atomically; loading checks
 every field and raises :class:`puppetcam.FileFormatError` naming the file and the field. A key that cannot be
@@ -21,17 +21,18 @@ import numpy as np
 
 from .. import FileFormatError
 from ..capture.device import DeviceMode
-from ..fileio import atomic_write_text
+from ..calibration.sanity import read_intrinsics
+from ..fields import FieldReader
+from ..fileio import atomic_write_text, clean_stale_temp_files, read_json
 from ..markers.profile import profile_document, profile_from_document
-from ..model.camera import Intrinsics
 from ..timeline import INTERPOLATIONS, Keyframe, Timeline
 from .document import DEFAULT_FPS, MAX_FPS, CameraEntry, Project, SourceEntry, WorldFrame
 
 AUTOSAVE_SUFFIX = ".autosave"
 
 FORMAT = "puppetcam.project"
-VERSION = 2
-READS = (1, 2)
+VERSION = 3
+READS = (1, 2, 3)
 SUFFIX = ".puppetcam"
 _INLINE = 80  # lists of numbers, and objects shorter than this many characters, go on one line
 
@@ -85,6 +86,7 @@ def project_document(project: Project) -> dict:
                   "R_world_from_cam": project.world.R_world_from_cam.tolist(),
                   "t_world_from_cam": project.world.t_world_from_cam.tolist()},
         "colour_profile": None if project.colour_profile is None else profile_document(project.colour_profile),
+        "camera_colour_profiles": {cam: profile_document(prof) for cam, prof in project.camera_colour_profiles.items()},
         "timeline": {"keys": [_key_document(k, names, hinges) for k in project.timeline.keys]},
     }
 
@@ -153,153 +155,89 @@ def save_project(path, project: Project, *, remove_autosave=True):
 
 # --- loading -----------------------------------------------------------------------------------------------------
 
-class _Reader:
-    def __init__(self, path):
-        self.path = path
-
-    def fail(self, field, problem):
-        return FileFormatError(self.path, field, problem)
-
-    def get(self, d, key, where, kind, *, optional=False, default=None):
-        if not isinstance(d, dict):
-            raise self.fail(where, "must be a JSON object")
-        if key not in d:
-            if optional:
-                return default
-            raise self.fail(f"{where}.{key}" if where else key, "missing")
-        value = d[key]
-        if value is None and optional:
-            return default
-        if kind is float:
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-        elif kind is int:
-            ok = isinstance(value, int) and not isinstance(value, bool)
-        else:
-            ok = isinstance(value, kind)
-        if not ok:
-            names = {float: "a number", int: "an integer", str: "a string", list: "a list", dict: "an object",
-                     bool: "true or false"}
-            raise self.fail(f"{where}.{key}" if where else key, f"must be {names.get(kind, kind)}, got {value!r}")
-        return value
-
-    def array(self, value, shape, where, *, allow_null=False):
-        try:
-            a = np.array([np.nan if v is None else v for v in value] if allow_null else value, dtype=float)
-        except (TypeError, ValueError):
-            raise self.fail(where, f"must be numbers of shape {shape}") from None
-        if a.shape != shape or not (allow_null or np.all(np.isfinite(a))):
-            raise self.fail(where, f"must be finite numbers of shape {shape}, got {value!r}")
-        return a
-
-
-def _parse_text(path, data):
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(path, "", f"not UTF-8 text ({exc})") from None
-    if not text.strip():
-        raise FileFormatError(path, "", "the file is empty")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        where = f"line {exc.lineno} column {exc.colno}"
-        if exc.pos >= len(text.rstrip()):
-            raise FileFormatError(path, "", f"the file ends early at {where}: truncated (an interrupted copy?)") \
-                from None
-        raise FileFormatError(path, "", f"not valid JSON at {where}: {exc.msg}") from None
+MAX_PROJECT_BYTES = 512 * 2**20  # a day of keys at 30 fps is about 150 MB
+MAX_TIME_S = 1e6  # about eleven days: a key time beyond it is a corrupt number, not an animation
 
 
 def project_from_document(doc, *, path="<document>") -> Project:
-    r = _Reader(path)
-    if not isinstance(doc, dict):
-        raise r.fail("", "must hold a JSON object")
-    if doc.get("format") != FORMAT:
-        raise r.fail("format", f"must be {FORMAT!r}, got {doc.get('format')!r}: not a puppetcam project")
-    version = doc.get("version")
-    if version not in READS or isinstance(version, bool):
-        if isinstance(version, int) and not isinstance(version, bool) and version > VERSION:
-            raise r.fail("version", f"the file is version {version}, written by a newer puppetcam; this one reads "
-                                    f"versions up to {VERSION}: upgrade puppetcam to open it")
-        raise r.fail("version", f"must be one of {', '.join(map(str, READS))}, got {version!r}")
-    name = r.get(doc, "name", "", str, optional=True, default="")
-    puppet_doc = r.get(doc, "puppet", "", dict)
-
-    cameras = []
-    for n, c in enumerate(r.get(doc, "cameras", "", list)):
-        where = f"cameras[{n}]"
-        cam_id = r.get(c, "id", where, str)
-        try:
-            intr = Intrinsics(r.array(r.get(c, "K", where, list), (3, 3), f"{where}.K"),
-                              r.array(r.get(c, "dist", where, list), (len(c["dist"]),), f"{where}.dist"),
-                              r.get(c, "width", where, int), r.get(c, "height", where, int),
-                              calibrated=r.get(c, "calibrated", where, bool, optional=True, default=True))
-            R = t = None
-            if "R_cam_from_rig" in c or "t_cam_from_rig" in c:
-                R = r.array(r.get(c, "R_cam_from_rig", where, list), (3, 3), f"{where}.R_cam_from_rig")
-                t = r.array(r.get(c, "t_cam_from_rig", where, list), (3,), f"{where}.t_cam_from_rig")
-            cameras.append(CameraEntry(cam_id, intr, R, t,
-                                       r.get(c, "calibration_file", where, str, optional=True)))
-        except ValueError as exc:
-            if isinstance(exc, FileFormatError):
-                raise
-            raise r.fail(where, str(exc)) from None
-
-    sources = []
-    for n, s in enumerate(r.get(doc, "sources", "", list, optional=True, default=[])):
-        where = f"sources[{n}]"
-        try:
-            mode = None
-            if s.get("mode") is not None:
-                m = r.get(s, "mode", where, dict)
-                mode = DeviceMode(*(r.get(m, key, f"{where}.mode", kind, optional=True, default=default)
-                                    for key, kind, default in (("width", int, None), ("height", int, None),
-                                                               ("fps", float, None), ("fourcc", str, None))))
-            sources.append(SourceEntry(r.get(s, "kind", where, str), r.get(s, "path", where, str),
-                                       r.get(s, "camera", where, str, optional=True), mode))
-        except ValueError as exc:
-            if isinstance(exc, FileFormatError):
-                raise
-            raise r.fail(where, str(exc)) from None
-
-    w = r.get(doc, "world", "", dict, optional=True, default={})
-    try:
-        world = WorldFrame(r.get(w, "reference_camera", "world", str, optional=True),
-                           r.array(r.get(w, "R_world_from_cam", "world", list), (3, 3), "world.R_world_from_cam")
-                           if "R_world_from_cam" in w else None,
-                           r.array(r.get(w, "t_world_from_cam", "world", list), (3,), "world.t_world_from_cam")
-                           if "t_world_from_cam" in w else None)
-    except ValueError as exc:
-        if isinstance(exc, FileFormatError):
-            raise
-        raise r.fail("world", str(exc)) from None
-
-    fps = r.get(doc, "fps", "", float, optional=True, default=DEFAULT_FPS)
+    """The :class:`Project` of a parsed project document (versions 1 to 3); FileFormatError names the file and
+    the field."""
+    r = FieldReader(path)
+    if isinstance(doc, dict) and doc.get("format") == FORMAT and isinstance(doc.get("version"), int) \
+            and not isinstance(doc.get("version"), bool) and doc["version"] > VERSION:
+        raise r.fail("version", f"the file is version {doc['version']}, written by a newer puppetcam; this one reads "
+                                f"versions up to {VERSION}: upgrade puppetcam to open it")
+    r.header(doc, FORMAT, READS, what="puppetcam project")
+    name = r.string(doc, "name", default="", max_len=1000)
+    puppet_doc = r.object(doc, "puppet")
+    cameras = [_camera(r, c, f"cameras[{n}]") for n, c in enumerate(r.list(doc, "cameras", max_len=64))]
+    sources = [_source(r, s_, f"sources[{n}]") for n, s_ in enumerate(r.list(doc, "sources", default=[],
+                                                                             max_len=64))]
+    w = r.object(doc, "world", default={})
+    with r.checking("world"):
+        world = WorldFrame(r.string(w, "reference_camera", "world", default=None),
+                           r.rotation(w, "R_world_from_cam", "world") if w.get("R_world_from_cam") is not None
+                           else None,
+                           r.array(w, "t_world_from_cam", "world", shape=(3,), lo=-1e6, hi=1e6, default=None))
+    fps = r.number(doc, "fps", default=DEFAULT_FPS)
     if not 0 < fps <= MAX_FPS:
         raise r.fail("fps", f"must be in (0, {MAX_FPS:g}], got {fps!r}")
-    profile = _colour_profile(r, doc.get("colour_profile"), path)
     try:
         project = Project(puppet_doc, name=name, cameras=cameras, sources=sources, world=world,
-                          rig_reference=r.get(doc, "rig_reference", "", str, optional=True), fps=fps,
-                          colour_profile=profile, source=str(path))
+                          rig_reference=r.string(doc, "rig_reference", default=None), fps=fps, source=str(path))
     except FileFormatError as exc:  # a problem inside the embedded puppet: name it as the project's field
         raise r.fail(f"puppet.{exc.field}" if exc.field else "puppet", exc.problem) from None
     except ValueError as exc:
         raise r.fail("", str(exc)) from None
-    if profile is not None:
-        unknown = sorted({j for c in profile.colours for j in c.joints} - set(project.puppet.marker_names))
-        if unknown:
-            raise r.fail("colour_profile", f"names joints without a marker on the project's puppet: {unknown}")
-    project.timeline = _timeline(r, r.get(doc, "timeline", "", dict), project.puppet)
+    markers = project.puppet.marker_names
+    project.colour_profile = _colour_profile(r, doc.get("colour_profile"), "colour_profile", markers)
+    per_camera = r.object(doc, "camera_colour_profiles", default={})
+    project.camera_colour_profiles = {
+        cam: _colour_profile(r, r.object(per_camera, cam, "camera_colour_profiles"),
+                             f"camera_colour_profiles.{cam}", markers) for cam in per_camera}
+    project.timeline = _timeline(r, r.object(doc, "timeline"), project.puppet)
     return project
 
 
-def _colour_profile(r, doc, path):
+def _camera(r, c, where):
+    r.object(c, None, where)
+    cam_id = r.string(c, "id", where, nonempty=True, max_len=200)
+    intr = read_intrinsics(r, c, where)
+    R = t = None
+    if "R_cam_from_rig" in c or "t_cam_from_rig" in c:
+        R = r.rotation(c, "R_cam_from_rig", where)
+        t = r.array(c, "t_cam_from_rig", where, shape=(3,), lo=-1e4, hi=1e4)
+    with r.checking(where):
+        return CameraEntry(cam_id, intr, R, t, r.string(c, "calibration_file", where, default=None, nonempty=True))
+
+
+def _source(r, s, where):
+    r.object(s, None, where)
+    mode = None
+    m = r.object(s, "mode", where, default=None)
+    if m is not None:
+        mw = f"{where}.mode"
+        mode_args = (r.integer(m, "width", mw, default=None, lo=1, hi=100_000),
+                     r.integer(m, "height", mw, default=None, lo=1, hi=100_000),
+                     r.number(m, "fps", mw, default=None, positive=True, hi=MAX_FPS),
+                     r.string(m, "fourcc", mw, default=None, max_len=4))
+        with r.checking(where):
+            mode = DeviceMode(*mode_args)
+    with r.checking(where):
+        return SourceEntry(r.string(s, "kind", where), r.string(s, "path", where, max_len=4096),
+                           r.string(s, "camera", where, default=None), mode)
+
+
+def _colour_profile(r, doc, where, markers):
     if doc is None:
         return None
     try:
-        return profile_from_document(doc, path=path)
+        profile = profile_from_document(doc, path=r.path)
     except FileFormatError as exc:  # the profile's own fields, named as the project's
-        raise r.fail(f"colour_profile.{exc.field}" if exc.field else "colour_profile", exc.problem) from None
+        raise r.fail(f"{where}.{exc.field}" if exc.field else where, exc.problem) from None
+    with r.checking(where):
+        profile.check_joints(markers)
+    return profile
 
 
 def _timeline(r, tdoc, puppet):
@@ -308,62 +246,54 @@ def _timeline(r, tdoc, puppet):
     hinges = [i for i, j in enumerate(puppet.joints) if j.dof == "hinge"]
     keys = []
     seen = {}
-    for n, k in enumerate(r.get(tdoc, "keys", "timeline", list)):
+    for n, k in enumerate(r.list(tdoc, "keys", "timeline")):
         where = f"timeline.keys[{n}]"
-        time_s = r.get(k, "time_s", where, float)
-        mode = r.get(k, "interpolation", where, str)
-        if mode not in INTERPOLATIONS:
-            raise r.fail(f"{where}.interpolation", f"must be one of {', '.join(INTERPOLATIONS)}, got {mode!r}")
-        root = r.get(k, "root", where, dict)
-        qd = r.get(k, "q_wxyz", where, dict)
+        r.object(k, None, where)
+        time_s = r.number(k, "time_s", where, lo=-MAX_TIME_S, hi=MAX_TIME_S)
+        mode = r.string(k, "interpolation", where, choices=INTERPOLATIONS)
+        root = r.object(k, "root", where)
+        qd = r.object(k, "q_wxyz", where)
         if set(qd) != set(names):
             missing, extra = sorted(set(names) - set(qd)), sorted(set(qd) - set(names))
             raise r.fail(f"{where}.q_wxyz", f"must give every joint of the puppet once (missing: {missing}, "
                                             f"not in the puppet: {extra})")
-        q = np.array([r.array(qd[nm], (4,), f"{where}.q_wxyz.{nm}") for nm in names])
-        hd = r.get(k, "hinge_rad", where, dict)
+        q = np.array([r.array(qd, nm, f"{where}.q_wxyz", shape=(4,), lo=-2.0, hi=2.0) for nm in names])
+        hd = r.object(k, "hinge_rad", where)
         want = {names[i] for i in hinges}
         if set(hd) != want:
             raise r.fail(f"{where}.hinge_rad", f"must give exactly the hinge joints {sorted(want)}, got {sorted(hd)}")
         hinge = np.zeros(N)
         for i in hinges:
-            hinge[i] = r.get(hd, names[i], f"{where}.hinge_rad", float)
-        frames = r.get(k, "source_frames", where, list, optional=True, default=[])
-        if not all(isinstance(f, int) and not isinstance(f, bool) for f in frames):
-            raise r.fail(f"{where}.source_frames", f"must be a list of integers, got {frames!r}")
-        rms = r.get(k, "rms_px", where, float, optional=True, default=math.nan)
-        review = r.get(k, "review", where, str, optional=True, default="")
-        sd = r.get(k, "joint_std_deg", where, dict, optional=True)
+            hinge[i] = r.number(hd, names[i], f"{where}.hinge_rad", lo=-1e3, hi=1e3)
+        frames = r.list(k, "source_frames", where, default=[])
+        frames = [r.integer(frames, i, f"{where}.source_frames", lo=0, hi=2**53) for i in range(len(frames))]
+        rms = r.number(k, "rms_px", where, default=math.nan, lo=0.0)
+        review = r.string(k, "review", where, default="", max_len=10000)
+        sd = r.object(k, "joint_std_deg", where, default=None)
         std = None
         if sd is not None:
             if set(sd) != set(names):
                 raise r.fail(f"{where}.joint_std_deg", "must give every joint of the puppet once, or be null")
-            std = r.array([sd[nm] for nm in names], (N,), f"{where}.joint_std_deg", allow_null=True)
-        try:
-            key = Keyframe(time_s, q, hinge, r.array(r.get(root, "q_wxyz", f"{where}.root", list), (4,),
-                                                     f"{where}.root.q_wxyz"),
-                           r.array(r.get(root, "t_m", f"{where}.root", list), (3,), f"{where}.root.t_m"),
+            std = np.array([r.number(sd, nm, f"{where}.joint_std_deg", default=math.nan, lo=0.0)
+                            for nm in names])
+        with r.checking(where):
+            key = Keyframe(time_s, q, hinge, r.array(root, "q_wxyz", f"{where}.root", shape=(4,), lo=-2.0, hi=2.0),
+                           r.array(root, "t_m", f"{where}.root", shape=(3,), lo=-1e6, hi=1e6),
                            mode, tuple(frames), rms, std, review)
-        except ValueError as exc:
-            if isinstance(exc, FileFormatError):
-                raise
-            raise r.fail(where, str(exc)) from None
         for m, other in seen.items():
             if abs(other - time_s) <= 1e-6:
                 raise r.fail(f"{where}.time_s", f"two keys at {time_s} s (timeline.keys[{m}] too)")
         seen[n] = time_s
         keys.append(key)
-    try:
+    with r.checking("timeline.keys"):
         return Timeline(puppet, keys)
-    except ValueError as exc:
-        raise r.fail("timeline.keys", str(exc)) from None
 
 
 def load_project(path) -> Project:
-    """Read a project file; :class:`puppetcam.FileFormatError` names the file and the problem."""
+    """Read a project file; :class:`puppetcam.FileFormatError` names the file and the problem. Temporary files
+    left beside it by saves that were interrupted are removed."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such project file") from None
-    return project_from_document(_parse_text(path, data), path=path)
+    doc = read_json(path, what="project file", max_bytes=MAX_PROJECT_BYTES)
+    clean_stale_temp_files(path)
+    clean_stale_temp_files(autosave_path(path))
+    return project_from_document(doc, path=path)

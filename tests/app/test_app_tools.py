@@ -22,6 +22,12 @@ def _truth_clicks(dialog):
     return {j: tuple(det.points_px[m]) for m, j in enumerate(dialog.joints) if det.found[m]}
 
 
+def _error_px(detection, truth, joints):
+    """Mean distance of the detections from the true centres (a marker not found counts 10 px)."""
+    return float(np.mean([np.linalg.norm(detection.points_px[m] - truth[j]) if detection.found[m] else 10.0
+                          for m, j in enumerate(joints) if j in truth]))
+
+
 def _click(qtbot, view, xy):
     pos = image_to_widget(view, xy)
     mouse(view, "press", pos.x(), pos.y())
@@ -71,7 +77,7 @@ def test_colour_calibration_recovers_a_working_profile(qtbot, tmp_path):
         dialog.view.zoom = 1.6  # clicks go through the zoom
         truth = _truth_clicks(dialog)
         assert len(truth) >= 14
-        before = int(MarkerDetector(dialog.base, dialog.joints).detect(dialog.image).found.sum())
+        before = MarkerDetector(dialog.base, dialog.joints).detect(dialog.image)
         while dialog.current_joint is not None:
             j = dialog.current_joint
             if j in truth and widget_to_image(dialog.view, image_to_widget(dialog.view, truth[j])) is not None \
@@ -80,8 +86,9 @@ def test_colour_calibration_recovers_a_working_profile(qtbot, tmp_path):
                 assert dialog.current_joint != j, f"the click on {j} was refused: {dialog.result_label.text()}"
             else:
                 dialog.skip_button.click()  # hidden or off screen in this view
-        seen.update(before=before, found=int(dialog.detection.found.sum()),
-                    mask=int((dialog.detection.label_mask > 0).sum()), clicked=len(dialog.positions))
+        seen.update(camera=dialog.camera_id, before=_error_px(before, truth, dialog.joints), after=_error_px(dialog.detection, truth, dialog.joints),
+                    found=int(dialog.detection.found.sum()), mask=int((dialog.detection.label_mask > 0).sum()),
+                    clicked=len(dialog.positions))
         assert dialog.mask_view.image is not None
         saved = dialog.save(tmp_path / "colours.json")
         back = load_profile(saved)  # the file rounds hues to 1/1000 degree
@@ -91,12 +98,21 @@ def test_colour_calibration_recovers_a_working_profile(qtbot, tmp_path):
         dialog.accept()
 
     profile = calibrate_colours(window, dialog_hook=click_through)
-    assert profile is not None and window.profile is profile
+    # the learned colours are that camera's own; the others keep the shared profile
+    cam = seen["camera"]
+    assert profile is not None and window.document.project.camera_colour_profiles == {cam: profile}
+    assert window.document.project.profile_for(cam) is profile and window.profile is not profile
     assert seen["found"] >= 14 and seen["mask"] > 0 and seen["clicked"] >= 10
-    assert seen["found"] > seen["before"]  # the shifted hues lost markers, the learned ones find them
+    # the shifted hues label only part of each marker (the centres lean), the learned ones the whole of it
+    assert seen["after"] < 0.5 * seen["before"], seen
+    c = list(window.packet.camera_ids).index(cam)
     qtbot.waitUntil(lambda: window.worker._solver is not None
-                    and window.worker._solver.tracker.detectors[0].profile is profile, timeout=10000)
-    image = window.packet.images[0]  # a later frame (markers may be occluded in it): as good as the true colours
+                    and window.worker._solver.profiles[c] is profile, timeout=10000)
+    window.document.undo.undo()  # the camera's colours are an undoable edit
+    assert window.document.project.camera_colour_profiles == {}
+    qtbot.waitUntil(lambda: window.worker._solver.profiles[c] is window.profile, timeout=10000)
+    window.document.undo.redo()
+    image = window.packet.images[c]  # a later frame (markers may be occluded in it): as good as the true colours
     truth = MarkerDetector(default_profile(puppet), puppet.marker_names).detect(image).found.sum()
     assert MarkerDetector(profile, puppet.marker_names).detect(image).found.sum() >= truth - 1
 
@@ -119,7 +135,7 @@ def test_cancelled_colour_calibration_leaves_the_profile(qtbot, tmp_path):
 
     assert calibrate_colours(window, dialog_hook=click_one_then_cancel) is None
     assert window.worker.profile is before and window.profile is None
-    assert window.worker._new_profile is None
+    assert not window.worker._new_profiles
 
 
 def test_a_click_off_any_marker_is_refused(qtbot, tmp_path):
@@ -255,7 +271,7 @@ def test_the_solver_process_takes_a_new_profile_and_goes_on(qtbot, tmp_path):
     puppet = window.document.project.puppet
     profile = default_profile(puppet).with_hues([c.hue_deg + 1.0 for c in default_profile(puppet).colours])
     window.worker.set_profile(profile)
-    qtbot.waitUntil(lambda: window.worker._new_profile is None)
+    qtbot.waitUntil(lambda: not window.worker._new_profiles)
     done = window.worker.frames_done
     qtbot.waitUntil(lambda: window.worker.frames_done > done + 5, timeout=15000)
     assert not window.packet.fit.failed and window.worker.profile is profile

@@ -27,8 +27,6 @@ CLI_EXAMPLES = int(os.environ.get("PUPPETCAM_FUZZ_CLI_EXAMPLES", "15"))
 
 # readers not yet on puppetcam.fileio (issue 11): what the fuzzing finds there, for whoever ports them
 NOT_YET_HARDENED = {
-    "project": "project/fileformat.py parses with its own json.loads: RecursionError on deep nesting, "
-               "OverflowError on 10**400",
     "session": "capture/session.py parses with its own json.loads: UnicodeDecodeError, RecursionError; NaN, "
                "negative sizes and infinite timestamps load",
 }

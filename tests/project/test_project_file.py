@@ -30,7 +30,7 @@ def test_save_load_round_trip_is_identical(tmp_path, puppet, rng):
     assert loaded.sources == project.sources
     assert project_text(loaded) == path.read_text()
     doc = json.loads(path.read_text())
-    assert doc["format"] == "puppetcam.project" and doc["version"] == 2
+    assert doc["format"] == "puppetcam.project" and doc["version"] == 3
     assert loaded.fps == 24.0 and loaded.cameras[0].calibration_file == "/abs/calib/cam0.yaml"
     assert profile_document(loaded.colour_profile) == profile_document(project.colour_profile)
     assert loaded.colour_profile.saturation_min == 0.4
@@ -149,11 +149,11 @@ def _edit(path, change):
 
 
 CORRUPTIONS = {
-    "newer version": (lambda d: d.update(version=3), "version", "newer puppetcam"),
+    "newer version": (lambda d: d.update(version=4), "version", "newer puppetcam"),
     "a zero frame rate": (lambda d: d.update(fps=0), "fps", "must be in"),
     "a text frame rate": (lambda d: d.update(fps="24"), "fps", "must be a number"),
     "a broken colour profile": (lambda d: d["colour_profile"].update(saturation_min=3), "colour_profile.saturation_min",
-                                "expected a number"),
+                                "must be a number"),
     "a profile for another puppet": (lambda d: d["colour_profile"]["colours"][0].update(joints=["tail"]),
                                      "colour_profile", "tail"),
     "a review that is not text": (lambda d: d["timeline"]["keys"][0].update(review=3), "timeline.keys[0].review",
@@ -273,3 +273,39 @@ def test_a_snapshot_keeps_the_keys_of_its_moment(puppet, rng):
     project.fps = 12.0
     assert snap.timeline.same_keys(before) and len(project.timeline) == len(before) - 2
     assert snap.fps == 24.0 and snap.cameras is project.cameras  # frozen values are shared, not copied
+
+
+def test_each_camera_keeps_its_own_colours(tmp_path, puppet, rng):
+    from puppetcam.markers import default_profile
+
+    project = sample_project(puppet, rng)
+    own = default_profile(puppet, value_min=0.25)
+    own = own.with_hues([c.hue_deg + 3.0 for c in own.colours])
+    project.camera_colour_profiles = {"cam1": own}
+    path = tmp_path / "colours.puppetcam"
+    save_project(path, project)
+    loaded = load_project(path)
+    assert same_project(loaded, project) and set(loaded.camera_colour_profiles) == {"cam1"}
+    assert profile_document(loaded.profile_for("cam1")) == profile_document(own)
+    assert profile_document(loaded.profile_for("cam0")) == profile_document(project.colour_profile)
+    assert profile_document(loaded.profile_for("cam9")) == profile_document(project.colour_profile)
+    # a profile for another puppet, in one camera's entry, is named by that entry
+    doc = json.loads(path.read_text())
+    doc["camera_colour_profiles"]["cam1"]["colours"][0]["joints"] = ["tail"]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError) as info:
+        load_project(path)
+    assert info.value.field.startswith("camera_colour_profiles.cam1") and "tail" in str(info.value)
+    with pytest.raises(ValueError, match="cam1"):
+        project.camera_colour_profiles = {"cam1": default_profile(puppet).__class__(own.colours[:3])}
+
+
+def test_a_version_2_file_opens_with_one_profile_for_every_camera(tmp_path, puppet, rng):
+    path = _saved(tmp_path, puppet, rng)
+    doc = json.loads(path.read_text())
+    doc["version"] = 2
+    del doc["camera_colour_profiles"]
+    path.write_text(json.dumps(doc))
+    loaded = load_project(path)
+    assert loaded.camera_colour_profiles == {} and loaded.colour_profile.saturation_min == 0.4
+    assert loaded.profile_for("cam1") is loaded.colour_profile
