@@ -12,7 +12,8 @@ from .memory import MemorySource
 from .probe import CameraInfo, list_cameras
 from .multi import CameraStatus, CaptureStats, FrameSet, MultiCapture
 from .recorder import SessionWriter, record, stop_on_interrupt
-from .session import SESSION_FORMAT, SESSION_VERSION, Session, SessionCamera, load_session, open_session
+from .session import (SESSION_FORMAT, SESSION_VERSION, Session, SessionCamera, load_session, open_session,
+                      recover_session)
 from .source import CaptureError, FrameSource
 from .spec import source_from_spec, source_kind
 from .video import VideoFileSource
@@ -21,6 +22,6 @@ __all__ = [
     "CameraInfo", "CameraStatus", "CaptureError", "CaptureStats", "DeviceMode", "DeviceSource", "FaultySource",
     "Frame", "FrameSet", "FrameSource", "ImageSequenceSource", "MemorySource", "MultiCapture", "SESSION_FORMAT",
     "SESSION_VERSION", "Session", "SessionCamera", "SessionWriter", "SourceProperties", "VideoFileSource",
-    "list_cameras", "load_session", "open_session", "parse_size", "record", "source_from_spec", "source_kind",
-    "stop_on_interrupt",
+    "list_cameras", "load_session", "open_session", "parse_size", "record", "recover_session", "source_from_spec",
+    "source_kind", "stop_on_interrupt",
 ]

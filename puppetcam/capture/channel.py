@@ -20,8 +20,10 @@ logger = logging.getLogger(__name__)
 
 END = "end"  # the source has no more frames
 NOFRAME = "noframe"  # this camera has no frame for the set (before its offset starts, or a gap in a session)
+DAMAGED = "damaged"  # the set's frame is not in the file (skipped as damaged, or lost): the camera fell out
 OPENED = "opened"
 TIMEOUT = "timeout"
+_CATCH_UP_READS = 64  # reads a file source gets to reach a frame after it was positioned short of it
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,7 @@ class Channel:
         self.reason = ""
         self.frames = 0
         self.missing = 0
+        self.damaged = 0
         self.dropped = 0
         self.reconnects = 0
         self.failed_retries = 0
@@ -77,10 +80,15 @@ class Channel:
         self.timeout_s = 2.0
         self.retry_interval_s = 0.0
         self.max_retries = None
+        self.max_reconnects = None
+        self.ended_early = False  # a file that ended before its frame count: the sets after it miss a frame
         self._next_index = 0  # worker side: index of the frame the source's next read returns
+        self._last = None  # worker side: the last frame delivered (files: the forward-only position)
+        self._ahead = None  # worker side: a frame read for a set whose own frame was missing, kept for its set
         self._last_stamp = None
 
-    def configure(self, *, offset_s, set_fps, index_map, timeout_s, retry_interval_s, max_retries):
+    def configure(self, *, offset_s, set_fps, index_map, timeout_s, retry_interval_s, max_retries,
+                  max_reconnects=None):
         if not math.isfinite(offset_s):
             raise ValueError(f"{self.camera_id}: offset must be finite, got {offset_s}")
         if offset_s != 0.0 and (self.live or index_map is not None):
@@ -91,6 +99,7 @@ class Channel:
         self.timeout_s = timeout_s
         self.retry_interval_s = retry_interval_s
         self.max_retries = max_retries
+        self.max_reconnects = max_reconnects
 
     # -- which frame belongs to a set -------------------------------------------------------------------------
     def target(self, set_index):
@@ -105,12 +114,24 @@ class Channel:
         index = math.floor((set_index / self.set_fps + self.offset_s) * fps + 0.5 + 1e-9)
         return index if index >= 0 else None
 
+    def frame_count(self):
+        """How many frames this camera's file has (its container's count, a session's listed frames), None
+        when unknown or live."""
+        props = self.properties
+        return None if self.live or props is None else props.frame_count
+
     def expects_frame(self, set_index):
+        """Whether this camera should have a frame in set ``set_index`` (so not having one is a miss)."""
         if self.state == "ended":
-            return False
+            return self.ended_early and self._listed(set_index)
         if self.live:
             return True
         return self.properties is None or self.target(set_index) is not None
+
+    def _listed(self, set_index):
+        target = self.target(set_index)
+        count = self.frame_count()
+        return target is not None and count is not None and target < count
 
     # -- caller side ------------------------------------------------------------------------------------------
     def job_for(self, set_index, now):
@@ -150,22 +171,15 @@ class Channel:
         if job.reopen:
             self._reconnected()
         if result is END:
-            self.state, self.reason = "ended", f"end of file after {self.frames} frames"
-            logger.info("%s: %s", self.camera_id, self.reason)
+            self._ended(job.set_index)
+            return None
+        if result is DAMAGED:
+            self.missing += 1
+            self.damaged += 1
             return None
         if result is NOFRAME or result is OPENED:
             return None
         frame = result
-        problem = None
-        if frame.empty:
-            problem = "delivered an empty frame"
-        elif self.properties is not None and (frame.width, frame.height) != self.properties.size:
-            problem = (f"delivered a {frame.width}x{frame.height} frame, "
-                       f"expected {self.properties.width}x{self.properties.height}")
-        if problem is not None:
-            self.missing += 1
-            self._fault(problem, now, False)
-            return None
         self.frames += 1
         if self.live and self.properties is not None and math.isfinite(self.properties.fps):
             if self._last_stamp is not None:
@@ -174,6 +188,21 @@ class Channel:
                     self.dropped += int(round(gap_frames)) - 1
             self._last_stamp = frame.timestamp_s
         return frame
+
+    def _ended(self, set_index):
+        # the worker's writes (self._last, the source's end_reason) are ordered before this by the job's event
+        count = self.frame_count()
+        read = 0 if self._last is None else self._last.index + 1
+        self.state = "ended"
+        if count is not None and read < count and self._listed(set_index):
+            self.ended_early = True
+            self.missing += 1
+            why = getattr(self.source, "end_reason", "") or "truncated or damaged file"
+            self.reason = f"ended after frame {read} of {count} ({why})"
+            logger.warning("%s: %s", self.camera_id, self.reason)
+        else:
+            self.reason = f"end of file after {self.frames} frames"
+            logger.info("%s: %s", self.camera_id, self.reason)
 
     def _reconnected(self):
         if self.state != "ok":
@@ -195,6 +224,10 @@ class Channel:
             self.state = "lost"
             self.reason = f"{reason} (gave up after {self.failed_retries} failed reopens)"
             logger.warning("%s: lost: %s", self.camera_id, self.reason)
+        elif self.max_reconnects is not None and self.reconnects >= self.max_reconnects:
+            self.state = "lost"
+            self.reason = f"{reason} (gave up: the fault came back after {self.reconnects} reconnects)"
+            logger.warning("%s: lost: %s", self.camera_id, self.reason)
         else:
             self.state = "disconnected"
             self.reason = reason
@@ -215,24 +248,72 @@ class Channel:
                 source.open()
                 self.properties = source.properties
                 self._next_index = 0
+                self._ahead = None
                 if job.open_only:
                     return OPENED
-            target = self.target(job.set_index)
-            if not self.live and target is None:
-                return NOFRAME
-            if target is not None and target != self._next_index:
-                source.seek(target)
-                self._next_index = target
-            frame = source.read()
-            if frame is None:
-                return END
-            self._next_index = frame.index + 1
-            return frame
+            if self.live:
+                frame = source.read()
+                return END if frame is None else self._checked(frame)
+            return self._file_frame(job.set_index)
         except CaptureError as exc:
             return Fault(exc.reason)
         except Exception as exc:  # noqa: BLE001 - a driver or library bug in one camera must not stop the others
             logger.debug("%s: unexpected error while reading", self.camera_id, exc_info=True)
             return Fault(f"unexpected {type(exc).__name__}: {exc}")
+
+    def _checked(self, frame):
+        """The frame, or a Fault when it is empty or of another size than the source's (a misbehaving driver or
+        wrapper: reopening is the remedy)."""
+        props = self.properties
+        if frame.empty:
+            return Fault("delivered an empty frame")
+        if props is not None and (frame.width, frame.height) != props.size:
+            return Fault(f"delivered a {frame.width}x{frame.height} frame, expected {props.width}x{props.height}")
+        return frame
+
+    def _file_frame(self, set_index):
+        """The frame of a file for set ``set_index``. The position only moves forward, over reopens too: a frame
+        index at or before the last one delivered is never read again (the last frame itself is given again
+        when a slower camera's frame spans several sets), and a frame the file does not hold gives DAMAGED."""
+        target = self.target(set_index)
+        if target is None:
+            return NOFRAME
+        count = self.frame_count()
+        if count is not None and target >= count:
+            return END
+        last = self._last
+        if last is not None and target <= last.index:
+            return last if target == last.index else DAMAGED
+        ahead = self._ahead
+        if ahead is not None:
+            if ahead.index > target:
+                return DAMAGED
+            self._ahead = None
+            if ahead.index == target:
+                return self._deliver(ahead)
+        if target != self._next_index:
+            self.source.seek(target)
+            self._next_index = target
+        for _ in range(_CATCH_UP_READS):
+            frame = self.source.read()
+            if frame is None:
+                return END
+            checked = self._checked(frame)
+            if isinstance(checked, Fault):
+                return checked
+            self._next_index = frame.index + 1
+            if frame.index >= target:
+                break
+        else:
+            return Fault(f"cannot reach frame {target}: the source keeps delivering earlier frames")
+        if frame.index > target:
+            self._ahead = frame
+            return DAMAGED
+        return self._deliver(frame)
+
+    def _deliver(self, frame):
+        self._last = frame
+        return frame
 
     def close_source(self):
         try:

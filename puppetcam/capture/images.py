@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from .frames import Frame, SourceProperties
 from .source import CaptureError, FrameSource
@@ -72,7 +73,9 @@ class ImageSequenceSource(FrameSource):
 
     spec : folder or ``frame_%04d.png`` pattern, see :func:`list_sequence`.
     fps : frame rate used for the timestamps (``index / fps``), 30 unless given.
-    All images must have the size of the first; grey images are converted to BGR.
+    Frame ``k`` is the k-th file. The first readable image sets the sequence's size; a file that cannot be read
+    as an image, or whose image has another size, is skipped (logged, listed in :attr:`skipped`), so its index
+    is a gap. Grey images are converted to BGR.
     """
 
     def __init__(self, spec, *, camera_id="cam0", fps=DEFAULT_SEQUENCE_FPS):
@@ -83,6 +86,7 @@ class ImageSequenceSource(FrameSource):
         self.fps = float(fps)
         self._files = []
         self._next = 0
+        self._size = None
 
     @property
     def name(self):
@@ -94,32 +98,46 @@ class ImageSequenceSource(FrameSource):
         return list(self._files)
 
     def _load(self, path):
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if image is None:
-            raise CaptureError(path, "not an image OpenCV can read")
+        """The image in ``path`` as (H, W, 3) uint8, or None when it is not an image OpenCV can read."""
+        try:
+            image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        except cv2.error:
+            return None
+        if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 3 or image.size == 0:
+            return None
         return image
 
     def _open(self):
         self._files = list_sequence(self.spec)
-        first = self._load(self._files[0])
         self._next = 0
+        self._size = None
+        for path in self._files:  # the unreadable ones are reported when read
+            image = self._load(path)
+            if image is not None:
+                self._size = (image.shape[1], image.shape[0])
+                break
+        if self._size is None:
+            raise CaptureError(self.spec, f"none of its {len(self._files)} files is an image OpenCV can read")
         return SourceProperties(
-            kind="images", name=self.spec, width=first.shape[1], height=first.shape[0], fps=self.fps,
+            kind="images", name=self.spec, width=self._size[0], height=self._size[1], fps=self.fps,
             frame_count=len(self._files), fourcc="", seekable=True,
         )
 
     def _read(self):
-        index = self._next
-        if index >= len(self._files):
-            return None
-        path = self._files[index]
-        image = self._load(path)
-        props = self._properties
-        if image.shape[1] != props.width or image.shape[0] != props.height:
-            raise CaptureError(path, f"is {image.shape[1]}x{image.shape[0]}, "
-                                     f"the sequence is {props.width}x{props.height}")
-        self._next = index + 1
-        return Frame(image, index, index / self.fps, self.camera_id)
+        while self._next < len(self._files):
+            index = self._next
+            self._next = index + 1
+            path = self._files[index]
+            image = self._load(path)
+            if image is None:
+                self._skip_frame(index, f"{path.name} is not an image OpenCV can read")
+                continue
+            if (image.shape[1], image.shape[0]) != self._size:
+                self._skip_frame(index, f"{path.name} is {image.shape[1]}x{image.shape[0]}, "
+                                        f"the sequence is {self._size[0]}x{self._size[1]}")
+                continue
+            return Frame(image, index, index / self.fps, self.camera_id)
+        return None
 
     def _seek(self, index):
         self._next = index

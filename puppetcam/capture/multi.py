@@ -17,7 +17,18 @@
 A camera that fails (raises, stalls past ``timeout_s``, delivers an empty or resized frame) is marked
 disconnected with the reason and left out; capture continues with the others and reopens the lost camera
 every ``retry_interval_s`` (a reopened file is positioned at the current set). After ``max_retries`` failed
-reopens in a row it is given up ("lost"). Frames already delivered are never touched again.
+reopens in a row, or ``max_reconnects`` reconnects in all, it is given up ("lost"). Frames already delivered
+are never touched again.
+
+Reading files always ends: a file camera's position only moves forward (a reopened file resumes after the last
+frame it delivered and never repeats one), no set asks a file for a frame past its frame count, and the
+sources themselves stop at a frame bound (see :mod:`puppetcam.capture.video`). A frame a file does not hold
+(damaged and skipped by the source, or cut off by a truncation) leaves that camera out of the set.
+
+**Which sets a camera fell out of**: ``FrameSet.missing[i]`` is True when camera ``i`` should have had a frame in
+the set and has none (a fault, a stall, a damaged or truncated file, a lost camera); ``FrameSet.fell_out`` names
+those cameras, and ``CameraStatus.missing`` counts such sets. A None frame with ``missing`` False is not a
+fault: the camera's file had ended at its full length, or had not started yet (an offset, a gap in a session).
 """
 
 from __future__ import annotations
@@ -44,9 +55,11 @@ class CameraStatus:
 
     state : ``"ok"``, ``"disconnected"`` (failed, will be retried), ``"lost"`` (given up after max_retries) or
         ``"ended"`` (its file has no more frames). reason : why, "" when ok.
-    frames : frames delivered. missing : sets in which it should have had a frame but had none (faults).
+    frames : frames delivered. missing : sets in which it should have had a frame but had none (it fell out).
     dropped : frames a live camera produced that were not captured (from gaps in its timestamps).
     reconnects : successful reopens after a fault.
+    damaged : of the ``missing`` sets, those whose frame the camera's file does not hold (skipped as damaged by
+        the source, or past the point where a truncated file ends).
     """
 
     camera_id: str
@@ -56,6 +69,7 @@ class CameraStatus:
     missing: int
     dropped: int
     reconnects: int
+    damaged: int = 0
 
 
 @dataclass(frozen=True)
@@ -64,6 +78,9 @@ class FrameSet:
 
     index : set number from 0. skew_s : spread (max - min) of the frames' timestamps after the per-camera
     offsets, NaN with fewer than two frames. status : the cameras' CameraStatus after this read.
+    missing : ``missing[i]`` is True when camera ``i`` should have had a frame in this set and has none (it fell
+        out: a fault, a stall, a damaged or truncated file, a lost camera); () when not known (a FrameSet made
+        by hand).
     """
 
     index: int
@@ -71,6 +88,7 @@ class FrameSet:
     frames: tuple
     skew_s: float
     status: tuple
+    missing: tuple = ()
 
     def __getitem__(self, camera_id):
         try:
@@ -82,6 +100,11 @@ class FrameSet:
     def present(self):
         """Number of cameras with a frame in this set."""
         return sum(f is not None for f in self.frames)
+
+    @property
+    def fell_out(self):
+        """The ids of the cameras that should have had a frame in this set and have none."""
+        return tuple(cid for cid, miss in zip(self.camera_ids, self.missing) if miss)
 
 
 @dataclass(frozen=True)
@@ -136,7 +159,7 @@ class MultiCapture(Stream):
 
     def __init__(self, sources, *, offsets_s=None, fps=None, threaded=None, timeout_s=2.0,
                  retry_interval_s=None, max_retries="default", index_maps=None, stop_at_first_end=False,
-                 allow_missing=False, open_timeout_s=15.0, max_sets=None):
+                 allow_missing=False, open_timeout_s=15.0, max_sets=None, max_reconnects="default"):
         sources = list(sources)
         if not sources or not all(isinstance(s, FrameSource) for s in sources):
             raise ValueError("sources must be a non-empty list of FrameSource objects")
@@ -155,6 +178,10 @@ class MultiCapture(Stream):
         self.timeout_s = float(timeout_s)
         self._retry_interval = retry_interval_s
         self._max_retries = max_retries
+        if max_reconnects not in ("default", None) and (isinstance(max_reconnects, bool) or
+                                                         not isinstance(max_reconnects, int) or max_reconnects < 0):
+            raise ValueError(f"max_reconnects must be a whole number >= 0 or None, got {max_reconnects!r}")
+        self._max_reconnects = max_reconnects
         self.stop_at_first_end = bool(stop_at_first_end)
         self.allow_missing = bool(allow_missing)
         self.open_timeout_s = float(open_timeout_s)
@@ -242,10 +269,13 @@ class MultiCapture(Stream):
                                  else (1.0 if any_live else 0.0))
         self.max_retries = (self._max_retries if self._max_retries != "default"
                             else (None if any_live else 3))
+        self.max_reconnects = (self._max_reconnects if self._max_reconnects != "default"
+                               else (None if any_live else 10))
         for ch in self._channels:
             ch.configure(offset_s=float(self._offsets[ch.camera_id]), set_fps=self.fps,
                          index_map=self._maps[ch.camera_id], timeout_s=self.timeout_s,
-                         retry_interval_s=self.retry_interval_s, max_retries=self.max_retries)
+                         retry_interval_s=self.retry_interval_s, max_retries=self.max_retries,
+                         max_reconnects=self.max_reconnects)
 
     def close(self):
         """Stop the capture threads and close every source. A thread still blocked in a read is abandoned
@@ -290,23 +320,25 @@ class MultiCapture(Stream):
             for ch in self._channels:
                 if ch.camera_id in jobs:
                     results[ch.camera_id] = ch.serve(jobs[ch.camera_id])
-        frames = []
+        frames, missing = [], []
         now = time.monotonic()
         for ch in self._channels:
             result = results.get(ch.camera_id)
             frame = None
+            before = ch.missing
             if ch.camera_id in jobs:
                 frame = ch.accept(jobs[ch.camera_id], result, now)
             elif ch.expects_frame(n):
                 ch.missing += 1
             frames.append(frame)
+            missing.append(ch.missing > before)
         if self.stop_at_first_end and any(ch.state == "ended" for ch in self._channels):
             return None
         if all(f is None for f in frames) and self._finished():
             return None
         self._set_index = n + 1
         skew = self._skew(frames)
-        return FrameSet(n, self.camera_ids, tuple(frames), skew, self.status())
+        return FrameSet(n, self.camera_ids, tuple(frames), skew, self.status(), tuple(missing))
 
     def _submit(self, n):
         """Create (and, when threaded, hand out) the jobs for set ``n``; returns them by camera id."""
@@ -336,7 +368,7 @@ class MultiCapture(Stream):
     def status(self):
         """A CameraStatus per camera, in camera order."""
         return tuple(CameraStatus(ch.camera_id, ch.state, ch.reason, ch.frames, ch.missing, ch.dropped,
-                                  ch.reconnects) for ch in self._channels)
+                                  ch.reconnects, ch.damaged) for ch in self._channels)
 
     def properties(self):
         """Per camera id, the SourceProperties it had when last open (None if it never opened)."""

@@ -2,8 +2,15 @@
 
 Each camera's video is encoded on its own writer thread behind a bounded queue, so encoding (FFV1 costs
 about 20 ms per 640x480 frame) overlaps capture; when the encoder falls behind, :meth:`SessionWriter.write`
-waits rather than dropping frames. The manifest is rewritten atomically every ``flush_interval_s`` and on
-close, so a session interrupted at any moment is still a valid session.
+waits rather than dropping frames.
+
+What survives what: the manifest is written when recording starts and rewritten atomically every
+``flush_interval_s`` and on close, so a Ctrl-C or SIGTERM (through :func:`stop_on_interrupt`) leaves a complete
+session. Against a SIGKILL or a crash, each encoder thread appends every frame's set and time to the camera's
+timestamp file as it hands the frame to the video (see :mod:`puppetcam.capture.recovery`), and the recorder
+holds a lock on the folder while it runs; loading a session whose recorder died rebuilds it from the videos
+and those files, so what is lost is only what the video encoder had not yet written out (a fraction of a
+second).
 """
 
 from __future__ import annotations
@@ -23,20 +30,26 @@ import cv2
 
 from ..fileio import atomic_write_text
 from .frames import SourceProperties
-from .session import CODECS, MANIFEST_NAME, dumps_manifest, manifest_document
+from .manifest import CODECS, MANIFEST_NAME, dumps_manifest, manifest_document
+from .recovery import TIMESTAMPS_SUFFIX, RecordingLock, TimestampLog, timestamps_name
 from .source import CaptureError
 
 logger = logging.getLogger(__name__)
 
 
 class _Track:
-    """One camera's video file and its encoder thread."""
+    """One camera's video file, its timestamp file and its encoder thread."""
 
-    def __init__(self, path, fourcc, fps, size, depth):
+    def __init__(self, path, fourcc, fps, size, depth, stamps_path):
         self.path = path
         self.writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*fourcc), fps, size)
         if not self.writer.isOpened():
             raise CaptureError(path, f"cannot create a {fourcc} video (codec not available in this OpenCV?)")
+        try:
+            self.stamps = TimestampLog(stamps_path)
+        except OSError as exc:
+            self.writer.release()
+            raise CaptureError(stamps_path, f"cannot be created: {exc.strerror or exc}") from None
         self.size = size
         self.error = None
         self._queue = queue.Queue(maxsize=depth)
@@ -45,20 +58,26 @@ class _Track:
 
     def _run(self):
         while True:
-            image = self._queue.get()
-            if image is None:
+            item = self._queue.get()
+            if item is None:
                 break
+            image, set_index, stamp = item
             if self.error is None:
                 try:
                     self.writer.write(image)
+                    # after the frame went to the encoder: a line never names a frame the video was not given
+                    self.stamps.append(set_index, stamp)
                 except cv2.error as exc:
                     self.error = f"encoding failed: {exc}"
+                except OSError as exc:
+                    self.error = f"cannot write {self.stamps.path}: {exc.strerror or exc}"
         self.writer.release()
+        self.stamps.close()
 
-    def put(self, image):
+    def put(self, image, set_index, stamp):
         if self.error is not None:
             raise CaptureError(self.path, self.error)
-        self._queue.put(image)
+        self._queue.put((image, set_index, stamp))
 
     def close(self):
         self._queue.put(None)
@@ -76,10 +95,12 @@ class SessionWriter:
     calibrations : dict camera id -> calibration YAML; each is copied into the session.
     flush_interval_s : how often the manifest is rewritten while recording.
     overwrite : allow a folder that already holds a session (its files are replaced).
+    queue_frames : frames each camera's encoder queue holds (default: half a second's worth, 4 to 64); what is in
+        the queue when the recorder is killed is lost with it.
     """
 
     def __init__(self, folder, cameras, *, fps, codec="mjpg", calibrations=None, flush_interval_s=2.0,
-                 overwrite=False, queue_frames=64):
+                 overwrite=False, queue_frames=None):
         if not isinstance(cameras, dict) or not cameras:
             raise ValueError("cameras must be a non-empty dict of camera id -> SourceProperties")
         for cid, props in cameras.items():
@@ -105,7 +126,11 @@ class SessionWriter:
         self.calibrations = {cid: Path(p) for cid, p in calibrations.items()}
         self.flush_interval_s = float(flush_interval_s)
         self.overwrite = bool(overwrite)
-        self.queue_frames = int(queue_frames)
+        if queue_frames is None:
+            queue_frames = min(64, max(4, round(self.fps / 2)))
+        if isinstance(queue_frames, bool) or not isinstance(queue_frames, int) or queue_frames < 1:
+            raise ValueError(f"queue_frames must be a whole number >= 1, got {queue_frames!r}")
+        self.queue_frames = queue_frames
         self._tracks = {}
         self._stamps = {cid: [] for cid in cameras}
         self._status = {}
@@ -113,6 +138,7 @@ class SessionWriter:
         self._last_flush = 0.0
         self._created = ""
         self._open = False
+        self._lock = None
 
     @property
     def sets(self):
@@ -132,20 +158,25 @@ class SessionWriter:
             if not self.overwrite:
                 raise CaptureError(folder, "already holds a session (use a new folder, or --overwrite)")
         folder.mkdir(parents=True, exist_ok=True)
+        self._lock = RecordingLock(folder).acquire()
         self._created = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
         try:
+            for stale in folder.glob(f"*{TIMESTAMPS_SUFFIX}"):  # left by an earlier, overwritten session
+                stale.unlink()
             for cid, props in self.cameras.items():
                 self._tracks[cid] = _Track(folder / f"{cid}.avi", CODECS[self.codec], self.fps, props.size,
-                                           self.queue_frames)
+                                           self.queue_frames, folder / timestamps_name(cid))
             for cid, calib in self.calibrations.items():
                 target = folder / f"{cid}.calib.yaml"
                 if calib.resolve() != target.resolve():
                     shutil.copyfile(calib, target)
+            self._open = True
+            self.flush()  # the folder is a session from the start
         except BaseException:
+            self._open = False
             self._abort_tracks()
+            self._lock.release()
             raise
-        self._open = True
-        self.flush()
         logger.info("recording %d cameras into %s (%s)", len(self.cameras), folder, self.codec)
         return self
 
@@ -162,17 +193,20 @@ class SessionWriter:
             if not stamps:
                 return  # nothing to record yet: the session starts at the first frame
             self._t0 = min(stamps)
+        set_index = self.sets
+        for cid in self.cameras:
+            frame = by_id.get(cid)
+            if frame is not None and (frame.width, frame.height) != self._tracks[cid].size:
+                raise ValueError(f"{cid}: frame is {frame.width}x{frame.height}, the session records "
+                                 f"{self._tracks[cid].size[0]}x{self._tracks[cid].size[1]}")
         for cid in self.cameras:
             frame = by_id.get(cid)
             if frame is None:
                 self._stamps[cid].append(None)
                 continue
-            track = self._tracks[cid]
-            if (frame.width, frame.height) != track.size:
-                raise ValueError(f"{cid}: frame is {frame.width}x{frame.height}, the session records "
-                                 f"{track.size[0]}x{track.size[1]}")
-            track.put(frame.image)
-            self._stamps[cid].append(frame.timestamp_s - self._t0)
+            stamp = frame.timestamp_s - self._t0
+            self._tracks[cid].put(frame.image, set_index, stamp)
+            self._stamps[cid].append(stamp)
         for status in frameset.status:
             self._status[status.camera_id] = status
         now = time.monotonic()
@@ -192,7 +226,7 @@ class SessionWriter:
                 "frames": sum(t is not None for t in self._stamps[cid]),
                 "state": status.state if status else "ok", "reason": status.reason if status else "",
                 "dropped": status.dropped if status else 0, "reconnects": status.reconnects if status else 0,
-                "timestamps_s": self._stamps[cid],
+                "timestamps_file": timestamps_name(cid), "timestamps_s": self._stamps[cid],
             })
         doc = manifest_document(fps=self.fps, codec=self.codec, complete=complete, created_utc=self._created,
                                 cameras=cams, sets=self.sets)
@@ -207,7 +241,8 @@ class SessionWriter:
                 logger.warning("%s", exc)
 
     def close(self):
-        """Finish the videos and write the final manifest (``complete``: true)."""
+        """Finish the videos and write the final manifest (``complete``: true); the timestamp files, now in the
+        manifest, are removed."""
         if not self._open:
             return
         self._open = False
@@ -217,7 +252,13 @@ class SessionWriter:
                 track.close()
             except CaptureError as exc:
                 errors.append(exc)
-        self.flush(complete=not errors)
+        try:
+            self.flush(complete=not errors)
+            if not errors:
+                for cid in self.cameras:
+                    (self.folder / timestamps_name(cid)).unlink(missing_ok=True)
+        finally:
+            self._lock.release()
         logger.info("session %s: %d sets", self.folder, self.sets)
         if errors:
             raise errors[0]

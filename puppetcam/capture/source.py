@@ -8,8 +8,10 @@ A source is opened, read frame by frame, and closed::
             ...
 
 :meth:`FrameSource.read` returns the next :class:`~puppetcam.capture.frames.Frame`, or ``None`` when a finite
-source has no more frames. Anything that goes wrong (cannot open, device unplugged, undecodable file) raises
-:class:`CaptureError` naming the device or file and why.
+source has no more frames. Anything that goes wrong with the source as a whole (cannot open, device unplugged)
+raises :class:`CaptureError` naming the device or file and why. A damaged *frame* of a file (undecodable, or of
+another size than the file's) is skipped instead: the source logs it, lists it in :attr:`FrameSource.skipped`,
+and delivers the next good frame with its own index, so the gap shows in the indices.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ import abc
 import logging
 
 logger = logging.getLogger(__name__)
+
+SKIPPED_KEPT = 100  # damaged frames listed per open (all are counted)
+SKIPPED_LOGGED = 10  # damaged frames logged as warnings per open
 
 
 class CaptureError(OSError):
@@ -64,6 +69,7 @@ class FrameSource(Stream, abc.ABC):
     Subclasses implement :meth:`_open` (returning :class:`SourceProperties`), :meth:`_read` and :meth:`_close`,
     and :meth:`_seek` if they can seek. Opening an open source, or closing a closed one, does nothing.
     A closed source can be opened again (this is how a lost camera is retried); it then starts at frame 0.
+    File sources are finite by construction: indices only grow between seeks, and no read loops forever.
     """
 
     #: True for a live camera (not seekable, frames arrive in real time); read before the source is opened
@@ -74,6 +80,19 @@ class FrameSource(Stream, abc.ABC):
             raise ValueError(f"camera_id must be a non-empty string, got {camera_id!r}")
         self.camera_id = camera_id
         self._properties = None
+        self._skipped = []
+        self._skipped_count = 0
+        self.end_reason = ""
+
+    @property
+    def skipped(self):
+        """(index, reason) of the damaged frames skipped since the source was opened (the first
+        ``SKIPPED_KEPT``; :attr:`skipped_count` counts them all)."""
+        return tuple(self._skipped)
+
+    @property
+    def skipped_count(self):
+        return self._skipped_count
 
     # -- public interface -------------------------------------------------------------------------------
     @property
@@ -95,6 +114,7 @@ class FrameSource(Stream, abc.ABC):
     def open(self):
         """Open the source; raises :class:`CaptureError` if it cannot. Returns ``self``."""
         if self._properties is None:
+            self._skipped, self._skipped_count, self.end_reason = [], 0, ""
             self._properties = self._open()
             logger.debug("opened %s as %s: %s", self.name, self.camera_id, self._properties)
         return self
@@ -140,3 +160,19 @@ class FrameSource(Stream, abc.ABC):
 
     def _seek(self, index):
         raise CaptureError(self.name, "cannot seek")
+
+    def _skip_frame(self, index, reason):
+        """Record a damaged frame that is skipped (logged as a warning for the first few)."""
+        self._skipped_count += 1
+        if len(self._skipped) < SKIPPED_KEPT:
+            self._skipped.append((int(index), str(reason)))
+        level = logging.WARNING if self._skipped_count <= SKIPPED_LOGGED else logging.DEBUG
+        logger.log(level, "%s: skipping frame %d: %s", self.name, index, reason)
+        if self._skipped_count == SKIPPED_LOGGED:
+            logger.warning("%s: more damaged frames are skipped without a warning each", self.name)
+
+    def _ended_early(self, reason):
+        """Record why a file ended before the frame count its header gives (logged once)."""
+        if not self.end_reason:
+            self.end_reason = str(reason)
+            logger.warning("%s: %s", self.name, reason)

@@ -37,6 +37,7 @@ def test_record_and_replay_a_session_with_a_gap(tmp_path, codec):
     calib = tmp_path / "cam0.yaml"
     calib.write_text("%YAML:1.0\n")
     folder = record_session(tmp_path / "take", codec=codec, calibrations={"cam0": calib})
+    # the timestamp files and the recorder's lock are gone once the complete manifest is written
     assert sorted(p.name for p in folder.iterdir()) == ["cam0.avi", "cam0.calib.yaml", "cam1.avi", "session.json"]
     session = load_session(folder)
     assert session.complete and session.sets == 40 and session.camera_ids == ("cam0", "cam1")
@@ -152,45 +153,23 @@ def _wait_for_sets(path, n, proc, timeout=20.0):
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
-def test_ctrl_c_leaves_a_valid_session(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_and_sigterm_leave_a_complete_session(tmp_path, signum):
     proc = _child(tmp_path, "live")
     try:
         _wait_for_sets(tmp_path / "take" / "session.json", 20, proc)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         out, err = proc.communicate(timeout=20)
     finally:
         proc.kill()
     assert proc.returncode == 0, err
     assert "closed" in out
     session = load_session(tmp_path / "take")
-    assert session.complete and session.sets >= 20
+    assert session.complete and not session.recovered and session.sets >= 20
+    assert sorted(p.name for p in (tmp_path / "take").iterdir()) == ["cam0.avi", "cam1.avi", "session.json"]
     with open_session(tmp_path / "take") as replay:
         sets = list(replay)
     assert len(sets) == session.sets
     assert all(s.present == 2 for s in sets)
     shown = [frame_number(s["cam0"].image) for s in sets]  # the live camera's own frame numbers, in order
     assert len(sets) < 1000 and all(b > a for a, b in zip(shown, shown[1:]))
-
-
-@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
-def test_a_killed_recorder_still_leaves_a_readable_session(tmp_path):
-    proc = _child(tmp_path, "fast")
-    try:
-        _wait_for_sets(tmp_path / "take" / "session.json", 150, proc)
-        proc.send_signal(signal.SIGKILL)
-        proc.communicate(timeout=20)
-    finally:
-        proc.kill()
-    session = load_session(tmp_path / "take")
-    assert not session.complete and session.sets >= 150
-    with open_session(tmp_path / "take") as replay:
-        sets = list(replay)
-        status = replay.status()
-    # the manifest was flushed 0.2 s before the kill; the videos' last buffered frames died with the process
-    good = [s for s in sets if s.present == 2]
-    assert len(good) >= 50
-    assert all(frame_number(s["cam0"].image) == s.index for s in good)
-    # how the replay ends depends on how far the manifest lagged the videos at the kill (machine speed): at the
-    # manifest's last set (cameras still ok), at a video's end (ended), or, since the killed writer never
-    # finalised its AVI, at a frame the file claims but does not hold (a fault naming the truncation)
-    assert all(st.state in ("ok", "ended") or "truncated" in st.reason for st in status), status

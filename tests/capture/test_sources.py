@@ -63,15 +63,19 @@ def test_video_seek_past_the_end_gives_end(tmp_path):
         assert src.read() is None
 
 
-def test_truncated_video_reports_the_file_and_frame(tmp_path):
+def test_truncated_video_ends_where_it_is_cut_and_says_so(tmp_path, caplog):
     path = write_video(tmp_path / "cut.avi", 60)
     size = path.stat().st_size
     with open(path, "r+b") as fh:
         fh.truncate(int(size * 0.5))
-    with VideoFileSource(path) as src, pytest.raises(CaptureError, match="truncated") as err:
-        for _ in src:
-            pass
-    assert str(path) in str(err.value) and "of 60" in str(err.value)
+    with VideoFileSource(path) as src:
+        frames = list(src)
+        assert src.properties.frame_count == 60  # the header's count: a reader can tell what is missing
+        reason = src.end_reason
+    assert 20 <= len(frames) < 35
+    assert [frame_number(f.image) for f in frames] == [f.index for f in frames] == list(range(len(frames)))
+    assert "truncated" in reason and f"of 60" in reason
+    assert any(str(path) in r.getMessage() and "truncated" in r.getMessage() for r in caplog.records)
 
 
 @pytest.mark.parametrize("make,reason", [
@@ -123,17 +127,25 @@ def test_image_sequence_errors_name_the_file(tmp_path):
         ImageSequenceSource(tmp_path).open()
     with pytest.raises(CaptureError, match="no file matches"):
         ImageSequenceSource(str(tmp_path / "frame_%04d.png")).open()
-    write_images(tmp_path, 3)
-    (tmp_path / "frame_0003.png").write_bytes(b"garbage")
-    with ImageSequenceSource(tmp_path) as src, pytest.raises(CaptureError, match="frame_0003.png: not an image"):
-        list(src)
-    other = tmp_path / "b"
-    write_images(other, 2)
-    write_images(other, 1, first=2, size=(80, 60))
-    with ImageSequenceSource(other) as src, pytest.raises(CaptureError, match="frame_0002.png: is 80x60"):
-        list(src)
+    (tmp_path / "frame_0000.png").write_bytes(b"garbage")
+    with pytest.raises(CaptureError, match="none of its 1 files is an image"):
+        ImageSequenceSource(tmp_path).open()
     with pytest.raises(ValueError, match="fps"):
         ImageSequenceSource(tmp_path, fps=0)
+
+
+def test_damaged_images_are_skipped_and_leave_a_gap(tmp_path):
+    write_images(tmp_path, 6)
+    (tmp_path / "frame_0000.png").write_bytes(b"garbage")  # the size comes from the first readable image
+    (tmp_path / "frame_0003.png").write_bytes(b"garbage")
+    write_images(tmp_path, 1, first=4, size=(80, 60))  # frame 4 is spliced in at another size
+    with ImageSequenceSource(tmp_path) as src:
+        assert src.properties.size == (160, 120) and src.properties.frame_count == 6
+        frames = list(src)
+        skipped = src.skipped
+    assert [f.index for f in frames] == [frame_number(f.image) for f in frames] == [1, 2, 5]
+    assert [i for i, _ in skipped] == [0, 3, 4]
+    assert "frame_0003.png is not an image" in skipped[1][1] and "frame_0004.png is 80x60" in skipped[2][1]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="device paths are Linux's /dev/videoN")
