@@ -321,20 +321,21 @@ class MultiCapture(Stream):
                 if ch.camera_id in jobs:
                     results[ch.camera_id] = ch.serve(jobs[ch.camera_id])
         frames, missing = [], []
+        before = [ch.missing for ch in self._channels]
         now = time.monotonic()
-        for ch in self._channels:
+        for ch, was in zip(self._channels, before):
             result = results.get(ch.camera_id)
             frame = None
-            before = ch.missing
             if ch.camera_id in jobs:
                 frame = ch.accept(jobs[ch.camera_id], result, now)
             elif ch.expects_frame(n):
                 ch.missing += 1
             frames.append(frame)
-            missing.append(ch.missing > before)
-        if self.stop_at_first_end and any(ch.state == "ended" for ch in self._channels):
-            return None
-        if all(f is None for f in frames) and self._finished():
+            missing.append(ch.missing > was)
+        if ((self.stop_at_first_end and any(ch.state == "ended" for ch in self._channels))
+                or (all(f is None for f in frames) and self._finished())):
+            for ch, was in zip(self._channels, before):  # no set is given out: none was missed
+                ch.missing = was
             return None
         self._set_index = n + 1
         skew = self._skew(frames)

@@ -301,9 +301,10 @@ def record(multi, writer, *, seconds=None, max_sets=None, stop=None, on_set=None
 
 @contextlib.contextmanager
 def stop_on_interrupt():
-    """While active, Ctrl-C (SIGINT) and SIGTERM set the yielded threading.Event instead of raising, so a
-    recording loop can finish its current set and close the session cleanly. A second Ctrl-C raises
-    KeyboardInterrupt as usual. Only works on the main thread; elsewhere the event is just never set."""
+    """While active, Ctrl-C (SIGINT), SIGTERM and SIGHUP (the terminal closed; unless ignored, as under nohup) set
+    the yielded threading.Event instead of ending the process, so a recording loop can finish its current set
+    and close the session cleanly. A second Ctrl-C raises KeyboardInterrupt as usual (the session is still
+    closed on the way out). Only works on the main thread; elsewhere the event is just never set."""
     stop = threading.Event()
     if threading.current_thread() is not threading.main_thread():
         yield stop
@@ -315,7 +316,10 @@ def stop_on_interrupt():
         stop.set()
         logger.info("stopping (signal %d); finishing the session", signum)
 
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signums = [signal.SIGINT, signal.SIGTERM]
+    if hasattr(signal, "SIGHUP") and signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:  # nohup: keep going
+        signums.append(signal.SIGHUP)
+    previous = {sig: signal.signal(sig, handler) for sig in signums}
     try:
         yield stop
     finally:

@@ -11,8 +11,11 @@ from .options import parse_assignments
 DESCRIPTION = """\
 Record cameras in lockstep into SESSION_DIR: one video per camera (MJPG or FFV1 in AVI) and a
 session.json manifest with every frame's timestamp, the cameras' modes and their calibration files.
-Stop with Ctrl-C (or --seconds): the session is closed cleanly and stays valid; the manifest is also
-rewritten every two seconds while recording, so even a crash leaves a readable session.
+Stop with Ctrl-C, SIGTERM or --seconds: the session is closed cleanly and complete. A recorder that is
+killed (SIGKILL, a crash, a power cut) leaves a recoverable session: every frame's timestamp goes to a
+camX.timestamps.tsv file as the frame reaches the video, and loading the session (replay, the app)
+rebuilds it from the videos and those files; only what the encoders had not yet written out (under a
+second) is lost.
 
 A camera that fails while recording (unplugged, stalled) is marked disconnected, recording goes on with
 the others, and it is reopened every second until it comes back; its missing frames are null in the

@@ -1,14 +1,18 @@
 """`puppetcam record` through its argparse registration (and once through the real entry point)."""
 
 import argparse
+import signal
 import subprocess
 import sys
+import time
 
+import cv2
+import numpy as np
 import pytest
 
 from puppetcam.capture import load_session, open_session
 from puppetcam.cli import record as record_cli
-from video_helpers import frame_number, write_video
+from video_helpers import frame_number, numbered_image, write_video
 
 
 def run_cli(*argv):
@@ -57,3 +61,40 @@ def test_entry_point_prints_one_line_naming_the_missing_camera(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and str(missing) in lines[0] and "no such file" in lines[0]
     assert lines[0].startswith("puppetcam record: error:")
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
+def test_the_record_command_stopped_or_killed_leaves_a_session_that_replays(tmp_path, signum):
+    rng = np.random.default_rng(1)
+    noise = rng.integers(0, 255, (240, 640, 3), dtype=np.uint8)
+    video = tmp_path / "long.avi"
+    writer = cv2.VideoWriter(str(video), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480))
+    for i in range(240):  # encoding these takes the recorder a few seconds
+        image = numbered_image(i, (640, 480))
+        image[240:] = noise
+        writer.write(image)
+    writer.release()
+    out = tmp_path / "take"
+    proc = subprocess.Popen([sys.executable, "-m", "puppetcam", "record", "--camera", str(video), "--out", str(out),
+                             "--codec", "ffv1", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        stamps = out / "cam0.timestamps.tsv"
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            if stamps.is_file() and stamps.read_text().count("\n") > 20:
+                break
+            time.sleep(0.02)
+        proc.send_signal(signum)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    if signum == signal.SIGTERM:
+        assert proc.returncode == 0, stderr
+        assert "recorded" in stdout
+    session = load_session(out)
+    assert session.complete or (signum == signal.SIGKILL and session.recovered)
+    assert session.sets > 5  # the frames the encoder had not written out are lost with the process
+    with open_session(out) as replay:
+        shown = [frame_number(s["cam0"].image) for s in replay]
+    assert shown == list(range(session.sets))

@@ -49,3 +49,36 @@ def write_images(folder, n_frames, *, pattern="frame_{:04d}.png", size=SIZE, fir
         cv2.imwrite(str(path), numbered_image(first + i, size))
         paths.append(path)
     return paths
+
+
+# -- damaged videos -------------------------------------------------------------------------------------------------
+def overwrite(data, offset, n, rng):
+    """``data`` with ``n`` random bytes written at ``offset``."""
+    out = bytearray(data)
+    out[offset:offset + n] = rng.integers(0, 256, len(out[offset:offset + n]), dtype=np.uint8).tobytes()
+    return bytes(out)
+
+
+def truncate(data, fraction):
+    return data[: int(len(data) * fraction)]
+
+
+def zero_header(data, n=512):
+    return bytes(n) + data[n:]
+
+
+def damaged_variants(data, rng, *, per_kind=6):
+    """(label, bytes) of damaged copies of a video file: random bytes over the header, over early, middle and late
+    frames (200 bytes each), truncations at several points, and a zeroed header."""
+    size = len(data)
+    out = []
+    regions = {"header": (0, 400), "early": (400, size // 4), "middle": (size // 4, 3 * size // 4),
+               "late": (3 * size // 4, size - 200)}
+    for name, (lo, hi) in regions.items():
+        for _ in range(per_kind):
+            offset = int(rng.integers(lo, hi))
+            out.append((f"{name} bytes at {offset}", overwrite(data, offset, 200, rng)))
+    for fraction in (0.02, 0.1, 0.3, 0.5, 0.77, 0.95, 0.999):
+        out.append((f"truncated at {fraction:.0%}", truncate(data, fraction)))
+    out.append(("zeroed header", zero_header(data)))
+    return out
