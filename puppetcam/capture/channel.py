@@ -126,7 +126,9 @@ class Channel:
             return self.ended_early and self._listed(set_index)
         if self.live:
             return True
-        return self.properties is None or self.target(set_index) is not None
+        target = self.target(set_index)  # a session camera's map says which sets have its frames
+        count = self.frame_count()  # None for a file that never opened: its length is unknown
+        return target is not None and (count is None or target < count)
 
     def _listed(self, set_index):
         target = self.target(set_index)

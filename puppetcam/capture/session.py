@@ -114,11 +114,30 @@ class RecordedCameraSource(FrameSource):
         self._video.close()
 
 
+class SessionReplay(MultiCapture):
+    """The MultiCapture of a session replay: a camera whose video cannot be opened is left out (it falls out of
+    every set it has frames in), unless no camera's video opens."""
+
+    def open(self):
+        super().open()
+        status = self.status()
+        if all(s.state != "ok" for s in status):
+            self.close()
+            detail = "; ".join(f"{s.camera_id}: {s.reason}" for s in status)
+            names = ", ".join(ch.source.name for ch in self._channels)
+            raise CaptureError(names, f"no video of the session can be read ({detail})")
+        for s in status:
+            if s.state != "ok":
+                logger.warning("%s: replaying without it: %s", s.camera_id, s.reason)
+        return self
+
+
 def open_session(folder, *, threaded=False, timeout_s=2.0):
     """Replay a recorded session: a :class:`MultiCapture` (not yet open) giving the recorded sets, with the
-    recorded timestamps, None where a camera had no frame (``FrameSet.missing`` flags the sets where a camera
-    should have had one: its video is damaged or shorter than the manifest says). Use ``load_session`` for the
-    calibration files."""
+    recorded timestamps, None where a camera had no frame. ``FrameSet.missing`` flags the sets where a camera
+    should have had one: its video is damaged, shorter than the manifest says, or cannot be opened (the replay
+    goes on with the other cameras; CaptureError when none opens). Use ``load_session`` for the calibration
+    files."""
     session = load_session(folder)
     if not session.complete:
         logger.warning("%s: the recording did not finish cleanly; replaying what was saved", session.folder)
@@ -128,5 +147,5 @@ def open_session(folder, *, threaded=False, timeout_s=2.0):
         table = cam.frame_of_set()
         maps[cam.camera_id] = (lambda n, table=table: int(table[n]) if 0 <= n < len(table) and table[n] >= 0
                                else None)
-    return MultiCapture(sources, index_maps=maps, fps=session.fps, threaded=threaded, timeout_s=timeout_s,
-                        max_sets=session.sets)
+    return SessionReplay(sources, index_maps=maps, fps=session.fps, threaded=threaded, timeout_s=timeout_s,
+                         max_sets=session.sets, allow_missing=True)

@@ -93,13 +93,8 @@ def test_a_session_with_a_damaged_video_ends_and_flags_the_missing_frames(videos
     folder = tmp_path / "session"
     shutil.copytree(session, folder)
     shutil.copyfile(path, folder / "cam1.avi")
-    replay = open_session(folder)
-    try:
-        sets, status = read_all(replay)
-    except CaptureError as exc:  # a video that cannot even be opened stops the replay at once, naming it
-        assert "cam1.avi" in str(exc), label
-        return
-    assert len(sets) == load_session(folder).sets == N
+    sets, status = read_all(open_session(folder))  # a video that cannot be opened is replayed without
+    assert len(sets) == load_session(folder).sets == N, label
     check(sets, status, "cam1")
     got = [fs["cam1"] for fs in sets]
     assert all(f is None or f.timestamp_s == pytest.approx(fs.index / 30.0, abs=1e-5) for f, fs in zip(got, sets))
@@ -123,6 +118,17 @@ def test_a_damaged_video_alone_ends(videos, k):
         count = src.properties.frame_count
     assert len(frames) <= (count if count is not None else N), label
     assert all(b.index > a.index and b.timestamp_s > a.timestamp_s for a, b in zip(frames, frames[1:]))
+
+
+def test_a_session_none_of_whose_videos_opens_names_them(videos, tmp_path):
+    _, session, _ = videos
+    folder = tmp_path / "session"
+    shutil.copytree(session, folder)
+    for cid in ("cam0", "cam1"):
+        (folder / f"{cid}.avi").write_bytes(b"not a video")
+    with pytest.raises(CaptureError, match="no video of the session can be read") as err:
+        open_session(folder).open()
+    assert "cam0.avi" in str(err.value) and "cam1: not a video" in str(err.value)
 
 
 def test_undecodable_last_frames_end_the_file_without_a_loop(videos):
@@ -200,3 +206,14 @@ def test_frames_of_another_size_spliced_into_an_image_sequence(tmp_path):
     assert [fs.index for fs in sets if fs.fell_out] == [7, 8, 20]
     assert status["bad"].missing == status["bad"].damaged == 3 and status["bad"].state == "ended"
     assert all(frame_number(fs["bad"].image) == fs.index for fs in sets if fs["bad"] is not None)
+
+
+def test_a_lost_camera_falls_out_only_while_its_file_lasts(tmp_path):
+    from puppetcam.capture import FaultySource
+
+    short = write_video(tmp_path / "short.avi", 30)
+    dead = FaultySource(VideoFileSource(short, camera_id="short"), "fail", after=10, reopen_failures=1000)
+    sets, status = read_all(MultiCapture([MemorySource(render=numbered_image, n_frames=N, camera_id="good"), dead]))
+    assert len(sets) == N and status["short"].state == "lost"
+    assert [fs.index for fs in sets if fs.fell_out] == list(range(10, 30))  # not the sets past its 30 frames
+    assert status["short"].missing == 20

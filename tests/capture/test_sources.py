@@ -185,3 +185,33 @@ def test_memory_source_live_pacing_drops_frames_it_was_not_read_in_time():
         later = src.read()
     assert later.index >= first.index + 5  # the camera went on while nobody read
     assert later.timestamp_s > first.timestamp_s
+
+
+class _LyingCapture:
+    """A cv2.VideoCapture whose header claims another frame size than its frames have."""
+
+    def __init__(self, cap, size):
+        self._cap, self._size = cap, size
+
+    def get(self, prop):
+        import cv2
+
+        if prop == cv2.CAP_PROP_FRAME_WIDTH:
+            return self._size[0]
+        if prop == cv2.CAP_PROP_FRAME_HEIGHT:
+            return self._size[1]
+        return self._cap.get(prop)
+
+    def __getattr__(self, name):
+        return getattr(self._cap, name)
+
+
+@pytest.mark.parametrize("claimed", [(320, 240), (0, 0)])
+def test_a_header_that_lies_about_the_frame_size_gives_way_to_the_frames(tmp_path, monkeypatch, claimed):
+    path = write_video(tmp_path / "v.avi", 20)
+    real = VideoFileSource._capture
+    monkeypatch.setattr(VideoFileSource, "_capture", lambda self: _LyingCapture(real(self), claimed))
+    with VideoFileSource(path) as src:
+        assert src.properties.size == (160, 120)
+        frames = list(src)
+    assert [frame_number(f.image) for f in frames] == list(range(20))
