@@ -40,6 +40,7 @@ except ImportError:  # not POSIX: no lock, a recording in progress cannot be tol
 logger = logging.getLogger(__name__)
 
 TIMESTAMPS_HEADER = "# puppetcam.timestamps 1"
+MAX_SET_GAP = 1_000_000  # sets between two frames of a camera (4.6 h away at 60 fps); more is a damaged line
 TIMESTAMPS_SUFFIX = ".timestamps.tsv"
 LOCK_NAME = ".recording.lock"
 
@@ -70,7 +71,7 @@ class TimestampLog:
 def read_timestamps(path):
     """(sets, times) from a timestamp file: ndarray int (N,), ndarray float (N,). Reading stops, with a warning,
     at the first line that is torn (the recorder was killed while writing it) or breaks the rules (sets strictly
-    increasing from 0, times finite and not decreasing): what comes before it is kept."""
+    increasing from 0 by at most MAX_SET_GAP, times finite and not decreasing): what comes before it is kept."""
     path = Path(path)
     sets, times = [], []
     with open(path, "rb") as fh:
@@ -89,7 +90,8 @@ def read_timestamps(path):
         except (ValueError, UnicodeDecodeError):
             problem = "not 'set<TAB>seconds'"
         else:
-            if s <= last_set or not math.isfinite(t) or abs(t) > MAX_TIME_S or t < last_t:
+            if s <= last_set or s - last_set > MAX_SET_GAP or not math.isfinite(t) or abs(t) > MAX_TIME_S \
+                    or t < last_t:
                 problem = "set or time out of order"
         if problem is not None:
             logger.warning("%s: line %d: %s; keeping the %d frames before it", path, number, problem, len(sets))

@@ -132,6 +132,8 @@ def test_a_torn_or_damaged_timestamp_file_keeps_what_comes_before(tmp_path, capl
     assert read_timestamps(path)[0].tolist() == [0, 1] and "line 4" in caplog.text
     path.write_bytes(b"# puppetcam.timestamps 1\n0\t0.0\n\xff\xfe\tnan\n")
     assert read_timestamps(path)[0].tolist() == [0]
+    path.write_bytes(b"# puppetcam.timestamps 1\n0\t0.0\n9000000000\t0.1\n")  # a damaged set number
+    assert read_timestamps(path)[0].tolist() == [0]
     path.write_bytes(b"not ours\n0\t0.0\n")
     assert read_timestamps(path)[0].tolist() == []
 
@@ -172,3 +174,22 @@ def test_avi_frame_count_without_decoding(tmp_path):
     data[i:i + 4] = b"\x00\x01\x02\x03"  # a damaged chunk header: only decoding can tell what follows
     video.write_bytes(bytes(data))
     assert count_avi_frames(video) is None
+
+
+def test_damaged_timestamp_files_never_break_the_recovery(tmp_path):
+    folder = _stopped_session(tmp_path / "take", n=12)
+    originals = {p: p.read_bytes() for p in folder.glob("*.timestamps.tsv")}
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        for path, data in originals.items():
+            data = bytearray(data)
+            for _ in range(int(rng.integers(0, 4))):
+                pos = int(rng.integers(len(data)))
+                data[pos:pos + int(rng.integers(1, 4))] = bytes(rng.integers(0, 256, int(rng.integers(0, 4)),
+                                                                             dtype=np.uint8))
+            path.write_bytes(bytes(data))
+        session = recover_session(folder, save=False)
+        assert session.recovered and session.sets <= 12 + 2_000_000
+        for cam in session.cameras:
+            stamps = cam.timestamps_s[np.isfinite(cam.timestamps_s)]
+            assert cam.frames <= 12 and np.all(np.diff(stamps) >= 0) and not np.isinf(cam.timestamps_s).any()
