@@ -185,6 +185,7 @@ class VideoFileSource(FrameSource):
         while not self._eof:
             if self._next >= self._bound:
                 self._eof = True
+                self._check_beyond_bound()
                 break
             if not self._cap.grab():
                 failures += 1
@@ -210,6 +211,12 @@ class VideoFileSource(FrameSource):
             return Frame(image, index, stamp, self.camera_id)
         self._check_end()
         return None
+
+    def _check_beyond_bound(self):
+        props = self._properties
+        if props is not None and props.frame_count is not None and self._cap.grab():
+            logger.warning("%s: holds more frames than the %d its container gives; stopping there", self.path,
+                           props.frame_count)
 
     def _check_end(self):
         props = self._properties

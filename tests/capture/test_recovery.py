@@ -193,3 +193,14 @@ def test_damaged_timestamp_files_never_break_the_recovery(tmp_path):
         for cam in session.cameras:
             stamps = cam.timestamps_s[np.isfinite(cam.timestamps_s)]
             assert cam.frames <= 12 and np.all(np.diff(stamps) >= 0) and not np.isinf(cam.timestamps_s).any()
+
+
+def test_a_killed_session_can_be_recorded_over(tmp_path):
+    folder = _stopped_session(tmp_path / "take", n=8)
+    (folder / ".recording.lock").write_text("12345\n")  # left by the killed recorder, no longer held
+    cams = MultiCapture([MemorySource(render=numbered_image, n_frames=3, camera_id="cam0")])
+    with cams as multi, SessionWriter(folder, multi.properties(), fps=30.0, overwrite=True) as writer:
+        record(multi, writer)
+    assert not list(folder.glob("*.timestamps.tsv")) and not (folder / ".recording.lock").exists()
+    session = load_session(folder)
+    assert session.complete and session.sets == 3 and session.camera_ids == ("cam0",)
