@@ -193,8 +193,9 @@ def needs_recovery(session, folder, doc):
 
 
 def recover_session(folder, *, save=True):
-    """Rebuild a session whose recorder was killed from what reached the disk: each camera's video (its
-    decodable frames are counted) and timestamp file (the set and time of each frame). Frame k of a video gets
+    """Rebuild a session whose recorder was killed from what reached the disk: each camera's video (the frames
+    that reached it whole are counted, see :func:`count_frames`) and timestamp file (the set and time of each
+    frame). Frame k of a video gets
     the k-th timestamp; frames the video lost (still in the encoder's buffers at the kill) are dropped, so are
     timestamps without a frame. The rebuilt session says ``recovered``; with ``save`` (and when the folder can
     be written) its manifest is saved, marked recovered, so the next load is immediate.
@@ -204,6 +205,8 @@ def recover_session(folder, *, save=True):
     """
     folder = Path(folder)
     path = folder / MANIFEST_NAME
+    if not path.is_file():
+        raise CaptureError(folder, f"is not a session folder (no {MANIFEST_NAME})")
     doc = read_manifest(path)
     session = parse_manifest(path, doc)
     if session.complete or session.recovered:

@@ -151,14 +151,15 @@ class VideoFileSource(FrameSource):
         """Index and timestamp of the frame just grabbed: from its presentation time when that is consistent,
         else the next index (never an index already passed, never past the bound)."""
         t = self._cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
+        t = t if math.isfinite(t) and abs(t) < 1e9 else None  # a damaged time can be anything
         fps = self._fps
         index, stamp = self._next, None
-        if math.isfinite(t) and math.isfinite(fps):
+        if t is not None and math.isfinite(fps):
             k = math.floor(t * fps + 0.5)
             if self._next <= k < self._bound:
                 index, stamp = k, t
         if stamp is None:
-            stamp = index / fps if math.isfinite(fps) else (t if math.isfinite(t) else 0.0)
+            stamp = index / fps if math.isfinite(fps) else (t if t is not None else 0.0)
         if not stamp > self._last_stamp:  # strictly increasing, whatever the file's timestamps say
             step = 1.0 / fps if math.isfinite(fps) else 1e-3
             stamp = self._last_stamp + step
