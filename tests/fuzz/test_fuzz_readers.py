@@ -25,11 +25,8 @@ from puppetcam.cli import main
 EXAMPLES = int(os.environ.get("PUPPETCAM_FUZZ_EXAMPLES", "300"))
 CLI_EXAMPLES = int(os.environ.get("PUPPETCAM_FUZZ_CLI_EXAMPLES", "15"))
 
-# readers not yet on puppetcam.fileio (issue 11): what the fuzzing finds there, for whoever ports them
-NOT_YET_HARDENED = {
-    "session": "capture/session.py parses with its own json.loads: UnicodeDecodeError, RecursionError; NaN, "
-               "negative sizes and infinite timestamps load",
-}
+# readers not yet hardened, with what the fuzzing finds there (none left: every reader is)
+NOT_YET_HARDENED = {}
 
 
 def _settings(name, examples):
