@@ -17,12 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.camera import Intrinsics
+from ..model.camera import MAX_DISTORTION, MAX_FOCAL_PX, MAX_IMAGE_SIDE, Intrinsics
 
-MAX_FOCAL_PX = 1e6
 MAX_CENTRE_PX = 1e6
-MAX_IMAGE_SIDE = 100_000
-MAX_DISTORTION = 1e3
 DIST_SIZES = (0, 4, 5, 8, 12, 14)
 
 

@@ -14,6 +14,11 @@ import cv2
 import numpy as np
 
 DEFAULT_HFOV_DEG = 60.0  # a typical USB webcam's horizontal field of view
+# far outside any real camera, but where projection, undistortion and the solver stay well defined (a webcam has
+# 500-2000 px; real lenses' coefficients stay within tens): see puppetcam/calibration/sanity.py
+MAX_FOCAL_PX = 1e6
+MAX_DISTORTION = 1e3
+MAX_IMAGE_SIDE = 100_000
 
 
 @dataclass(frozen=True)
@@ -32,10 +37,14 @@ class Intrinsics:
         dist = np.asarray(self.dist, dtype=float).ravel()
         if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
             raise ValueError(f"K must be a finite 3x3 camera matrix with positive focal lengths, got {self.K!r}")
+        if K[0, 0] > MAX_FOCAL_PX or K[1, 1] > MAX_FOCAL_PX:
+            raise ValueError(f"focal lengths must be at most {MAX_FOCAL_PX:g} px, got {K[0, 0]:g} and {K[1, 1]:g}")
         if dist.size not in (0, 4, 5, 8, 12, 14) or not np.all(np.isfinite(dist)):
             raise ValueError(f"dist must hold 0, 4, 5, 8, 12 or 14 finite OpenCV coefficients, got {dist.size}")
-        if int(self.width) <= 0 or int(self.height) <= 0:
-            raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
+        if dist.size and np.abs(dist).max() > MAX_DISTORTION:
+            raise ValueError(f"distortion coefficients must be within {MAX_DISTORTION:g}, got {np.abs(dist).max():g}")
+        if not (0 < int(self.width) <= MAX_IMAGE_SIDE and 0 < int(self.height) <= MAX_IMAGE_SIDE):
+            raise ValueError(f"image size must be 1..{MAX_IMAGE_SIDE} px a side, got {self.width}x{self.height}")
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "dist", dist)
         K.setflags(write=False)
@@ -94,3 +103,17 @@ def default_intrinsics(width, height, *, hfov_deg=DEFAULT_HFOV_DEG):
     f = 0.5 * width / math.tan(math.radians(hfov_deg) / 2.0)
     K = np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
     return Intrinsics(K, np.zeros(5), int(width), int(height), calibrated=False)
+
+
+def scale_intrinsics(intrinsics: Intrinsics, width, height) -> Intrinsics:
+    """The intrinsics for the same camera delivering ``width`` x ``height`` images (the same field of view:
+    the focal lengths and principal point scale with the image; distortion coefficients, in normalised units,
+    stay)."""
+    sx, sy = width / intrinsics.width, height / intrinsics.height
+    K = np.array(intrinsics.K, dtype=float)
+    K[0] *= sx
+    K[1] *= sy
+    # pixel centres: the principal point scales about the image's corner at (-0.5, -0.5)
+    K[0, 2] = (intrinsics.K[0, 2] + 0.5) * sx - 0.5
+    K[1, 2] = (intrinsics.K[1, 2] + 0.5) * sy - 0.5
+    return Intrinsics(K, intrinsics.dist, int(width), int(height), calibrated=intrinsics.calibrated)

@@ -17,13 +17,14 @@ from .replay import ReplayReport
 
 
 def frames_csv(report: ReplayReport) -> str:
-    """One row per frame-set: index, time, RMS, iterations, failed, reason."""
+    """One row per frame-set: index, time, RMS, iterations, failed, reason, the cameras that fell out of it and
+    the tracker's notes on its images."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["frame", "time_s", "rms_px", "iterations", "failed", "reason"])
+    w.writerow(["frame", "time_s", "rms_px", "iterations", "failed", "reason", "fell_out", "notes"])
     for r in report.rows:
         w.writerow([r.index, f"{r.time_s:.4f}", "" if r.rms_px != r.rms_px else f"{r.rms_px:.4f}", r.iterations,
-                    int(r.failed), r.reason])
+                    int(r.failed), r.reason, " ".join(r.fell_out), "; ".join(r.notes)])
     return buf.getvalue()
 
 

@@ -19,7 +19,7 @@ from ..capture import MultiCapture, load_session, open_session, source_from_spec
 from ..capture.session import MANIFEST_NAME
 from ..markers.detector import MarkerDetector
 from ..markers.profile import default_profile
-from ..model.camera import default_intrinsics
+from ..model.camera import default_intrinsics, scale_intrinsics
 from ..model.puppet import Puppet
 from ..timeline import Timeline
 from .keys import key_selector
@@ -30,7 +30,9 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class FrameRow:
-    """The per-frame summary replay keeps: what the RMS/iterations plot and the summary table need."""
+    """The per-frame summary replay keeps: what the RMS/iterations plot and the summary table need.
+    fell_out : ids of the cameras that should have had a frame in this set and had none (a damaged or truncated
+    video, a camera lost while recording); notes : the tracker's notes on the set's images."""
 
     index: int
     time_s: float
@@ -38,13 +40,16 @@ class FrameRow:
     iterations: int
     failed: bool
     reason: str
+    fell_out: tuple = ()
+    notes: tuple = ()
 
 
 @dataclass(frozen=True)
 class ReplayReport:
     """timeline : the keys made; rows : one FrameRow per frame-set; cameras : their Intrinsics; camera_ids : in
     order; paths : what was replayed (a session folder, or one video per camera); is_session : which;
-    profiles : per camera the colour profile it was tracked with (None: the puppet's own colours)."""
+    profiles : per camera the colour profile it was tracked with (None: the puppet's own colours); warnings :
+    what the replay had to work around (a calibration made at another image size)."""
 
     timeline: Timeline
     rows: tuple
@@ -53,6 +58,7 @@ class ReplayReport:
     paths: tuple
     is_session: bool
     profiles: tuple = ()
+    warnings: tuple = ()
 
     @property
     def source(self):
@@ -71,8 +77,13 @@ class ReplayReport:
         good = [r.rms_px for r in self.rows if not r.failed]
         return float(np.mean(good)) if good else math.nan
 
+    @property
+    def fell_out_frames(self):
+        """Frame-sets in which some camera should have had a frame and had none."""
+        return sum(bool(r.fell_out) for r in self.rows)
+
     def summary(self):
-        """A short table: frames, keys, mean RMS and the failed frames."""
+        """A short table: frames, keys, mean RMS, the failed frames and the sets a camera fell out of."""
         failed = [r for r in self.rows if r.failed]
         lines = [f"{'frames':<14}{self.frames}", f"{'keys':<14}{len(self.timeline)}",
                  f"{'mean RMS px':<14}{self.mean_rms_px:.3f}", f"{'failed frames':<14}{len(failed)}"]
@@ -80,6 +91,12 @@ class ReplayReport:
             lines.append(f"  frame {r.index} ({r.time_s:.2f} s): {r.reason}")
         if len(failed) > 5:
             lines.append(f"  ... and {len(failed) - 5} more")
+        out = [r for r in self.rows if r.fell_out]
+        if out:
+            cams = sorted({c for r in out for c in r.fell_out})
+            lines.append(f"{'camera fell out':<14}{len(out)} frame-sets ({', '.join(cams)}: damaged, truncated or "
+                         f"lost video; solved from the other cameras, flagged in frames.csv)")
+        lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
 
@@ -157,20 +174,23 @@ def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibra
     selector = key_selector(keys, puppet, nth=nth)
     rows = []
     made = []
+    warned = []
     tracker = None
     with multi:
+        props = multi.properties()
+        cams = _fit_calibrations(cams, camera_ids, props, warned)
         for frame_set in multi:
             images = [None if f is None else f.image for f in frame_set.frames]
             if tracker is None:
-                # intrinsics of videos without calibration come from the first frames' sizes
-                cams = [c if c is not None else default_intrinsics(img.shape[1], img.shape[0])
-                        for c, img in zip(cams, images)]
+                # a video without calibration gets the default guess for the size it delivers
+                cams = [c if c is not None else _guess(cid, props.get(cid), img, warned)
+                        for c, cid, img in zip(cams, camera_ids, images)]
                 tracker = Tracker(puppet, cams, detectors, **(tracker_options or {}))
             times = [f.timestamp_s for f in frame_set.frames if f is not None]
             # a set where every camera dropped its frame still gets a time, right after the last one
             time_s = float(min(times)) if times else (rows[-1].time_s + 1e-3 if rows else 0.0)
             fit = tracker.step(images, index=frame_set.index, time_s=time_s)
-            rows.append(_row(fit))
+            rows.append(_row(fit, frame_set.fell_out))
             made += selector.feed(fit)
             if on_frame is not None:
                 on_frame(fit, images, tracker.cameras)
@@ -182,10 +202,48 @@ def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibra
     timeline = Timeline(puppet, made)
     paths = tuple(Path(p) for p in paths)
     is_session = len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file()
-    return ReplayReport(timeline, tuple(rows), tuple(cams), tuple(camera_ids), paths, is_session, tuple(profiles))
+    return ReplayReport(timeline, tuple(rows), tuple(cams), tuple(camera_ids), paths, is_session, tuple(profiles),
+                        tuple(warned))
 
 
-def _row(fit: FrameFit):
+def _fit_calibrations(cams, camera_ids, properties, warned):
+    """Each camera's intrinsics against the size its video delivers: the same shape at another size is scaled
+    to it (with a warning: a webcam recorded at another resolution than it was calibrated at), another shape is
+    refused."""
+    out = []
+    for cam, cid in zip(cams, camera_ids):
+        props = properties.get(cid)
+        size = None if props is None else props.size
+        if cam is None or size is None or size == (cam.width, cam.height):
+            out.append(cam)
+            continue
+        w, h = size
+        if abs(w / h - cam.width / cam.height) > 0.01 * cam.width / cam.height:
+            raise ValueError(f"{cid}: the video is {w}x{h} but its calibration is for {cam.width}x{cam.height} (another "
+                             "shape): give the calibration made at this resolution (--calibration)")
+        scaled = scale_intrinsics(cam, w, h)
+        msg = (f"{cid}: the video is {w}x{h}, its calibration is for {cam.width}x{cam.height}: scaled to the "
+               "video's size; calibrate at this resolution for the best fit")
+        log.warning(msg)
+        warned.append(msg)
+        out.append(scaled)
+    return out
+
+
+def _guess(camera_id, props, image, warned):
+    """The uncalibrated guess for a camera, from the size its source reports or its first image."""
+    if props is not None and props.size is not None:
+        return default_intrinsics(*props.size)
+    if image is not None:
+        return default_intrinsics(image.shape[1], image.shape[0])
+    msg = f"{camera_id}: its video could not be opened and it has no calibration; it sits the replay out"
+    log.warning(msg)
+    warned.append(msg)
+    return default_intrinsics(640, 480)
+
+
+def _row(fit: FrameFit, fell_out=()):
     r = fit.result
     return FrameRow(fit.index, fit.time_s, math.nan if r is None else float(r.rms_px),
-                    0 if r is None else int(r.iterations), bool(fit.failed), fit.reason)
+                    0 if r is None else int(r.iterations), bool(fit.failed), fit.reason, tuple(fell_out),
+                    tuple(fit.notes))

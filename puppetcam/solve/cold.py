@@ -112,10 +112,13 @@ def cold_solve(fitter: Fitter):
     seen = problem.observed[:, core].sum(axis=1)
     anchors = [int(c) for c in np.flatnonzero(seen >= init.MIN_PNP_POINTS)]
     n_obs = int(problem.observed.sum())
+    if not anchors and problem.locked and (problem.observed[:, core].sum(axis=0) >= 2).sum() >= 3:
+        anchors = list(range(problem.n_cameras))  # the torso triangulated through the rig places every camera
     if not anchors:
+        locked = " and fewer than three are seen by two cameras" if problem.locked else ""
         return failed_result(problem, f"cold start found no view: no camera sees {init.MIN_PNP_POINTS} of the "
-                                      f"torso markers ({', '.join(fitter.puppet.marker_names[m] for m in core)})",
-                             n_obs, "cold")
+                                      f"torso markers ({', '.join(fitter.puppet.marker_names[m] for m in core)})"
+                                      f"{locked}", n_obs, "cold")
     if not problem.free_views or len(anchors) == problem.n_cameras:
         best = _best_fit(fitter, _anchored_states(fitter, core, rigid))
         if best is None:

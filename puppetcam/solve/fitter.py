@@ -16,6 +16,7 @@ from .result import SolveResult, SolverOptions
 from .state import State, n_params, prior_weights
 
 _SKELETONS = {}
+MIN_NOISE_PX = 0.5
 
 
 def skeleton(puppet: Puppet) -> Skeleton:
@@ -87,11 +88,14 @@ class Fitter:
             r2 = np.einsum("mk,mk->m", outcome.residual_px, outcome.residual_px)
             per_marker[problem.obs_camera, problem.obs_marker] = np.sqrt(r2)
             rms = math.sqrt(r2.mean()) if n_obs else math.nan
-            if 2 * n_obs > n:
+            if n_obs:
                 # the posterior covariance of the fit with its prior: cost |e|^2 / s^2 + |W dx|^2, so
                 # s^2 (J^T J + s^2 W^T W)^-1, s^2 the residual variance. A DOF no marker constrains is then as
-                # uncertain as its prior says (not unbounded, as with the LM's own shrinking damping)
-                s2 = float(r2.sum()) / (2 * n_obs - n)
+                # uncertain as its prior says (not unbounded, as with the LM's own shrinking damping). With no
+                # more measurements than unknowns the variance cannot be estimated from the residuals: the mean
+                # square residual stands in, at least the (0.5 px)^2 of a good detection
+                dof = 2 * n_obs - n
+                s2 = float(r2.sum()) / dof if dof > 0 else max(float(r2.mean()), MIN_NOISE_PX ** 2)
                 diag, internal = kernel.inverse_parts(outcome.jacobian, s2 * self.w ** 2, skel.n_internal)
                 std = np.sqrt(np.clip(diag, 0, None) * s2)
                 position_std = joint_position_std(skel, state, internal * s2)

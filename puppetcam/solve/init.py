@@ -1,7 +1,9 @@
 """A cold start that needs no user: views from the rigid torso, limbs from triangulated markers.
 
 1. The torso (every marker fixed to the root) is rigid, so each camera's view follows from its torso
-   markers by PnP. The torso is nearly flat, so both mirror candidates of the planar solution are kept.
+   markers by PnP (P3P's up to four solutions from three markers). The torso is nearly flat, so both mirror
+   candidates of the planar solution are kept. With a locked rig, torso markers that several cameras see are
+   triangulated in the rig frame and the torso fitted to them, so no camera needs to see three of them.
 2. For each combination of candidates the cameras' relative poses are known; the limb markers are
    triangulated in the root frame and the combination whose triangulation reprojects best wins.
 3. Limb angles follow analytically from the triangulated points (:func:`pose_from_points`).
@@ -20,7 +22,7 @@ from ..model.rotations import log_so3
 from . import kernel_init
 from .limits import violations
 
-MIN_PNP_POINTS = 4
+MIN_PNP_POINTS = 3  # P3P; four or more: SQPnP and its mirror twin
 PRIOR_WEIGHT = 0.05  # radians of limit violation that one prior sigma from rest is worth
 _EYE = np.eye(3)
 
@@ -46,7 +48,15 @@ def view_candidates(model_pts, uv, *, normal=None):
     """
     obj = np.ascontiguousarray(model_pts, dtype=np.float64)
     img = np.ascontiguousarray(uv, dtype=np.float64)
-    ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, _EYE, None, flags=cv2.SOLVEPNP_SQPNP)
+    if len(obj) < MIN_PNP_POINTS or not (np.all(np.isfinite(obj)) and np.all(np.isfinite(img))) \
+            or np.abs(img).max() > 1e3:  # beyond 1000 focal lengths: no camera sees it
+        return []
+    try:
+        if len(obj) == 3:
+            return _p3p(obj, img)
+        ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, _EYE, None, flags=cv2.SOLVEPNP_SQPNP)
+    except cv2.error:  # degenerate points (all in one pixel, say): no view from them
+        return []
     if not ok or not len(rvecs):
         return []
     if normal is None:
@@ -54,6 +64,40 @@ def view_candidates(model_pts, uv, *, normal=None):
     Rs, ts, rms = kernel_init.mirror_twin(obj, img, _rodrigues(rvecs[0]), np.asarray(tvecs[0], float).reshape(3),
                                           np.asarray(normal, dtype=float))
     return [(Rs[k], ts[k], float(rms[k])) for k in np.argsort(rms) if np.isfinite(rms[k])]
+
+
+def _p3p(obj, img):
+    """P3P's solutions for three points: list of (R, t, 0.0), in front of the camera (three points fit exactly,
+    so only the other markers can rank them)."""
+    n, rvecs, tvecs = cv2.solveP3P(obj.reshape(-1, 1, 3), img.reshape(-1, 1, 2), _EYE, None, flags=cv2.SOLVEPNP_P3P)
+    out = []
+    for rv, tv in zip(rvecs[:n] if n else (), tvecs[:n] if n else ()):
+        R, t = _rodrigues(rv), np.asarray(tv, float).reshape(3)
+        if np.all(np.isfinite(R)) and np.all(np.isfinite(t)) and np.all((obj @ R.T + t)[:, 2] > 0):
+            out.append((R, t, 0.0))
+    return out
+
+
+def rig_torso_views(uv, observed, rigid_rows, model_rigid, R_cam_from_rig, t_cam_from_rig):
+    """With a locked rig: the cameras' views from the torso markers triangulated in the rig frame (each seen by
+    two cameras or more), the torso fitted to them (Kabsch). Returns (R (C, 3, 3), t (C, 3)), or None when
+    fewer than three torso markers can be triangulated or they are nearly in line."""
+    rows = list(rigid_rows)
+    pts, _ = triangulate(uv[:, rows], observed[:, rows], R_cam_from_rig, t_cam_from_rig)
+    ok = np.all(np.isfinite(pts), axis=1)
+    if ok.sum() < 3:
+        return None
+    A, B = np.asarray(model_rigid, float)[ok], pts[ok]
+    ca, cb = A.mean(axis=0), B.mean(axis=0)
+    U, S, Vt = np.linalg.svd((A - ca).T @ (B - cb))
+    if S[1] < 1e-6 * max(S[0], 1e-300):  # in line: the turn about that line is unknown
+        return None
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R_rig = Vt.T @ D @ U.T
+    t_rig = cb - R_rig @ ca
+    R = np.einsum("cij,jk->cik", R_cam_from_rig, R_rig)
+    t = np.einsum("cij,j->ci", R_cam_from_rig, t_rig) + t_cam_from_rig
+    return R, t
 
 
 def triangulate(uv, observed, R, t):
@@ -101,7 +145,8 @@ def torso_hypotheses(skel: Skeleton, uv, observed, rigid_rows, model_rigid, *, R
     camera is carried through the rig to all cameras. Returns a list of (score, R (C, 3, 3), t (C, 3)) sorted
     by score (torso reprojection plus limb triangulation error, normalised units), each with the limb
     markers triangulated under it (M, 3) (NaN for torso rows and unseen markers); empty when a camera (free
-    views) or every camera (locked rig) sees fewer than MIN_PNP_POINTS torso markers.
+    views) sees fewer than MIN_PNP_POINTS torso markers, or (locked rig) every camera does and fewer than three
+    torso markers are seen by two cameras.
     """
     C, M = observed.shape
     rigid_rows = list(rigid_rows)
@@ -118,6 +163,9 @@ def torso_hypotheses(skel: Skeleton, uv, observed, rigid_rows, model_rigid, *, R
     if locked:
         Rc0, tc0 = R_cam_from_rig, t_cam_from_rig
         transforms = []
+        triangulated = rig_torso_views(uv, observed, rigid_rows, model_rigid, Rc0, tc0) if C >= 2 else None
+        if triangulated is not None:
+            transforms.append(triangulated)
         for c, cands in enumerate(per_cam):
             for R, t, _ in cands:
                 R_rr = Rc0[c].T @ R

@@ -104,7 +104,8 @@ def solve_single_view(fitter):
                                 f"figure; it sees {len(rows)}", n_obs, "single-view")
     candidates = init.view_candidates(skel.rest_markers[rows], problem.uv[0, rows])
     results = []
-    for R, t, _ in candidates[:TORSO_CANDIDATES]:
+    # three torso markers fit each of P3P's solutions exactly: only the limbs can rank them, so try them all
+    for R, t, _ in (candidates[:TORSO_CANDIDATES] if len(rows) > init.MIN_PNP_POINTS else candidates):
         for state in _start_states(fitter, R, t, fitter.options.n_hypotheses):
             out = fitter.fit(state)
             if np.isfinite(out.cost):

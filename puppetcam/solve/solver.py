@@ -25,6 +25,7 @@ from .single_view import solve_single_view
 from .state import n_params
 
 log = logging.getLogger(__name__)
+MAX_POINT_PX = 1e6
 
 
 def build_problem(puppet: Puppet, points_px, cameras, rig: Rig | None = None) -> Problem:
@@ -51,6 +52,11 @@ def build_problem(puppet: Puppet, points_px, cameras, rig: Rig | None = None) ->
         c, m, _ = np.argwhere(np.isinf(pts))[0]
         raise ValueError(f"points_px[{c}] has an infinite coordinate for marker {puppet.marker_names[m]!r}; "
                          "mark a missing marker with NaN")
+    far = np.nan_to_num(np.abs(pts), nan=0.0) > MAX_POINT_PX
+    if far.any():
+        c, m, _ = np.argwhere(far)[0]
+        raise ValueError(f"points_px[{c}] for marker {puppet.marker_names[m]!r} is {pts[c, m].tolist()}, more than "
+                         f"{MAX_POINT_PX:g} px from the image: not a detection")
     if rig is not None and rig.n_cameras != C:
         raise ValueError(f"the rig describes {rig.n_cameras} camera(s) but points_px holds {C}")
     if any(cam.distorted for cam in cameras):

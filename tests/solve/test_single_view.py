@@ -39,7 +39,33 @@ def test_truth_is_among_the_hypotheses(puppet):
 def test_too_few_torso_markers(puppet, rng):
     pr = make_problem(puppet, rng, n_cameras=1)
     pts = pr.points_px.copy()
-    for name in ("pelvis", "chest", "head", "l_hip"):
+    for name in ("pelvis", "chest", "head", "l_hip", "r_hip"):
         pts[0, puppet.marker_names.index(name)] = np.nan
     result = solve(puppet, pts, pr.cameras)
+    assert not result and "markers" in result.message
+    pts[0] = pr.points_px[0]
+    for name in ("pelvis", "chest", "head", "l_hip", "r_hip"):  # the limbs' all there: still two torso markers
+        pts[0, puppet.marker_names.index(name)] = np.nan
+    pts[0, puppet.marker_names.index("pelvis")] = np.nan
+    result = solve(puppet, np.concatenate([pts, pts]), [pr.cameras[0]] * 2)
     assert not result and "torso markers" in result.message
+
+
+def test_three_torso_markers_place_one_camera(puppet, rng):
+    """P3P's solutions from three torso markers, ranked by the limbs: the truth is among the hypotheses."""
+    from puppetcam.model import Skeleton
+
+    sk = Skeleton(puppet)
+    found = 0
+    for _ in range(6):
+        pr = make_problem(puppet, rng, n_cameras=1, noise_px=0.3)
+        pts = pr.points_px.copy()
+        for name in ("pelvis", "head", "l_hip", "r_hip"):
+            pts[0, puppet.marker_names.index(name)] = np.nan
+        result = solve(puppet, pts, pr.cameras)
+        assert result and len(result.hypotheses) >= 1
+        truth = sk.marker_positions(pr.pose.R_local)
+        errors = [np.linalg.norm(sk.marker_positions(h.pose.R_local) - truth, axis=1).mean() / puppet.height_m
+                  for h in result.hypotheses]
+        found += min(errors) < 0.02
+    assert found >= 4
