@@ -7,7 +7,9 @@ frame the way ``puppetcam colours learn`` does with a user's clicks (clicks on t
 visible there). What is measured, per scenario and pooled over the scenarios with two or more cameras:
 
 - ``recall``: of the markers visible in a camera (at least half of the marker unhidden, its centre in the
-  image), the share the tracker reported within ``max(3 px, 0.35 radius)`` of the true projection;
+  image, and in the motion-blur scenario smeared over at most its diameter during the exposure: a longer smear
+  leaves too little of its colour in any pixel), the share the tracker reported within ``max(3 px, 0.35
+  radius)`` of the true projection (the exposure's middle);
 - ``wrong_joint``: reports lying on another marker (within its radius + 1 px, nearer its centre than their
   own) and farther than the tolerance from their own;
 - ``false_positive_rate``: of all reports, those whose marker is hidden (under 5 % visible or outside the
@@ -48,7 +50,7 @@ class _Tally:
     """Counts and samples of one scenario."""
 
     def __init__(self):
-        self.visible = self.found = self.reports = self.false_pos = self.wrong = 0
+        self.visible = self.found = self.reports = self.false_pos = self.wrong = self.smeared = 0
         self.det_visible = self.det_found = self.det_wrong = 0
         self.centroid = []
         self.errors = []
@@ -75,6 +77,8 @@ class _Tally:
             self.det_wrong += int(wrong.sum())
             return
         hidden = (truth.visible_fraction < 0.05) | ~np.isfinite(gt[:, 0])
+        if truth.smear_px is not None:  # visible but smeared by motion over more than its diameter
+            self.smeared += int(((truth.visible_fraction >= 0.5) & np.isfinite(gt[:, 0]) & ~truth.visible).sum())
         self.visible += int(vis.sum())
         self.found += int(ok.sum())
         self.reports += int(rep.sum())
@@ -90,7 +94,7 @@ class _Tally:
             return float(np.percentile(a, q)) if a.size else float("nan")
 
         return {
-            "frames": self.frames,
+            "frames": self.frames, "visible_views": int(self.visible), "smeared_views": int(self.smeared),
             "recall": self.found / self.visible if self.visible else float("nan"),
             "wrong_joint": int(self.wrong),
             "false_positive_rate": self.false_pos / self.reports if self.reports else 0.0,
@@ -106,7 +110,7 @@ class _Tally:
         }
 
     def merge(self, other):
-        for k in ("visible", "found", "reports", "false_pos", "wrong", "det_visible", "det_found", "det_wrong",
+        for k in ("visible", "found", "reports", "false_pos", "wrong", "smeared", "det_visible", "det_found", "det_wrong",
                   "frames", "solved", "recovered", "seconds"):
             setattr(self, k, getattr(self, k) + getattr(other, k))
         self.centroid += other.centroid

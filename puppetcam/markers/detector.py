@@ -10,7 +10,8 @@
 4. A blob is judged as a *partly covered disc*: its rim must cover enough of the circle's circumference, its
    area enough of the circle's, nothing may stick out of the circle, and its radius must be a marker's (the
    profile's range; with ``expected_radius_px``, near what the tracker expects at that depth). Pieces of one
-   colour on one circle (a marker cut in two by a rod or a finger) are joined first.
+   colour on one circle (a marker cut in two by a rod or a finger) are joined first. A blob shaped like a disc
+   smeared along a line (motion blur) passes too, as a capsule as wide as a marker, centred on its middle.
 5. Per colour, the blobs that pass are given to its joints: the nearest to the joint's predicted position
    (within ``gate_px``) when the caller passes predictions (or, for a colour no other joint wears, its only
    clear disc in the region, with low confidence), else the best disc of the typical size; several joints
@@ -43,7 +44,20 @@ OUTSIDE_MAX = 0.1  # share of rim points allowed outside the fitted circle: a di
 FILL_MAX = 1.25  # area over the circle's: a blob much larger than its rim circle is not a disc
 EXPECTED_RADIUS_RANGE = (0.7, 1.45)  # how far a blob's radius may be from the tracker's expectation
 TYPICAL_RADIUS_RANGE = (0.5, 2.0)  # without one: from the typical marker's in this image (depth varies)
+RADIUS_SLACK_PX = 2.0  # a small marker's rim loses a pixel or two to its neighbours' colour fringes
+
+
+def size_ok(radius, want, range_):
+    """Whether blob radii ``radius`` fit a marker expected at ``want`` px: within ``range_`` (lo, hi) times it,
+    or within RADIUS_SLACK_PX of it (small markers, where a pixel is a large share of the radius)."""
+    lo, hi = range_
+    return (radius >= np.minimum(lo * want, want - RADIUS_SLACK_PX)) & (radius <= np.maximum(hi * want,
+                                                                                              want + RADIUS_SLACK_PX))
 FAR_QUALITY_MIN = 0.6  # a marker's only blob far from its prediction must be this clearly a disc
+CLAIM_HUE_TOLERANCES = 2.0  # a blob of another colour at a joint's prediction may be its marker this far in hue
+STREAK_ELONGATION = 0.8  # a smeared marker is at most this wide for its length (a rounder one is a disc)
+STREAK_QUALITY = 0.5  # how much a smeared marker counts against a disc when a marker has both
+STREAK_LENGTH_MAX = 5.0  # the straight part of a smear, in half widths
 
 
 @dataclass(frozen=True)
@@ -51,8 +65,8 @@ class Blobs:
     """Candidate blobs that passed the checks. xy : (K, 2) centres in image pixels (area centroids);
     area_px : (K,); radius_px : (K,) radius of the circle through the rim; coverage : (K,) share of that
     circle's rim that shows; fill : (K,) area over the circle's; colour : (K,) int, index into the profile's
-    colours; hue_deg : (K,) mean hue of its pixels. ``roundness`` (K,) is min(coverage, fill): 1 for a whole
-    disc."""
+    colours; hue_deg : (K,) mean hue of its pixels; streak : (K,) bool, a marker smeared by motion (its radius
+    then that of the disc of its area). ``roundness`` (K,) is min(coverage, fill): 1 for a whole disc."""
 
     xy: np.ndarray
     area_px: np.ndarray
@@ -61,6 +75,7 @@ class Blobs:
     fill: np.ndarray
     colour: np.ndarray
     hue_deg: np.ndarray = None
+    streak: np.ndarray = None
 
     @property
     def roundness(self):
@@ -69,7 +84,7 @@ class Blobs:
 
 def _no_blobs():
     z = np.zeros(0)
-    return Blobs(np.zeros((0, 2)), z, z, z, z, np.zeros(0, int), z)
+    return Blobs(np.zeros((0, 2)), z, z, z, z, np.zeros(0, int), z, np.zeros(0, dtype=bool))
 
 
 @dataclass(frozen=True)
@@ -204,10 +219,20 @@ class MarkerDetector:
         fill = areas / (math.pi * radius ** 2)
         ok = (cover >= p.rim_coverage_min) & (fill >= p.fill_min) & (radius >= r_min) & (radius <= r_max)
         keep = np.flatnonzero(ok)
-        blobs = Blobs(xy[keep], areas[keep], radius[keep], np.minimum(cover[keep], 1.0), fill[keep], colour[keep],
-                      hue_deg[keep])
+        taken = {i for k in keep for i in members[k]}
+        streak = [i for i in _streaks(sums, r_min, r_max) if i not in taken]
+        # a marker smeared by motion: a capsule as wide as a marker, its centre the middle of the exposure
+        # its size for the size checks: the disc of its area (the smear's edges lose their colour to the background)
+        s_r = np.sqrt(a[streak] / np.pi) if streak else np.zeros(0)
+        blobs = Blobs(np.concatenate([xy[keep], np.stack([mx[streak], my[streak]], axis=1).reshape(-1, 2)]),
+                      np.concatenate([areas[keep], a[streak]]), np.concatenate([radius[keep], s_r]),
+                      np.concatenate([np.minimum(cover[keep], 1.0), np.full(len(streak), STREAK_QUALITY)]),
+                      np.concatenate([fill[keep], np.ones(len(streak))]),
+                      np.concatenate([colour[keep], info[streak, 1] - 1]).astype(int),
+                      np.concatenate([hue_deg[keep], np.degrees(np.arctan2(sums[streak, 8], sums[streak, 7])) % 360.0]),
+                      np.r_[np.zeros(len(keep), dtype=bool), np.ones(len(streak), dtype=bool)])
         pieces = [[(cc, int(comps[info[i, 0]]), boxes[i], int(info[i, 1]), (int(info[i, 2]), int(info[i, 3])),
-                    bool(info[i, 4])) for i in members[k]] for k in keep]
+                    bool(info[i, 4])) for i in group] for group in [members[k] for k in keep] + [[i] for i in streak]]
         return blobs, pieces
 
     @staticmethod
@@ -261,8 +286,8 @@ class MarkerDetector:
         chosen = self._choose(blobs, pred, expected, conf, ambiguous)
         for j in np.flatnonzero(chosen >= 0):
             b = chosen[j]
-            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(blobs.coverage[b] >= 0.9
-                                                                            and blobs.fill[b] >= 0.85))
+            whole = blobs.streak[b] or (blobs.coverage[b] >= 0.9 and blobs.fill[b] >= 0.85)  # else: the rim's centre
+            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(whole))
             points[j] = (x + x0, y + y0)
             area[j], radius[j], coverage[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b]
             hue[j] = blobs.hue_deg[b]
@@ -280,13 +305,11 @@ class MarkerDetector:
         colour, r, quality = blobs.colour, blobs.radius_px, blobs.roundness
         joint = self._unique_joint[colour]  # the joint wearing each blob's colour (-1: a shared colour)
         # a blob no marker of its colour could be: at the depth the tracker expects, or beside the others
-        want = np.full(len(r), typical)
-        lo, hi = np.full(len(r), TYPICAL_RADIUS_RANGE[0]), np.full(len(r), TYPICAL_RADIUS_RANGE[1])
+        fits = size_ok(r, typical, TYPICAL_RADIUS_RANGE)
         if expected is not None:
             e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
             known = np.isfinite(e)
-            want[known], lo[known], hi[known] = e[known], EXPECTED_RADIUS_RANGE[0], EXPECTED_RADIUS_RANGE[1]
-        size_ok = (r >= lo * want) & (r <= hi * want)
+            fits[known] = size_ok(r[known], e[known], EXPECTED_RADIUS_RANGE)
         score = quality - np.abs(np.log(r / typical))
         if pred is not None:
             pj = np.where((joint >= 0)[:, None], pred[np.maximum(joint, 0)], np.nan)
@@ -295,7 +318,7 @@ class MarkerDetector:
         else:
             d = np.full(len(r), np.inf)
             with_pred = np.zeros(len(r), dtype=bool)
-        cand = np.flatnonzero((joint >= 0) & size_ok)
+        cand = np.flatnonzero((joint >= 0) & fits)
         if cand.size:
             key = np.where(with_pred[cand], d[cand], -score[cand])  # the nearest, else the best disc
             order = cand[np.lexsort((key, colour[cand]))]
@@ -314,7 +337,7 @@ class MarkerDetector:
                 chosen[j] = b
                 conf[j] = min(1.0, c)
         for k in self._shared:
-            sel = np.flatnonzero((colour == k) & size_ok)
+            sel = np.flatnonzero((colour == k) & fits)
             if sel.size == 0:
                 continue
             rows = self._rows[k]
@@ -335,7 +358,8 @@ class MarkerDetector:
         clear disc in the region searched (the prediction may come from a pose that went wrong where one camera
         could not tell), with low confidence; the tracker checks it against the fit. Not a blob that sits where
         another joint is predicted."""
-        free = self._free_blobs(blobs, chosen, expected, typical) & (blobs.roundness >= FAR_QUALITY_MIN)
+        free = self._free_blobs(blobs, chosen, expected, typical) & ((blobs.roundness >= FAR_QUALITY_MIN)
+                                                                     | blobs.streak)
         if not free.any():
             return
         joint = self._unique_joint[blobs.colour]
@@ -358,8 +382,7 @@ class MarkerDetector:
         if expected is not None:
             e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
             want = np.where(np.isfinite(e), e, want)
-        lo, hi = EXPECTED_RADIUS_RANGE
-        return free & (blobs.radius_px >= lo * want) & (blobs.radius_px <= hi * want)
+        return free & size_ok(blobs.radius_px, want, EXPECTED_RADIUS_RANGE)
 
     def _claim_by_position(self, blobs, pred, expected, typical, chosen, conf, ambiguous):
         """A joint with no blob of its colour near its prediction takes an unclaimed blob of a neighbouring
@@ -377,15 +400,44 @@ class MarkerDetector:
             want = expected[j] if expected is not None and np.isfinite(expected[j]) else typical
             d = np.hypot(blobs.xy[:, 0] - pred[j, 0], blobs.xy[:, 1] - pred[j, 1])
             ok = (~taken & (d <= 0.5 * self.gate_px)
-                  & (hue_distance(blobs.hue_deg, c.hue_deg) <= 1.5 * c.hue_tolerance_deg)
-                  & (blobs.radius_px >= EXPECTED_RADIUS_RANGE[0] * want)
-                  & (blobs.radius_px <= EXPECTED_RADIUS_RANGE[1] * want))
+                  & (hue_distance(blobs.hue_deg, c.hue_deg) <= CLAIM_HUE_TOLERANCES * c.hue_tolerance_deg)
+                  & size_ok(blobs.radius_px, want, EXPECTED_RADIUS_RANGE))
             if not ok.any():
                 continue
             b = int(np.flatnonzero(ok)[np.argmin(d[ok])])
             chosen[j] = b
             conf[j] = 0.5 * min(1.0, blobs.roundness[b])
             taken[b] = True
+
+
+def _minor_variance(sums):
+    """(P,) the smallest variance of each piece's pixels (the second moments of ``sums`` rows)."""
+    a = sums[:, 0]
+    mx, my = sums[:, 1] / a, sums[:, 2] / a
+    vxx, vyy, vxy = sums[:, 3] / a - mx * mx, sums[:, 4] / a - my * my, sums[:, 5] / a - mx * my
+    return np.maximum(0.5 * (vxx + vyy) - np.sqrt(0.25 * (vxx - vyy) ** 2 + vxy ** 2), 0.0)
+
+
+def _streaks(sums, r_min, r_max):
+    """Indices of the pieces shaped like a disc smeared along a line (a capsule): elongated, as wide as a marker,
+    their second moment along the line what a capsule of that width and area has. Such a blob is a marker the
+    puppet moved during the exposure."""
+    a = sums[:, 0]
+    mx, my = sums[:, 1] / a, sums[:, 2] / a
+    vxx, vyy, vxy = sums[:, 3] / a - mx * mx, sums[:, 4] / a - my * my, sums[:, 5] / a - mx * my
+    half, root = 0.5 * (vxx + vyy), np.sqrt(np.maximum(0.25 * (vxx - vyy) ** 2 + vxy ** 2, 0.0))
+    l1, l2 = half + root, np.maximum(half - root, 1e-12)
+    r = 1.9 * np.sqrt(l2)  # a capsule's half width from its spread across (between a disc's 2 and a band's 1.73)
+    length = (a - np.pi * r ** 2) / (2.0 * r)  # the straight part, from the area
+    # a smear longer than a few diameters has lost its colour to the background: a long band is no marker
+    ok = (r >= r_min) & (r <= r_max) & (l2 < STREAK_ELONGATION ** 2 * l1) & (length >= 0.5 * r) \
+        & (length <= STREAK_LENGTH_MAX * r)
+    L = np.maximum(length, 0.0)
+    # the capsule's second moment along its line: the band plus its two half-disc ends
+    inertia = 2 * r * L ** 3 / 12.0 + 2.0 * (np.pi * r ** 4 / 8.0 + (2.0 / 3.0) * r ** 3 * L + np.pi * r ** 2 * L ** 2 / 8.0)
+    expected = inertia / np.maximum(a, 1e-9)
+    ok &= (l1 >= 0.8 * expected) & (l1 <= 1.25 * expected)
+    return [int(i) for i in np.flatnonzero(ok)]
 
 
 def _join_pieces(members, xy, centre, radius, cover, areas, colour, hue_xy):

@@ -39,10 +39,11 @@ from ..solve import SolveResult, SolverOptions, rig_from_solves, skeleton, solve
 
 log = logging.getLogger(__name__)
 
-INLIER_PX = 3.0  # a marker the fit explains lies this close to where the pose puts it (or 4 x the fit's RMS)
+INLIER_PX = 3.0  # a marker the fit explains lies this close to where the pose puts it
 ROBUST_HUBER_PX = 2.0  # the robust refit's loss: residuals beyond this count linearly, so a wrong blob cannot pull
 THIN_LOSS = 2  # a camera finding this many markers fewer than last frame is searched over its whole image
 REACQUIRE_EVERY = 10  # a camera missing markers is searched over its whole image at least every this many frames
+REACQUIRE_UNSURE_EVERY = 3  # ... or this often while it misses a marker that only one other camera placed
 JUMPY = (2, 5)  # when this many of the last frames needed recovering, every frame is searched whole and solved
 # cold as well (independent poses, a 5 fps capture of fast motion): predictions have stopped predicting
 MAX_RADIUS_SAMPLES = 400
@@ -96,13 +97,12 @@ def predict_markers(puppet: Puppet, result: SolveResult, cameras):
     return np.stack(px), np.stack(depth)
 
 
-def inliers(result: SolveResult, *, floor_px=INLIER_PX):
-    """(C, M) bool: the observed markers the fit explains (residual within max(floor, 4 x its RMS))."""
+def inliers(result: SolveResult, *, limit_px=INLIER_PX):
+    """(C, M) bool: the observed markers the fit explains (residual within ``limit_px``)."""
     if result is None or result.pose is None:
         return np.zeros((0, 0), dtype=bool)
     r = result.residuals_px
-    limit = max(floor_px, 4.0 * result.rms_px) if np.isfinite(result.rms_px) else floor_px
-    return np.isfinite(r) & (r <= limit)
+    return np.isfinite(r) & (r <= limit_px)
 
 
 class Tracker:
@@ -254,9 +254,12 @@ class Tracker:
             self._since_whole[:] = 0
         elif self.recover:
             thin = self._thin(dets)
-            # markers missing for a while may have left the region searched (a figure turned, a pose jumped)
+            # markers missing for a while may have left the region searched (a figure turned, a pose jumped); a
+            # limb only one camera placed may be where the others would see it if its depth were the other guess
+            unsure = self._unsure_cameras(previous)
             again = [c for c, det in dets.items() if det is not None and c not in thin and not det.found.all()
-                     and self._since_whole[c] >= REACQUIRE_EVERY]
+                     and (self._since_whole[c] >= REACQUIRE_EVERY
+                          or (c in unsure and self._since_whole[c] >= REACQUIRE_UNSURE_EVERY))]
             if thin or again:  # a big move: the search around the predictions missed what the whole image shows
                 dets.update(self._detect(images, None, thin + again, whole=True))
             self._since_whole += 1
@@ -329,6 +332,16 @@ class Tracker:
         best = min([result] + alternatives,
                    key=lambda h: float(np.linalg.norm(skel.marker_positions(h.pose.R_local) - before, axis=1).sum()))
         return best if best is result else replace(best, hypotheses=result.hypotheses)
+
+    def _unsure_cameras(self, result):
+        """Cameras that missed a limb marker only one other camera saw: its depth (so where these cameras would
+        see it) is a guess between mirror twins."""
+        if not result.ambiguous_markers:
+            return set()
+        names = self.puppet.marker_names
+        rows = [names.index(n) for n in result.ambiguous_markers]
+        seen = np.isfinite(result.residuals_px[:, rows])
+        return {c for c in range(len(self.cameras)) if not seen[c].all()}
 
     def _thin(self, dets):
         """Cameras whose search around the predictions found far fewer markers than they had last frame."""
@@ -460,12 +473,7 @@ def _better(cold, warm):
         return False
     if not warm:
         return True
-    nc, nw = int(_within(cold).sum()), int(_within(warm).sum())
+    nc, nw = int(inliers(cold).sum()), int(inliers(warm).sum())
     if nc != nw:
         return nc > nw
     return cold.rms_px < 0.8 * warm.rms_px
-
-
-def _within(result, limit=INLIER_PX):
-    r = result.residuals_px
-    return np.isfinite(r) & (r <= limit)

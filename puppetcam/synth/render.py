@@ -68,7 +68,10 @@ class FrameTruth:
     markers_cam : (M, 3) centres in the camera frame, metres; projections_px : (M, 2) exact projections
     (NaN outside the image or behind the camera, as :func:`puppetcam.synth.problems.project_points`);
     radius_px : (M,) apparent radius; visible_fraction : (M,) share of the sphere's in-image pixels not hidden;
-    visible : (M,) bool, at least half visible and the projection inside the image.
+    visible : (M,) bool, at least half visible and the projection inside the image (and, for a frame rendered with
+    motion blur, smeared over at most its own diameter during the exposure: a longer smear leaves too little of
+    the marker's colour in any pixel to be seen as a marker); smear_px : (M,) how far each projection moved
+    during the exposure (None without motion blur).
     """
 
     markers_cam: np.ndarray
@@ -76,6 +79,7 @@ class FrameTruth:
     radius_px: np.ndarray
     visible_fraction: np.ndarray
     visible: np.ndarray
+    smear_px: np.ndarray | None = None
 
 
 def _unit(v):

@@ -44,7 +44,8 @@ class Scenario:
     hands : up to this many markers covered by the animator's hands in every frame (0: the motion's own hand)
     hide_torso : each torso marker is hidden (taped over) from every camera but one or two
     blur_subframes : motion blur, the frame averaged over this many instants of a half-frame exposure (0: none)
-    drift : white balance and exposure drifting through the take (relative amplitude of the gain)
+    drift : white balance and exposure drifting through the take: the relative amplitude of the gain's swing (the
+        channels' white balance swings by 0.4 of it), over a period of DRIFT_PERIOD_S
     """
 
     name: str
@@ -106,7 +107,7 @@ SCENARIOS = {s.name: s for s in (
              cameras=3),
     Scenario("hands", "the animator's hands over 1-4 markers in every frame", hands=4),
     Scenario("motion_blur", "real motion (kicks, punches) with motion blur (half-frame exposure)", motion="real",
-             blur_subframes=5),
+             blur_subframes=9),
     Scenario("drift", "white balance and exposure drifting through the take", drift=0.3),
     Scenario("jpeg60", "JPEG quality 60", jpeg_quality=60),
     Scenario("hd", "1280x720", width=1280, height=720),
@@ -290,7 +291,7 @@ def _frames(puppet, scenario, cameras, motion, frames, sub, rng):
                         hidden[c].add(m)
         images, truths = [], []
         for c, cam in enumerate(cameras):
-            acc, truth = None, None
+            acc, truth, ends = None, None, []
             for s in range(sub):
                 k = f * sub + s
                 view = view_of_root(cam, motion.R_world_from_root[k], motion.t_world_from_root[k])
@@ -298,17 +299,26 @@ def _frames(puppet, scenario, cameras, motion, frames, sub, rng):
                                   light=lights[c], hand=hands, background_rgb=backgrounds[c], hidden=hidden[c],
                                   shadows=scenario.shadows)
                 acc = rasters[c].colour.copy() if acc is None else acc + rasters[c].colour
+                if s in (0, sub - 1):
+                    ends.append(t.projections_px)
                 if k == centre:
                     truth = t
+            if sub > 1:  # how far each marker smeared during the exposure
+                smear = np.linalg.norm(ends[-1] - ends[0], axis=1)
+                truth = replace(truth, smear_px=smear,
+                                visible=truth.visible & (np.nan_to_num(smear, nan=np.inf) <= 2.0 * truth.radius_px))
             images.append(degrade(acc / sub, rng, _degradation(scenario, looks[c], f, frames, rng)))
             truths.append(truth)
         yield ScenarioFrame(f, f / scenario.fps, tuple(images), tuple(truths), pose, R_w, t_w)
 
 
+DRIFT_PERIOD_S = 4.0  # auto white balance and exposure swing about this slowly (a webcam re-adapting to the room)
+
+
 def _degradation(scenario, camera_look, f, frames, rng):
     gain, wb, phase = camera_look
     if scenario.drift:
-        x = 2 * np.pi * f / max(frames, 1)
+        x = 2 * np.pi * f / (scenario.fps * DRIFT_PERIOD_S)
         gain = gain * (1.0 + scenario.drift * math.sin(1.3 * x + phase[0]))
         wb = wb * (1.0 + 0.4 * scenario.drift * np.sin(x + phase[1:]))
     return Degradation(gain=float(gain), white_balance_rgb=tuple(float(v) for v in wb),
