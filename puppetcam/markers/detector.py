@@ -287,7 +287,8 @@ class MarkerDetector:
         for j in np.flatnonzero(chosen >= 0):
             b = chosen[j]
             whole = blobs.streak[b] or (blobs.coverage[b] >= 0.9 and blobs.fill[b] >= 0.85)  # else: the rim's centre
-            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(whole))
+            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(whole),
+                                        radius=None if expected is None else expected[j])
             points[j] = (x + x0, y + y0)
             area[j], radius[j], coverage[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b]
             hue[j] = blobs.hue_deg[b]

@@ -19,6 +19,7 @@ from numba import njit
 
 N_STATS = 9  # (1, x, y, x*x, y*y, x*y, rim points, cos hue, sin hue)
 FIT_ITERATIONS = 8
+KNOWN_RADIUS_CHECK = 0.1  # refit with the known radius when the free fit is off by more than this share
 
 
 @njit(cache=True, nogil=True)
@@ -256,9 +257,95 @@ def piece_stats(labels, cc, hue, boxes, comps, min_area):
 
 
 @njit(cache=True, nogil=True)
-def fit_contour(points, x0, y0, width, height):
+def fit_centre_known_radius(xs, ys, n, cx, cy, r):
+    """The centre of a circle of known radius ``r`` through the rim points xs[:n], ys[:n], from (cx, cy):
+    Gauss-Newton on the distances to the circle, the points well inside it (cut edges) left out. With the radius
+    known, a short arc of rim fixes the centre well. Returns (cx, cy, points used)."""
+    tol = max(0.75, 0.06 * r)
+    used = 0
+    for _ in range(FIT_ITERATIONS):
+        a00 = a01 = a11 = b0 = b1 = 0.0
+        used = 0
+        for i in range(n):
+            dx = xs[i] - cx
+            dy = ys[i] - cy
+            dist = math.hypot(dx, dy)
+            d = dist - r
+            if d < -tol or d > 3.0 * tol or dist < 1e-9:
+                continue
+            jx = -dx / dist
+            jy = -dy / dist
+            a00 += jx * jx
+            a01 += jx * jy
+            a11 += jy * jy
+            b0 -= jx * d
+            b1 -= jy * d
+            used += 1
+        det = a00 * a11 - a01 * a01
+        if used < 5 or det < 1e-9:
+            return cx, cy, 0
+        sx = (a11 * b0 - a01 * b1) / det
+        sy = (a00 * b1 - a01 * b0) / det
+        cx += sx
+        cy += sy
+        if sx * sx + sy * sy < 1e-6:
+            break
+    return cx, cy, used
+
+
+@njit(cache=True, nogil=True)
+def hough_centre(xs, ys, n, r):
+    """The centre of the circle of radius ``r`` through the most rim points xs[:n], ys[:n]: every point votes for
+    the centres ``r`` from it (a Hough transform on a half-pixel grid), the best voted cell is refined by
+    :func:`fit_centre_known_radius`. A cut edge, however long, votes for centres spread along a curve, while
+    the arc that remains votes for one. Returns (cx, cy, votes) or NaNs."""
+    step = 0.5
+    x_lo, x_hi, y_lo, y_hi = xs[0], xs[0], ys[0], ys[0]
+    for i in range(n):
+        x_lo = min(x_lo, xs[i])
+        x_hi = max(x_hi, xs[i])
+        y_lo = min(y_lo, ys[i])
+        y_hi = max(y_hi, ys[i])
+    x_lo -= r + 1.0
+    y_lo -= r + 1.0
+    nx = int((x_hi + r + 1.0 - x_lo) / step) + 1
+    ny = int((y_hi + r + 1.0 - y_lo) / step) + 1
+    if nx * ny > 4_000_000:
+        return np.nan, np.nan, 0
+    acc = np.zeros((ny, nx), dtype=np.int32)
+    stamp = np.full((ny, nx), -1, dtype=np.int32)
+    k_n = max(16, int(2.0 * math.pi * r / step))
+    for i in range(n):
+        for k in range(k_n):
+            a = 2.0 * math.pi * k / k_n
+            gx = int((xs[i] + r * math.cos(a) - x_lo) / step + 0.5)
+            gy = int((ys[i] + r * math.sin(a) - y_lo) / step + 0.5)
+            if 0 <= gx < nx and 0 <= gy < ny and stamp[gy, gx] != i:
+                stamp[gy, gx] = i
+                acc[gy, gx] += 1
+    # the peak of votes summed over 3x3 cells (a point's votes land in one of two neighbouring cells)
+    best, bx, by = -1, 0, 0
+    for gy in range(1, ny - 1):
+        for gx in range(1, nx - 1):
+            v = 0
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    v += acc[gy + dy, gx + dx]
+            if v > best:
+                best, bx, by = v, gx, gy
+    if best <= 0:
+        return np.nan, np.nan, 0
+    cx, cy, used = fit_centre_known_radius(xs, ys, n, x_lo + bx * step, y_lo + by * step, r)
+    return cx, cy, used
+
+
+@njit(cache=True, nogil=True)
+def fit_contour(points, x0, y0, width, height, radius=-1.0):
     """:func:`fit_rim_circle` of a contour's points (N, 2) int, shifted by (x0, y0) into an image of ``width`` x
-    ``height``, leaving out the points on its border: (cx, cy, r, coverage, outside, inliers)."""
+    ``height``, leaving out the points on its border: (cx, cy, r, coverage, outside, inliers). With ``radius`` > 0
+    (the marker's expected radius, its rim pixels' centres that far from its centre) the centre is then found
+    with that radius (:func:`hough_centre`) when the free fit's radius is off by more than 10 %: the free fit
+    of a disc cut near its centre can settle on a smaller circle through the cut."""
     out = np.full(6, np.nan)
     n = points.shape[0]
     xs = np.empty(n)
@@ -273,4 +360,10 @@ def fit_contour(points, x0, y0, width, height):
             k += 1
     if k >= 8:
         fit_rim_circle(xs, ys, k, out)
+        if radius > 0 and np.isfinite(out[2]) and abs(out[2] - radius) > KNOWN_RADIUS_CHECK * radius:
+            cx, cy, used = hough_centre(xs, ys, k, radius)
+            if used >= 5:
+                out[0] = cx
+                out[1] = cy
+                out[2] = radius
     return out

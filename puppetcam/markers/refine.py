@@ -19,6 +19,7 @@ import numpy as np
 from .kernels import fit_contour
 
 _K5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+HULL = False
 
 
 class Refiner:
@@ -28,9 +29,10 @@ class Refiner:
         self.loose = loose
         self.lower = lower
 
-    def centre(self, hsv, labels, pieces, *, whole):
+    def centre(self, hsv, labels, pieces, *, whole, radius=None):
         """(x, y) in ``labels``' coordinates of the blob made of ``pieces`` (see
-        :meth:`puppetcam.markers.MarkerDetector._blobs`); ``whole``: the blob is an uncovered disc."""
+        :meth:`puppetcam.markers.MarkerDetector._blobs`); ``whole``: the blob is an uncovered disc; ``radius``:
+        the marker's expected radius in pixels (the tracker's), which pins the circle of a covered one."""
         h, w = labels.shape
         colour = pieces[0][3]
         X0 = max(min(int(p[2][0]) for p in pieces) - 2, 0)
@@ -56,21 +58,25 @@ class Refiner:
         rim = cv2.bitwise_and(cv2.inRange(c, lo, hi), cv2.dilate(blob, _K5))
         grown = (blob.astype(bool) | ((rim > 0) & near)).view(np.uint8)
         if not whole:
-            xy = self._rim_centre(grown, X0, Y0, w, h)
+            xy = self._rim_centre(grown, X0, Y0, w, h, radius)
             if xy is not None:
                 return xy
         mom = cv2.moments(grown, binaryImage=True)
         return X0 + mom["m10"] / mom["m00"], Y0 + mom["m01"] / mom["m00"]
 
     @staticmethod
-    def _rim_centre(grown, X0, Y0, w, h):
+    def _rim_centre(grown, X0, Y0, w, h, radius=None):
         contours, _ = cv2.findContours(grown, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
         if not contours:
             return None
         pts = contours[0] if len(contours) == 1 else np.concatenate(contours)
+        if HULL:
+            pts = cv2.convexHull(pts)
         # where the frame (or the region searched) cuts the marker, the edge is not its rim: fit_contour leaves
         # those points out
-        fit = fit_contour(pts.reshape(-1, 2), X0, Y0, w, h)
+        # the rim pixels' centres lie half a pixel inside the marker's edge
+        r = -1.0 if radius is None or not np.isfinite(radius) else float(radius) - 0.5
+        fit = fit_contour(pts.reshape(-1, 2), X0, Y0, w, h, r)
         if not np.isfinite(fit[0]) or fit[3] < 0.25:
             return None
         return float(fit[0]), float(fit[1])
