@@ -13,16 +13,18 @@ def register(sub):
                     "into Blender and other 3D packages; JSON and CSV hold per-frame joint angles and world joint "
                     "positions for analysis. --height-m scales the figure to a character that tall (a 30 cm puppet "
                     "driving a 1.75 m character). Files are written atomically: a failed export leaves any "
-                    "earlier file of that name as it was, and never touches the project.")
+                    "earlier file of that name as it was, and never touches the project. An export holds at most "
+                    "200,000 frames, and a value a file cannot hold (NaN, infinity) is refused by name.")
     p.add_argument("project", metavar="PROJECT", help="project file (.puppetcam)")
     p.add_argument("--bvh", metavar="OUT.bvh", help="write BVH motion capture here")
     p.add_argument("--gltf", metavar="OUT.gltf|OUT.glb", help="write glTF 2.0 here (.gltf embeds the data)")
     p.add_argument("--gltf-bin", action="store_true", help="with a .gltf, put the data in a .bin beside it")
     p.add_argument("--json", metavar="OUT.json", help="write the per-frame table as JSON here")
     p.add_argument("--csv", metavar="OUT.csv", help="write the per-frame table as CSV here")
-    p.add_argument("--fps", type=float, default=30.0, help="frame rate of the sampled animation")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate of the sampled animation, 1 to 1000")
     p.add_argument("--height-m", type=float, default=None,
-                   help="scale the figure to this standing height in metres (default: the puppet's own size)")
+                   help="scale the figure to this standing height in metres, 0.001 to 1000 (default: the puppet's "
+                        "own size)")
     p.add_argument("--gltf-sampling", choices=["auto", "sampled"], default="auto",
                    help="auto: keys with STEP/LINEAR when every key uses that mode, else samples at --fps")
     p.set_defaults(func=_run)
@@ -30,16 +32,15 @@ def register(sub):
 
 def _run(args):
     from ..export.bvh import write_bvh
+    from ..export.common import check_fps, check_height_m
     from ..export.gltf import write_gltf
     from ..export.tables import write_csv, write_json
     from ..project import load_project
 
     if not (args.bvh or args.gltf or args.json or args.csv):
         raise ValueError("nothing to export: give at least one of --bvh, --gltf, --json, --csv")
-    if not args.fps > 0:
-        raise ValueError(f"--fps must be positive, got {args.fps}")
-    if args.height_m is not None and not args.height_m > 0:
-        raise ValueError(f"--height-m must be positive, got {args.height_m}")
+    check_fps(args.fps, name="--fps")  # before the project is read
+    check_height_m(args.height_m, name="--height-m")
     project = load_project(args.project)
     timeline = project.timeline
     if len(timeline) == 0:

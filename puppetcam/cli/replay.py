@@ -33,6 +33,7 @@ def register(sub):
 
 def run(args, *, name="animation"):
     from ..capture import load_session
+    from ..export.common import check_fps, check_height_m
     from ..export.overlay import OverlayVideo
     from ..markers.profile import load_profile
     from ..model import default_puppet_path, load_puppet
@@ -42,6 +43,8 @@ def run(args, *, name="animation"):
 
     if args.nth < 1:
         raise ValueError(f"--nth must be at least 1, got {args.nth}")
+    check_fps(args.fps, name="--fps")  # before any work, not when the outputs are written at the end
+    check_height_m(args.height_m, name="--height-m")
     puppet = load_puppet(args.puppet or default_puppet_path())
     profile = load_profile(args.colours) if args.colours else None
     _, _, ids = open_sources(args.sources, calibrations=args.calibration)  # checks the inputs before any work

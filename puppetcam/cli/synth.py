@@ -3,9 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ..model.puppet import default_puppet_path, load_puppet
+
+# bounds on the options, so that a typing slip is refused at once instead of filling the disk: a rig of up to 16
+# cameras, images from 16 to 4096 pixels a side (4K), the frame rates an export takes (1 to 1000), and at most
+# MAX_IMAGES rendered images in all (frames times cameras: 10 minutes of 30 fps video from 4 cameras, some 1.5 GB
+# of 640x480 MJPG and several hours of rendering)
+MAX_CAMERAS = 16
+MIN_SIZE, MAX_SIZE = 16, 4096
+MAX_KEYS = 1000
+MIN_SPEED, MAX_SPEED = 0.01, 100.0
+MAX_IMAGES = 72_000
+HOLD_S, MOVE_S = 0.5, 0.35  # keyframes: each held pose, each move between two (what the frame count is made of)
+BYTES_PER_PIXEL = {"mjpg": 0.07, "ffv1": 1.5}  # roughly, for the message: the sample videos, a lossless codec
 
 
 def register(sub):
@@ -16,19 +29,20 @@ def register(sub):
                     "webcam noise and colour shifts) through cameras on an arc in front of it, and writes a "
                     "session folder in the layout 'puppetcam record' writes, plus truth.json with every "
                     "marker's exact projection and visibility. --samples regenerates sample_videos/ "
-                    "(deterministic: fixed seeds).")
+                    "(deterministic: fixed seeds). At most "
+                    f"{MAX_IMAGES:,} images are rendered (frames times cameras).")
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
     p.add_argument("--motion", metavar="MOTION", default="keyframes",
                    help="'keyframes' (held poses with moves between them) or a BVH file (CMU joint names)")
-    p.add_argument("--cameras", type=int, default=2, help="number of cameras")
+    p.add_argument("--cameras", type=int, default=2, help=f"number of cameras, 1 to {MAX_CAMERAS}")
     p.add_argument("--out", metavar="DIR", help="session folder to write")
     p.add_argument("--calib-dir", metavar="DIR", default=None,
                    help="also write each camera's intrinsics YAML here (default: only inside the session)")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--keys", type=int, default=5, help="keyframes: number of held poses")
-    p.add_argument("--speed", type=float, default=1.0, help="BVH: playback speed")
+    p.add_argument("--width", type=int, default=640, help=f"image width in pixels, {MIN_SIZE} to {MAX_SIZE}")
+    p.add_argument("--height", type=int, default=480, help=f"image height in pixels, {MIN_SIZE} to {MAX_SIZE}")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate, 1 to 1000")
+    p.add_argument("--keys", type=int, default=5, help=f"keyframes: number of held poses, 2 to {MAX_KEYS}")
+    p.add_argument("--speed", type=float, default=1.0, help=f"BVH: playback speed, {MIN_SPEED:g} to {MAX_SPEED:g}")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disturbance", type=float, default=0.3, help="strength of camera effects, 0..1")
     p.add_argument("--no-clutter", action="store_true", help="plain wall behind the puppet")
@@ -56,20 +70,18 @@ def _run(args):
         return 0
     if not args.out:
         raise ValueError("--out is required (or use --samples)")
-    if args.cameras < 1:
-        raise ValueError(f"--cameras must be at least 1, got {args.cameras}")
-    if not 0.0 <= args.disturbance <= 1.0:
-        raise ValueError(f"--disturbance must be in [0, 1], got {args.disturbance}")
-    if args.keys < 2:
-        raise ValueError(f"--keys must be at least 2, got {args.keys}")
+    check_options(args)
     rng = np.random.default_rng(args.seed)
     if args.motion == "keyframes":
-        motion = keyframe_motion(puppet, rng, keys=args.keys, fps=args.fps)
+        check_images(args, keyframe_frames(args.keys, args.fps))
+        motion = keyframe_motion(puppet, rng, keys=args.keys, fps=args.fps, hold_s=HOLD_S, move_s=MOVE_S)
     else:
         path = Path(args.motion)
         if path.suffix.lower() != ".bvh":
             raise ValueError(f"--motion must be 'keyframes' or a .bvh file, got {args.motion!r}")
-        motion = retarget_bvh(puppet, load_bvh(path), fps=args.fps, speed=args.speed)
+        bvh = load_bvh(path)
+        check_images(args, bvh_frames(bvh, args.fps, args.speed), what=f"{path} played at {args.speed:g}x")
+        motion = retarget_bvh(puppet, bvh, fps=args.fps, speed=args.speed)
     cameras = ring_of_cameras(args.cameras, width=args.width, height=args.height,
                               focal_px=600.0 * args.width / 640.0)
     folder = write_synth_session(args.out, puppet, motion, cameras, rng, calib_dir=args.calib_dir,
@@ -77,3 +89,46 @@ def _run(args):
                                  disturbance=args.disturbance, codec=args.codec, overwrite=args.overwrite)
     print(f"wrote {folder}: {motion.frames} frames x {len(cameras)} cameras")
     return 0
+
+
+def _check_range(value, low, high, option, unit=""):
+    if not low <= value <= high:  # (NaN fails too)
+        raise ValueError(f"{option} must be from {low:g} to {high:g}{unit}, got {value!r}")
+
+
+def check_options(args):
+    """ValueError naming the option for a number of cameras, an image size, a frame rate, a number of keys, a speed
+    or a disturbance out of bounds."""
+    from ..export.common import check_fps
+
+    _check_range(args.cameras, 1, MAX_CAMERAS, "--cameras")
+    _check_range(args.width, MIN_SIZE, MAX_SIZE, "--width", " pixels")
+    _check_range(args.height, MIN_SIZE, MAX_SIZE, "--height", " pixels")
+    check_fps(args.fps, name="--fps")
+    _check_range(args.keys, 2, MAX_KEYS, "--keys")
+    _check_range(args.speed, MIN_SPEED, MAX_SPEED, "--speed")
+    _check_range(args.disturbance, 0.0, 1.0, "--disturbance")
+
+
+def keyframe_frames(keys, fps):
+    """The frames of :func:`puppetcam.synth.motion.keyframe_motion` with ``keys`` holds at ``fps``."""
+    return keys * int(round(HOLD_S * fps)) + (keys - 1) * int(round(MOVE_S * fps))
+
+
+def bvh_frames(bvh, fps, speed):
+    """The frames of a BVH clip resampled to ``fps`` playing at ``speed`` (as :func:`retarget_bvh` makes them)."""
+    duration = (bvh.frames - 1) * bvh.frame_time_s / speed
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ValueError(f"the BVH clip's length ({bvh.frames} frames of {bvh.frame_time_s!r} s) is no duration")
+    return int(math.floor(duration * fps + 1e-9 * fps)) + 1 if duration * fps < 1e12 else math.inf
+
+
+def check_images(args, frames, what="the keyframe motion"):
+    """ValueError saying how many images and bytes it would take when ``frames`` times the cameras is more than
+    :data:`MAX_IMAGES`."""
+    images = frames * args.cameras
+    if images > MAX_IMAGES:
+        size = images * args.width * args.height * BYTES_PER_PIXEL[args.codec] / 1e9
+        raise ValueError(f"{what} at {args.fps:g} fps is {frames:,} frames: with {args.cameras} cameras that would "
+                         f"render {images:,} images (about {size:.3g} GB of video); at most {MAX_IMAGES:,} are "
+                         f"rendered: lower --fps, --keys or --cameras")

@@ -11,7 +11,10 @@ Blender, bvhio and MotionBuilder read BVH. The root's rotation and position are 
 (y up). Euler angles are made continuous from frame to frame (no jumps of 360 degrees, the nearer of the two
 Euler solutions) so that importers that interpolate between frames turn the short way.
 
-The file is built as a :class:`BvhDocument` (hierarchy plus a motion table) and then serialised.
+The file is built as a :class:`BvhDocument` (hierarchy plus a motion table) and then serialised. A value the file
+cannot hold (a NaN or an infinity, e.g. a position too large for the scale) is refused with a ValueError naming the
+joint, the channel and the time, before anything is written; the options are bounded as
+:mod:`puppetcam.export.common` says.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from ..fileio import atomic_write_text
 from ..model.puppet import Puppet
 from ..model.rotations import euler_from_matrix
 from ..timeline import Samples, Timeline
-from .common import DEFAULT_FPS, export_scale, sample_for_export
+from .common import DEFAULT_FPS, check_export, check_finite, sample_for_export
 
 ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
 JOINT_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
@@ -63,8 +66,9 @@ def depth_first(puppet: Puppet):
 
 
 def _continuous_euler(R, previous):
-    """ZXY angles (3,) of R nearest ``previous`` (3,) among both solutions and whole turns."""
-    best, best_d = None, np.inf
+    """ZXY angles (3,) of R nearest ``previous`` (3,) among both solutions and whole turns (NaN for a matrix that
+    is not finite: the caller refuses it by name)."""
+    best, best_d = np.full(3, np.nan), np.inf
     for branch in euler_from_matrix(EULER, R):
         shifted = branch + 2 * np.pi * np.round((previous - branch) / (2 * np.pi))
         d = float(np.sum((shifted - previous) ** 2))
@@ -82,7 +86,14 @@ def euler_tracks(R):
     return out
 
 
+def channel_names(puppet: Puppet):
+    """``"joint channel"`` for every column of the motion table, in file order."""
+    order = depth_first(puppet)
+    return [f"{puppet.joints[i].name} {c}" for i in order for c in (ROOT_CHANNELS if i == 0 else JOINT_CHANNELS)]
+
+
 def bvh_document(puppet: Puppet, samples: Samples, *, scale=1.0) -> BvhDocument:
+    """The file of ``samples`` (ValueError naming the joint, channel and time of a value that is not finite)."""
     order = depth_first(puppet)
 
     def build(i):
@@ -95,13 +106,19 @@ def bvh_document(puppet: Puppet, samples: Samples, *, scale=1.0) -> BvhDocument:
         return BvhJoint(j.name, np.asarray(j.offset_m, dtype=float) * scale,
                         ROOT_CHANNELS if i == 0 else JOINT_CHANNELS, tuple(build(k) for k in kids), end)
 
+    for j in puppet.joints:
+        offset = np.asarray(j.offset_m, dtype=float) * scale
+        if not np.all(np.isfinite(offset)):
+            raise ValueError(f"BVH: the offset of joint {j.name} times the scale {scale!r} is not finite")
     R_local = samples.R_local
     # the root joint's frame in the world: its placement times its own (fixed, identity) local rotation
     R_root = np.einsum("fij,fjk->fik", samples.R_world_from_root, R_local[:, 0])
-    columns = [samples.root_t_m * scale, np.degrees(euler_tracks(R_root))]
+    with np.errstate(over="ignore"):  # too large: refused by name below
+        columns = [samples.root_t_m * scale, np.degrees(euler_tracks(R_root))]
     for i in order[1:]:
         columns.append(np.degrees(euler_tracks(R_local[:, i])))
     motion = np.concatenate(columns, axis=1)
+    check_finite(motion, what="BVH", times_s=samples.times, columns=channel_names(puppet))
     return BvhDocument(build(0), 1.0 / samples.fps, motion)
 
 
@@ -133,8 +150,11 @@ def format_bvh(doc: BvhDocument) -> str:
 
 
 def write_bvh(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
-    """Sample ``timeline`` at ``fps`` and write it as BVH (atomically). Returns the number of frames."""
-    puppet = timeline.puppet
-    doc = bvh_document(puppet, sample_for_export(timeline, fps), scale=export_scale(puppet, height_m))
+    """Sample ``timeline`` at ``fps`` and write it as BVH (atomically). Returns the number of frames.
+
+    ValueError, before anything is written, for an fps, height_m or frame count out of bounds
+    (:mod:`puppetcam.export.common`) or a value that is not finite."""
+    fps, scale = check_export(timeline, fps=fps, height_m=height_m, kind="bvh")
+    doc = bvh_document(timeline.puppet, sample_for_export(timeline, fps), scale=scale)
     atomic_write_text(path, format_bvh(doc))
     return doc.motion.shape[0]

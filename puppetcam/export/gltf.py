@@ -16,6 +16,10 @@ writes that order) and a translation channel for the root.
 
 ``sampling="sampled"`` always samples. Data is float32, tightly packed, every view 4-byte aligned; time accessors
 carry min/max; quaternions are unit length and sign-continuous from key to key, so slerp takes the short way.
+
+A value float32 cannot hold (a position beyond 3.4e38 after scaling, a NaN) is refused with a ValueError naming the
+joint and the time, before anything is written; fps, height_m and the number of samples are bounded as
+:mod:`puppetcam.export.common` says (the sample count only matters when the animation is sampled).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import numpy as np
 from .. import __version__
 from ..fileio import atomic_write_bytes, atomic_write_text
 from ..timeline import Timeline
-from .common import DEFAULT_FPS, export_scale, sample_for_export
+from .common import DEFAULT_FPS, check_finite, check_fps, check_frames, export_scale
 
 FLOAT = 5126
 SAMPLINGS = ("auto", "sampled")
@@ -78,7 +82,9 @@ def _choose(timeline: Timeline, sampling):
 def _sample_times(timeline: Timeline, fps):
     """The frames at ``fps``, every key's own time, and for each stepped segment a time just before its end (so
     LINEAR between samples holds the step instead of smearing it over a frame)."""
-    grid = sample_for_export(timeline, fps).times
+    fps = check_fps(fps)
+    check_frames(timeline, fps, kind="glb")  # before the grid is made
+    grid = timeline.sample_times(fps)
     keys = timeline.keys
     extra = [k.time_s for k in keys]
     extra += [b.time_s - STEP_EDGE_S for a, b in zip(keys[:-1], keys[1:])
@@ -95,10 +101,9 @@ def _sample_times(timeline: Timeline, fps):
 def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto") -> GltfAsset:
     puppet = timeline.puppet
     mode = _choose(timeline, sampling)
-    if mode == "SAMPLED":
-        samples = timeline.evaluate(_sample_times(timeline, fps))
-    else:
-        samples = timeline.evaluate(timeline.times)
+    times_s = _sample_times(timeline, fps) if mode == "SAMPLED" else timeline.times
+    check_frames(timeline, fps, kind="glb", frames=len(times_s))
+    samples = timeline.evaluate(times_s)
     times = samples.times.astype(np.float32)
     if np.any(np.diff(times) <= 0):
         raise ValueError("key times too close together for glTF's float32 times")
@@ -109,7 +114,15 @@ def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto
 
     q_wxyz[:, 0] = quat.multiply(samples.root_q_wxyz, samples.q_wxyz[:, 0])
     q_xyzw = _continuous(quat.normalise(q_wxyz))[..., [1, 2, 3, 0]].astype(np.float32)
-    root_t = (samples.root_t_m * scale).astype(np.float32)
+    with np.errstate(over="ignore"):  # too large for float32: refused by name just below
+        root_t = (samples.root_t_m * scale).astype(np.float32)
+        offsets = (np.array([j.offset_m for j in puppet.joints], dtype=float) * scale).astype(np.float32)
+    names = puppet.joint_names
+    check_finite(np.concatenate([q_xyzw.reshape(len(times), -1), root_t,
+                                 np.broadcast_to(offsets.reshape(1, -1), (len(times), offsets.size))], axis=1),
+                 what="glTF (float32, at most 3.4e38)", times_s=samples.times,
+                 columns=[f"the rotation of {n}" for n in names for _ in range(4)]
+                 + [f"the position of {names[0]}"] * 3 + [f"the offset of {n}" for n in names for _ in range(3)])
 
     chunks, views, accessors = [], [], []
 
@@ -143,7 +156,7 @@ def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto
     for i, j in enumerate(puppet.joints):
         node = {"name": j.name, "rotation": [float(v) for v in q_xyzw[0, i]]}
         node["translation"] = ([float(v) for v in root_t[0]] if i == 0
-                               else [float(v) for v in np.float32(np.asarray(j.offset_m) * scale)])
+                               else [float(v) for v in offsets[i]])
         kids = list(puppet.children(i))
         if kids:
             node["children"] = kids
@@ -176,12 +189,17 @@ def glb_bytes(asset: GltfAsset) -> bytes:
 
 def write_gltf(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None, sampling="auto", embed=True):
     """Write ``timeline`` as ``.glb`` or ``.gltf`` (buffer embedded as base64, or with ``embed=False`` in
-    ``NAME.bin`` beside it). Atomic; returns the list of files written."""
+    ``NAME.bin`` beside it). Atomic; returns the list of files written.
+
+    ValueError, before anything is written, for an fps, height_m or sample count out of bounds
+    (:mod:`puppetcam.export.common`) or a value float32 cannot hold."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".gltf", ".glb"):
         raise ValueError(f"{path}: a glTF file must end in .gltf or .glb")
-    asset = gltf_asset(timeline, fps=fps, scale=export_scale(timeline.puppet, height_m), sampling=sampling)
+    if len(timeline) == 0:
+        raise ValueError("the timeline has no keys: nothing to export")
+    asset = gltf_asset(timeline, fps=check_fps(fps), scale=export_scale(timeline.puppet, height_m), sampling=sampling)
     if suffix == ".glb":
         atomic_write_bytes(path, glb_bytes(asset))
         return [path]

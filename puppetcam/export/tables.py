@@ -8,6 +8,10 @@ JSON: ``{"format": "puppetcam.frames", "version": 1, "puppet", "fps", "scale", "
 "frames": [{"frame", "time_s", "angles_deg": [...], "root": {"q_wxyz", "t_m"}, "positions_m": {joint: [x, y, z]}}]}``.
 CSV: one row per frame, columns ``frame, time_s``, then ``<dof>_deg`` for every DOF (e.g. ``l_shoulder.z_deg``,
 ``l_elbow_deg``), then ``<joint>.x_m, <joint>.y_m, <joint>.z_m`` for every joint.
+
+A value that is not finite is refused with a ValueError naming the column and the time, before anything is written
+(JSON has no NaN, and a CSV of ``inf`` helps nobody); fps, height_m and the frame count are bounded as
+:mod:`puppetcam.export.common` says.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from ..fileio import atomic_write_text
 from ..model.kinematics import angles_from_pose
 from ..model.puppet import Puppet
 from ..timeline import Samples, Timeline
-from .common import DEFAULT_FPS, export_scale, sample_for_export
+from .common import DEFAULT_FPS, check_export, check_finite, sample_for_export
 
 FORMAT = "puppetcam.frames"
 VERSION = 1
@@ -55,11 +59,23 @@ class FrameTable:
     root_t: np.ndarray
 
 
+def column_names(puppet: Puppet):
+    """The names of a frame's numbers in CSV column order (after frame and time_s), then the root's placement."""
+    return ([f"{d}_deg" for d in dof_names(puppet)] + [f"{n}.{a}_m" for n in puppet.joint_names for a in "xyz"]
+            + [f"root.q_{a}" for a in "wxyz"] + [f"root.t_{a}_m" for a in "xyz"])
+
+
 def frame_table(puppet: Puppet, samples: Samples, *, scale=1.0) -> FrameTable:
-    angles = np.degrees(np.array([angles_from_pose(puppet, samples.pose(f)) for f in range(len(samples))]))
-    _, positions = samples.joint_world(puppet, scale=scale)
-    return FrameTable(puppet, samples.fps, scale, samples.times, angles.reshape(len(samples), -1), positions,
-                      samples.root_q_wxyz, samples.root_t_m * scale)
+    """The table of ``samples`` (ValueError naming the column and time of a value that is not finite)."""
+    F = len(samples)
+    with np.errstate(over="ignore", invalid="ignore"):  # a scale too large: refused by name just below
+        angles = np.degrees(np.array([angles_from_pose(puppet, samples.pose(f)) for f in range(F)]))
+        _, positions = samples.joint_world(puppet, scale=scale)
+        root_t = samples.root_t_m * scale
+    angles = angles.reshape(F, -1)
+    check_finite(np.concatenate([angles, positions.reshape(F, -1), samples.root_q_wxyz, root_t], axis=1),
+                 what="frame table", times_s=samples.times, columns=column_names(puppet))
+    return FrameTable(puppet, samples.fps, scale, samples.times, angles, positions, samples.root_q_wxyz, root_t)
 
 
 def table_json(table: FrameTable) -> str:
@@ -90,20 +106,24 @@ def table_csv(table: FrameTable) -> str:
     return out.getvalue()
 
 
-def _table(timeline, fps, height_m):
-    puppet = timeline.puppet
-    return frame_table(puppet, sample_for_export(timeline, fps), scale=export_scale(puppet, height_m))
+def _table(timeline, fps, height_m, kind):
+    fps, scale = check_export(timeline, fps=fps, height_m=height_m, kind=kind)
+    return frame_table(timeline.puppet, sample_for_export(timeline, fps), scale=scale)
 
 
 def write_json(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
-    """Write the per-frame table as JSON (atomically); returns the number of frames."""
-    table = _table(timeline, fps, height_m)
+    """Write the per-frame table as JSON (atomically); returns the number of frames.
+
+    ValueError, before anything is written, for an fps, height_m or frame count out of bounds
+    (:mod:`puppetcam.export.common`) or a value that is not finite."""
+    table = _table(timeline, fps, height_m, "json")
     atomic_write_text(path, table_json(table))
     return len(table.times)
 
 
 def write_csv(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
-    """Write the per-frame table as CSV (atomically); returns the number of frames."""
-    table = _table(timeline, fps, height_m)
+    """Write the per-frame table as CSV (atomically); returns the number of frames (ValueError as
+    :func:`write_json`)."""
+    table = _table(timeline, fps, height_m, "csv")
     atomic_write_text(path, table_csv(table))
     return len(table.times)

@@ -3,12 +3,13 @@ commands, sampled at any frame rate. A plain evented Python document (no Qt)."""
 
 from .commands import (Command, DeleteKeys, InsertKeys, MoveKeys, ReplaceKey, ReplacePose, ScaleRange,
                        SetInterpolation, UndoStack)
-from .document import TIME_EPS_S, KeyEdit, Samples, Timeline, TimelineChange
-from .keyframe import (INTERPOLATIONS, R_WORLD_FROM_CAMERA_DEFAULT, Keyframe, keyframe_from_pose, keyframe_from_solve,
-                       root_placement_from_view)
+from .document import MAX_SAMPLES, TIME_EPS_S, KeyEdit, Samples, Timeline, TimelineChange
+from .keyframe import (INTERPOLATIONS, MAX_HINGE_RAD, MAX_TIME_S, R_WORLD_FROM_CAMERA_DEFAULT, Keyframe,
+                       keyframe_from_pose, keyframe_from_solve, root_placement_from_view)
 
 __all__ = [
     "Command", "DeleteKeys", "InsertKeys", "MoveKeys", "ReplaceKey", "ReplacePose", "ScaleRange", "SetInterpolation",
-    "UndoStack", "TIME_EPS_S", "KeyEdit", "Samples", "Timeline", "TimelineChange", "INTERPOLATIONS",
-    "R_WORLD_FROM_CAMERA_DEFAULT", "Keyframe", "keyframe_from_pose", "keyframe_from_solve", "root_placement_from_view",
+    "UndoStack", "MAX_SAMPLES", "TIME_EPS_S", "KeyEdit", "Samples", "Timeline", "TimelineChange", "INTERPOLATIONS",
+    "MAX_HINGE_RAD", "MAX_TIME_S", "R_WORLD_FROM_CAMERA_DEFAULT", "Keyframe", "keyframe_from_pose",
+    "keyframe_from_solve", "root_placement_from_view",
 ]

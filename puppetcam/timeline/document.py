@@ -3,6 +3,10 @@
 A :class:`Timeline` is a plain Python object. It changes only through edits (:mod:`puppetcam.timeline.commands`
 wraps each in an undoable command); after every change each observer is called with a :class:`TimelineChange`.
 Observers must not change the timeline from inside the callback.
+
+Sampling is bounded: at most :data:`MAX_SAMPLES` times at once (evaluating takes about 3.3 kB per sample for the
+bundled 15-joint puppet, so half a million samples are some 1.6 GB); more is refused before anything is allocated,
+with a message saying how many samples were asked for.
 """
 
 from __future__ import annotations
@@ -23,6 +27,13 @@ from .keyframe import Keyframe
 log = logging.getLogger(__name__)
 
 TIME_EPS_S = 1e-6  # two keys closer than this are at the same time
+MAX_SAMPLES = 500_000
+
+
+def _check_sample_count(n, what):
+    if not n <= MAX_SAMPLES:
+        raise ValueError(f"{what} would be {n:,.0f} samples of the animation; at most {MAX_SAMPLES:,} are evaluated "
+                         f"at once (about 3 kB each): sample at a lower rate or a shorter stretch")
 
 
 @dataclass(frozen=True)
@@ -152,7 +163,9 @@ class Timeline:
         return self._arrays
 
     def evaluate(self, times):
-        """The animation at ``times`` (F,) seconds: a :class:`Samples` (its ``fps`` is NaN)."""
+        """The animation at ``times`` (F,) seconds, F at most :data:`MAX_SAMPLES`: a :class:`Samples` (its ``fps`` is
+        NaN)."""
+        _check_sample_count(np.size(times), "evaluating these times")
         q, values = evaluate(self._key_arrays(), times)
         N, H = len(self.puppet.joints), len(self._hinges)
         hinge = np.zeros((q.shape[0], N))
@@ -167,16 +180,25 @@ class Timeline:
 
     def sample_times(self, fps, *, start_s=None, end_s=None):
         """Regular times from the first key (or ``start_s``) to the last (or ``end_s``), inclusive when it falls on a
-        frame: start + f / fps."""
-        if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps) or fps <= 0:
+        frame: start + f / fps. ValueError for more than :data:`MAX_SAMPLES` times."""
+        if isinstance(fps, bool) or not isinstance(fps, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(fps) or fps <= 0:
             raise ValueError(f"fps must be a positive number, got {fps!r}")
         if not self._keys:
             raise ValueError("the timeline has no keys to sample")
+        for name, value in (("start_s", start_s), ("end_s", end_s)):
+            if value is not None and (isinstance(value, bool) or not isinstance(
+                    value, (int, float, np.integer, np.floating)) or not math.isfinite(value)):
+                raise ValueError(f"{name} must be a finite number of seconds, got {value!r}")
         start = self._times[0] if start_s is None else float(start_s)
         end = self._times[-1] if end_s is None else float(end_s)
         if not end >= start:
             raise ValueError(f"end_s ({end}) must not be before start_s ({start})")
-        n = int(math.floor((end - start) * fps + 1e-6)) + 1
+        span = (end - start) * fps
+        what = f"sampling {end - start:.6g} s at {fps:g} fps"
+        _check_sample_count(span, what)  # before the count is made an int (an overflow to inf fails too)
+        n = int(math.floor(span + 1e-6)) + 1
+        _check_sample_count(n, what)
         return start + np.arange(n) / fps
 
     def sample(self, fps, *, start_s=None, end_s=None) -> Samples:

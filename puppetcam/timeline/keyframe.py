@@ -9,6 +9,12 @@ frame: ``p_world = R(root_q_wxyz) @ p_root + root_t_m``, metres of the puppet. T
 (OpenCV's camera has y down and z forward; the world keeps x, has y up and z pointing back at the camera), so
 a puppet standing upright in front of a level camera stands upright in the world. A pipeline that knows
 better (a floor plane, a rig frame) passes its own ``R_world_from_cam`` and ``t_world_from_cam``.
+
+**Bounds.** A key's time is at most :data:`MAX_TIME_S` (1e6 s, about 11.6 days: no take is longer, and a key at
+1e9 s once asked an export for 224 GiB of frames), a hinge angle at most :data:`MAX_HINGE_RAD` (1e6 rad, some
+160,000 turns, where float64 still holds the angle to 1e-10 rad and the curves through the keys cannot overflow;
+1e300 once broke the BVH export). Both are refused when the key is made, so a project file holding one is refused
+by name when it is read.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from ..model.kinematics import Pose
 from . import quat
 
 INTERPOLATIONS = ("stepped", "linear", "smooth")
+MAX_TIME_S = 1e6
+MAX_HINGE_RAD = 1e6
 # the reference camera's frame, turned so y is up (x stays, y and z flip)
 R_WORLD_FROM_CAMERA_DEFAULT = np.diag([1.0, -1.0, -1.0])
 R_WORLD_FROM_CAMERA_DEFAULT.setflags(write=False)
@@ -47,11 +55,11 @@ def _check_unit(q, name):
 class Keyframe:
     """One key of the timeline.
 
-    time_s : float >= 0, seconds
+    time_s : float in [0, MAX_TIME_S], seconds
     q_wxyz : ndarray, shape (N, 4)        each joint's rotation relative to its rest orientation (identity for
                                            fixed joints), unit quaternions
-    hinge_rad : ndarray, shape (N,)       each hinge joint's angle, radians (0 elsewhere); the hinge's quaternion
-                                           is the rotation by this angle about its axis
+    hinge_rad : ndarray, shape (N,)       each hinge joint's angle, radians (0 elsewhere), at most MAX_HINGE_RAD
+                                           in size; the hinge's quaternion is the rotation by it about its axis
     root_q_wxyz : ndarray, shape (4,)     the root frame's orientation in the world frame (module docstring)
     root_t_m : ndarray, shape (3,)        the root's position in the world frame, metres
     interpolation : how the animation goes from this key to the next: "stepped" (hold this key), "linear"
@@ -75,8 +83,10 @@ class Keyframe:
 
     def __post_init__(self):
         t = self.time_s
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.floating)) or not math.isfinite(t) or t < 0:
-            raise ValueError(f"time_s must be a finite number of seconds >= 0, got {t!r}")
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) \
+                or not 0 <= t <= MAX_TIME_S:  # (NaN fails too)
+            raise ValueError(f"time_s must be a number of seconds from 0 to {MAX_TIME_S:g} (about "
+                             f"{MAX_TIME_S / 86400:.1f} days), got {t!r}")
         object.__setattr__(self, "time_s", float(t))
         q = np.array(self.q_wxyz, dtype=float)
         if q.ndim != 2 or q.shape[1] != 4 or q.shape[0] < 1:
@@ -86,8 +96,10 @@ class Keyframe:
         q.setflags(write=False)
         object.__setattr__(self, "q_wxyz", q)
         hinge = _frozen(self.hinge_rad, (n,), "hinge_rad")
-        if not np.all(np.isfinite(hinge)):
-            raise ValueError("hinge_rad must be finite")
+        if not np.all(np.abs(hinge) <= MAX_HINGE_RAD):  # (NaN fails too)
+            bad = int(np.argmin(np.abs(hinge) <= MAX_HINGE_RAD))
+            raise ValueError(f"hinge_rad must be finite angles of at most {MAX_HINGE_RAD:g} rad in size; joint {bad} "
+                             f"has {float(hinge[bad])!r}")
         object.__setattr__(self, "hinge_rad", hinge)
         rq = _frozen(self.root_q_wxyz, (4,), "root_q_wxyz")
         _check_unit(rq, "root_q_wxyz")
