@@ -98,6 +98,7 @@ class MainWindow(QMainWindow):
         self.pace = pace
         self.isolate = isolate
         self.worker = None
+        self._unstopped = []  # workers that would not stop: a QThread dropped while it runs takes the app down
         self.spec = None
         self.packet = None
         self._text_shown_at = 0.0
@@ -280,7 +281,9 @@ class MainWindow(QMainWindow):
     def stop_capture(self):
         if self.worker is not None:
             self.worker.frame_ready.disconnect()
-            self.worker.stop()
+            if not self.worker.stop():  # (the worker logged what would not stop)
+                self._unstopped.append(self.worker)
+                self.show_message("the capture did not stop in time: it ends in the background")
             self.worker = None
 
     def toggle_cameras(self):

@@ -3,17 +3,22 @@
 The solver's numba kernels hold Python's GIL while they run (tens of ms for a cold solve), which would stall
 the GUI thread's Python code for as long; :class:`SolverProcess` runs the tracker in a separate process so the
 GUI thread never waits for it. Both classes have the same interface: ``step(images, index, time_s) -> (FrameFit,
-overlays)`` (overlays: BGR images or None per camera), ``reset()``, ``set_profile(profile)`` and ``close()``.
+overlays)`` (overlays: BGR images or None per camera), ``reset()``, ``set_profile(profile)`` and ``close()``
+(True when the solver is gone).
 """
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
+import time
 
 from puppetcam.markers import MarkerDetector
 from puppetcam.pipeline import Tracker
 
 from .overlay import overlay_image
+
+log = logging.getLogger(__name__)
 
 
 class LocalSolver:
@@ -41,12 +46,18 @@ class LocalSolver:
         self.tracker.detector = MarkerDetector(profile, self.puppet.marker_names)
 
     def close(self):
-        pass
+        return True
 
 
 def _serve(conn, args):
-    """The solver process: step / reset requests in, (status, fit, overlays) out, until None or EOF."""
-    solver = LocalSolver(*args)
+    """The solver process: ("ready", ...) once the tracker is made, then step / reset requests in, (status, fit,
+    overlays) out, until None or EOF."""
+    try:
+        solver = LocalSolver(*args)
+    except Exception as exc:  # reported to the worker, which shows it
+        conn.send(("error", f"{type(exc).__name__}: {exc}", None))
+        return
+    conn.send(("ready", None, None))
     while True:
         try:
             msg = conn.recv()
@@ -74,11 +85,14 @@ class Cancelled(Exception):
 class SolverProcess:
     """The tracker in a process of its own (spawned: safe beside Qt's threads).
 
-    cancel : a threading.Event; while waiting for an answer, its being set raises :class:`Cancelled`.
+    cancel : a threading.Event; while waiting for the process (to start, or to answer), its being set raises
+    :class:`Cancelled`. The first frame is sent only once the process says it is ready: until then it reads
+    nothing, and a frame-set of images (megabytes, more than a pipe holds) would block the worker in ``send``
+    for the whole start-up (seconds on a busy machine), deaf to a stop.
     """
 
     def __init__(self, puppet, cameras, profile, camera_ids, tracker_options, *, cancel=None,
-                 start_timeout_s=60.0):
+                 start_timeout_s=60.0, answer_timeout_s=30.0):
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_serve, args=(child, (puppet, list(cameras), profile, tuple(camera_ids),
@@ -87,25 +101,44 @@ class SolverProcess:
         self._proc.start()
         child.close()
         self.start_timeout_s = float(start_timeout_s)
-        self._first = True
+        self.answer_timeout_s = float(answer_timeout_s)
+        self._ready = False
         self._cancel = cancel
+        self._gone = None  # close()'s verdict
 
-    def step(self, images, index, time_s):
-        self._conn.send(("step", (list(images), int(index), float(time_s))))
-        timeout = self.start_timeout_s if self._first else 30.0
-        waited = 0.0
+    @property
+    def pid(self):
+        return self._proc.pid
+
+    def _receive(self, timeout_s, waiting_for):
+        """The process's next message; Cancelled when asked to stop meanwhile, RuntimeError when it ends or does not
+        send within ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
         while not self._conn.poll(0.05):
-            waited += 0.05
             if self._cancel is not None and self._cancel.is_set():
                 raise Cancelled()
-            if waited >= timeout or not self._proc.is_alive():
-                raise RuntimeError(f"the solver process did not answer within {waited:.0f} s "
-                                   f"(exit code {self._proc.exitcode})")
-        self._first = False
+            if not self._proc.is_alive():
+                raise RuntimeError(f"the solver process ended (exit code {self._proc.exitcode}) before it "
+                                   f"{waiting_for}")
+            if time.monotonic() >= deadline:
+                raise RuntimeError(f"the solver process did not {waiting_for} within {timeout_s:.0f} s")
         try:
-            status, fit, overlays = self._conn.recv()
+            return self._conn.recv()
         except EOFError:
             raise RuntimeError(f"the solver process ended (exit code {self._proc.exitcode})") from None
+
+    def _wait_until_ready(self):
+        if self._ready:
+            return
+        status, detail, _ = self._receive(self.start_timeout_s, "started")
+        if status != "ready":
+            raise RuntimeError(f"the solver process could not start: {detail}")
+        self._ready = True
+
+    def step(self, images, index, time_s):
+        self._wait_until_ready()
+        self._conn.send(("step", (list(images), int(index), float(time_s))))
+        status, fit, overlays = self._receive(self.answer_timeout_s, "answered")
         if status != "ok":
             raise RuntimeError(f"in the solver process: {fit}")
         return fit, overlays
@@ -116,13 +149,32 @@ class SolverProcess:
     def set_profile(self, profile):
         self._conn.send(("profile", profile))
 
-    def close(self):
-        try:
-            self._conn.send(None)
-        except (BrokenPipeError, OSError):
-            pass
-        self._proc.join(1.0)  # a child still starting up cannot read the request: do not wait for it
+    def close(self, timeout_s=5.0):
+        """End the process and wait for it: asked to end when it is running (a second's grace), terminated when it
+        is still starting (it would not read the request until it runs) or does not end, killed as a last resort.
+        Returns True when the process is gone, False (and a warning naming it) when it would not end within
+        ``timeout_s``. Calling it again returns the same."""
+        if self._gone is not None:
+            return self._gone
+        deadline = time.monotonic() + timeout_s
+
+        def left():
+            return max(0.0, deadline - time.monotonic())
+        if self._ready:
+            try:
+                self._conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            self._proc.join(min(1.0, left()))
         if self._proc.is_alive():
             self._proc.terminate()
-            self._proc.join(2.0)
+            self._proc.join(left() / 2)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join(left())
         self._conn.close()
+        self._gone = not self._proc.is_alive()
+        if not self._gone:
+            log.warning("the solver process (pid %s) did not end within %.0f s of being asked, terminated and "
+                        "killed", self._proc.pid, timeout_s)
+        return self._gone

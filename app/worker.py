@@ -71,6 +71,7 @@ class CaptureWorker(QThread):
         self.profile = profile or default_profile(puppet)
         self.isolate = bool(isolate)
         self._solver = None
+        self._stuck_solver = None  # a solver process that would not end when the thread closed it
         self.loop = bool(loop)
         self.pace = bool(pace)
         self.tracker_options = dict(tracker_options or {})
@@ -88,12 +89,20 @@ class CaptureWorker(QThread):
         self.fps = float("nan")
 
     # --- control (from the GUI thread) ---------------------------------------------------------------------------
-    def stop(self, wait_ms=5000):
-        """Ask the thread to end and wait for it."""
+    def stop(self, wait_ms=10000):
+        """Ask the thread to end and wait up to ``wait_ms`` for it and its solver process to be gone (the thread
+        closes the process before it ends). True when both are gone (at once when the thread never ran); False, with
+        a warning naming what would not stop, when they are not."""
         self._stop.set()
         self._paused.clear()
-        if self.isRunning():
-            self.wait(wait_ms)
+        if not self.wait(int(wait_ms)):
+            log.warning("the capture thread did not stop within %.1f s of being asked", wait_ms / 1000)
+            return False
+        if self._stuck_solver is not None:
+            log.warning("the capture thread stopped, but its solver process (pid %s) would not end",
+                        self._stuck_solver.pid)
+            return False
+        return True
 
     def set_paused(self, paused):
         if paused:
@@ -144,9 +153,9 @@ class CaptureWorker(QThread):
             log.exception("capture worker failed")
             self.error.emit(f"{type(exc).__name__}: {exc}")
         finally:
-            if self._solver is not None:
-                self._solver.close()
-                self._solver = None
+            solver, self._solver = self._solver, None
+            if solver is not None and not solver.close():
+                self._stuck_solver = solver
 
     def _run(self):
         loops = 0

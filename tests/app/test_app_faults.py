@@ -1,12 +1,22 @@
-"""Faults never take the app down: a camera that fails mid-session, a worker error, sources that end."""
+"""Faults never take the app down: a camera that fails mid-session, a worker error, sources that end, a capture
+that is stopped at any moment (it stops, or says what would not).
 
+Waits are on conditions and events with generous timeouts, never on a sleep standing in for the machine being
+quick: these tests pass on a machine kept busy by other processes."""
+
+import logging
+import threading
+
+import numpy as np
 import pytest
 
+from app.solver import Cancelled, SolverProcess
 from app.worker import CaptureWorker
 from app_helpers import make_window, wait_for_fit
 from puppetcam.calibration.yaml_io import load_intrinsics
 from puppetcam.capture import FaultySource, MultiCapture, VideoFileSource
 from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.markers import default_profile
 from puppetcam.model import default_puppet
 
 SESSION = SAMPLES_DIR / "keyframes"
@@ -51,9 +61,9 @@ def test_an_error_in_the_worker_is_shown_not_a_crash(qtbot, tmp_path):
 def test_sources_that_end_without_looping_say_so(qtbot):
     from app.sources import SourceSpec
     worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), loop=False, pace=False)
-    with qtbot.waitSignal(worker.ended, timeout=20000):
+    with qtbot.waitSignal(worker.ended, timeout=60000):
         worker.start()
-    worker.wait(5000)
+    assert worker.wait(30000)
     assert worker.take_latest().index == 89 and worker.frames_done == 90
 
 
@@ -85,13 +95,113 @@ def test_solving_in_a_separate_process_gives_fits_and_stops_cleanly(qtbot, tmp_p
     assert not proc.is_alive()
 
 
+def _solver_of(worker):
+    """A condition for qtbot.waitUntil: true once the worker's solver process exists (kept in ``seen``)."""
+    seen = []
+
+    def started():
+        solver = worker._solver
+        if solver is not None and not seen:
+            seen.append(solver)
+        return bool(seen)
+    return started, seen
+
+
 def test_stopping_while_the_solver_process_starts_is_clean(qtbot):
+    """Stopped as soon as the solver process exists (still starting: importing, compiling), the worker returns
+    from stop() only when its thread and the process are gone."""
     from app.sources import SourceSpec
     worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), isolate=True)
+    started, seen = _solver_of(worker)
     worker.start()
-    qtbot.wait(200)
-    worker.stop()
-    assert not worker.isRunning() and worker._solver is None
+    try:
+        qtbot.waitUntil(started, timeout=60000)
+    finally:
+        assert worker.stop(wait_ms=30000)
+    assert not worker.isRunning() and worker.isFinished() and worker._solver is None
+    assert not seen[0]._proc.is_alive() and seen[0]._proc.exitcode is not None
+
+
+def _sample_cameras():
+    from puppetcam.pipeline import open_sources
+    _, cams, ids = open_sources([SESSION])
+    return cams, ids
+
+
+def test_a_solver_process_closed_while_it_starts_is_gone(puppet):
+    """close() before the process said it was ready (it reads no request until then) ends it at once."""
+    cams, ids = _sample_cameras()
+    solver = SolverProcess(puppet, cams, default_profile(puppet), ids, {})
+    assert solver.close() is True
+    assert not solver._proc.is_alive() and solver._proc.exitcode is not None
+    assert solver.close() is True  # again: the same verdict, nothing to do
+
+
+def test_a_stop_while_waiting_for_the_solver_to_start_is_prompt_and_clean(puppet):
+    """The worker's wait for the process to start gives way to a stop (Cancelled) instead of sending it a frame it
+    cannot read yet (megabytes of images: more than a pipe holds, so the send would block until it runs)."""
+    cams, ids = _sample_cameras()
+    cancel = threading.Event()
+    solver = SolverProcess(puppet, cams, default_profile(puppet), ids, {}, cancel=cancel)
+    cancel.set()
+    images = [np.zeros((c.height, c.width, 3), np.uint8) for c in cams]
+    with pytest.raises(Cancelled):
+        solver.step(images, 0, 0.0)
+    assert not solver._ready and solver.close() and not solver._proc.is_alive()
+
+
+def test_a_running_solver_process_answers_then_ends_when_asked(puppet):
+    cams, ids = _sample_cameras()
+    solver = SolverProcess(puppet, cams, default_profile(puppet), ids, {}, start_timeout_s=300)
+    try:
+        fit, overlays = solver.step([np.zeros((c.height, c.width, 3), np.uint8) for c in cams], 0, 0.0)
+        assert fit.failed and len(overlays) == 2  # blank images: no markers, a failed fit, still an answer
+    finally:
+        assert solver.close()
+    assert solver._proc.exitcode == 0  # it read the request and ended by itself
+
+
+def test_a_worker_that_will_not_stop_says_so_and_stops_later(qtbot, caplog):
+    """A thread held in its opener (a camera that hangs on open) cannot stop: stop() says so (False and a
+    warning) instead of returning as if it had; once the opener returns, the thread ends."""
+    from app.sources import SourceSpec
+    entered, release = threading.Event(), threading.Event()
+
+    def hanging_opener():
+        entered.set()
+        assert release.wait(120)
+        return SourceSpec.sample().open()
+    worker = CaptureWorker(hanging_opener, default_puppet())
+    worker.start()
+    try:
+        assert entered.wait(60)
+        with caplog.at_level(logging.WARNING, logger="app.worker"):
+            assert worker.stop(wait_ms=100) is False
+        assert "capture thread did not stop within 0.1 s" in caplog.text and worker.isRunning()
+    finally:
+        release.set()
+        assert worker.stop(wait_ms=30000)
+    assert worker.isFinished()
+
+
+def test_a_solver_process_that_will_not_end_is_reported(qtbot, caplog, monkeypatch):
+    import app.worker
+    from app.sources import SourceSpec
+
+    class Stubborn(SolverProcess):
+        def close(self, timeout_s=5.0):
+            super().close(timeout_s)
+            return False  # as if it had survived terminate and kill
+    monkeypatch.setattr(app.worker, "SolverProcess", Stubborn)
+    worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), isolate=True)
+    started, seen = _solver_of(worker)
+    worker.start()
+    try:
+        qtbot.waitUntil(started, timeout=60000)
+    finally:
+        with caplog.at_level(logging.WARNING, logger="app.worker"):
+            assert worker.stop(wait_ms=30000) is False
+    assert f"solver process (pid {seen[0].pid}) would not end" in caplog.text and worker.isFinished()
 
 
 def test_a_lost_camera_is_announced_once_per_change_not_every_frame(qtbot, tmp_path):
