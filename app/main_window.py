@@ -21,6 +21,7 @@ from PyQt6.QtWidgets import (QApplication, QDockWidget, QDoubleSpinBox, QFileDia
 from puppetcam.markers import default_profile
 from puppetcam.model import default_puppet
 from puppetcam.project import SUFFIX, CameraEntry, Project
+from puppetcam.project.document import resolve_source
 from puppetcam.timeline import INTERPOLATIONS
 
 from .camera_view import CameraView
@@ -416,10 +417,14 @@ class MainWindow(QMainWindow):
         except (ValueError, OSError) as exc:
             self.inform("Cannot open", str(exc))
             return False
-        spec = SourceSpec.from_project(self.document.project)
+        spec = SourceSpec.from_project(self.document.project, path)  # relative sources: from the file's folder
         if spec is not None:
             start_sources(self, spec)  # live cameras that do not open are reported by name
         self.show_message(f"opened {path}")
+        missing = [resolve_source(e, path).path for e in self.document.project.sources
+                   if e.kind in ("session", "video")] if spec is None else []
+        if missing:
+            self.show_message(f"the project's recordings are not there: {', '.join(missing)}")
         return True
 
     def save(self):

@@ -11,6 +11,7 @@ from puppetcam.capture.session import MANIFEST_NAME, load_session
 from puppetcam.model import Intrinsics
 from puppetcam.cli.demo import SAMPLES_DIR
 from puppetcam.project import SourceEntry
+from puppetcam.project.document import resolve_source
 from puppetcam.pipeline import open_sources
 
 DEFAULT_SAMPLE = "keyframes"
@@ -82,8 +83,11 @@ class SourceSpec:
         return tuple(SourceEntry("video", str(Path(p).resolve()), f"cam{c}") for c, p in enumerate(self.paths))
 
     @classmethod
-    def from_entries(cls, entries):
-        """The spec of a project's sources: its live cameras, or its recordings (None when they are gone)."""
+    def from_entries(cls, entries, project_file=None):
+        """The spec of a project's sources: its live cameras, or its recordings (None when they are gone). A
+        recording's relative path is relative to the folder of ``project_file``, the file the entries were read
+        from (:func:`puppetcam.project.document.resolve_source`), never to the current directory."""
+        entries = [resolve_source(e, project_file) for e in entries]
         devices = [e for e in entries if e.kind == "device"]
         if devices:
             modes = tuple(e.mode or DeviceMode() for e in devices)
@@ -95,12 +99,13 @@ class SourceSpec:
         return cls(paths=paths[:1] if entries[0].kind == "session" else paths)
 
     @classmethod
-    def from_project(cls, project):
-        """The spec that captures from a project's sources again with the project's own camera intrinsics (what
-        its keys were made with, even where the calibration files are gone), or None when its recordings are
-        gone. Live cameras get only calibrated intrinsics, and not when asked for another size (a guess is made again
-        from their first frame, and a camera may come up at another size than it was calibrated at)."""
-        spec = cls.from_entries(project.sources)
+    def from_project(cls, project, project_file=None):
+        """The spec that captures from the sources of ``project`` (read from ``project_file``, the folder relative
+        source paths are relative to) again with the project's own camera intrinsics (what its keys were made
+        with, even where the calibration files are gone), or None when its recordings are gone. Live cameras get
+        only calibrated intrinsics, and not when asked for another size (a guess is made again from their first
+        frame, and a camera may come up at another size than it was calibrated at)."""
+        spec = cls.from_entries(project.sources, project_file)
         if spec is None or not project.cameras:
             return spec
         if spec.is_session:

@@ -94,6 +94,16 @@ class SourceEntry:
             raise ValueError(f"only a device source has a mode (a DeviceMode), got {self.mode!r} for {self.kind!r}")
 
 
+def resolve_source(entry: SourceEntry, project_file=None) -> SourceEntry:
+    """``entry`` with the path to open: a recording's relative path joined to the folder of ``project_file`` (the
+    project file the entry was read from), never to the current directory. Absolute paths, live cameras (an index
+    or a device path) and any entry of a project with no file yet (``project_file`` None) come back as they are."""
+    if entry.kind == "device" or project_file is None or Path(entry.path).is_absolute():
+        return entry
+    folder = Path(project_file).absolute().parent
+    return SourceEntry(entry.kind, str(folder / entry.path), entry.camera_id, entry.mode)
+
+
 @dataclass(frozen=True)
 class WorldFrame:
     """How the keys' world frame sits on the cameras: ``p_world = R_world_from_cam @ X_cam + t_world_from_cam``
