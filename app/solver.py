@@ -149,9 +149,9 @@ class SolverProcess:
     def set_profile(self, profile):
         self._conn.send(("profile", profile))
 
-    def close(self, timeout_s=5.0):
-        """End the process and wait for it: asked to end when it is running (a second's grace), terminated when it
-        is still starting (it would not read the request until it runs) or does not end, killed as a last resort.
+    def close(self, timeout_s=5.0, *, grace_s=1.0):
+        """End the process and wait for it: asked to end when it is running (``grace_s`` to do so), terminated when
+        it is still starting (it would not read the request until it runs) or does not end, killed as a last resort.
         Returns True when the process is gone, False (and a warning naming it) when it would not end within
         ``timeout_s``. Calling it again returns the same."""
         if self._gone is not None:
@@ -165,7 +165,7 @@ class SolverProcess:
                 self._conn.send(None)
             except (BrokenPipeError, OSError):
                 pass
-            self._proc.join(min(1.0, left()))
+            self._proc.join(min(grace_s, left()))
         if self._proc.is_alive():
             self._proc.terminate()
             self._proc.join(left() / 2)

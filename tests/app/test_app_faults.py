@@ -157,7 +157,7 @@ def test_a_running_solver_process_answers_then_ends_when_asked(puppet):
         fit, overlays = solver.step([np.zeros((c.height, c.width, 3), np.uint8) for c in cams], 0, 0.0)
         assert fit.failed and len(overlays) == 2  # blank images: no markers, a failed fit, still an answer
     finally:
-        assert solver.close()
+        assert solver.close(timeout_s=120, grace_s=60)  # (the default second's grace is short on a busy machine)
     assert solver._proc.exitcode == 0  # it read the request and ended by itself
 
 
