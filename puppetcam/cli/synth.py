@@ -33,7 +33,10 @@ def register(sub):
                     f"{MAX_IMAGES:,} images are rendered (frames times cameras).")
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
     p.add_argument("--motion", metavar="MOTION", default="keyframes",
-                   help="'keyframes' (held poses with moves between them) or a BVH file (CMU joint names)")
+                   help="'keyframes' (held poses with moves between them), a BVH file (CMU joint names) or "
+                        "'deepmimic:NAME' (a DeepMimic clip: walk, kick, punch, and with ../shared/motion "
+                        "also backflip, cartwheel, crawl, getup_facedown, getup_faceup, jump, roll, run, spin, "
+                        "spinkick)")
     p.add_argument("--cameras", type=int, default=2, help=f"number of cameras, 1 to {MAX_CAMERAS}")
     p.add_argument("--out", metavar="DIR", help="session folder to write")
     p.add_argument("--calib-dir", metavar="DIR", default=None,
@@ -42,7 +45,8 @@ def register(sub):
     p.add_argument("--height", type=int, default=480, help=f"image height in pixels, {MIN_SIZE} to {MAX_SIZE}")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate, 1 to 1000")
     p.add_argument("--keys", type=int, default=5, help=f"keyframes: number of held poses, 2 to {MAX_KEYS}")
-    p.add_argument("--speed", type=float, default=1.0, help=f"BVH: playback speed, {MIN_SPEED:g} to {MAX_SPEED:g}")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help=f"BVH and DeepMimic: playback speed, {MIN_SPEED:g} to {MAX_SPEED:g}")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disturbance", type=float, default=0.3, help="strength of camera effects, 0..1")
     p.add_argument("--no-clutter", action="store_true", help="plain wall behind the puppet")
@@ -75,10 +79,18 @@ def _run(args):
     if args.motion == "keyframes":
         check_images(args, keyframe_frames(args.keys, args.fps))
         motion = keyframe_motion(puppet, rng, keys=args.keys, fps=args.fps, hold_s=HOLD_S, move_s=MOVE_S)
+    elif args.motion.startswith("deepmimic:"):
+        from ..synth.deepmimic import find_deepmimic_clip, load_deepmimic, retarget_deepmimic
+
+        clip = load_deepmimic(find_deepmimic_clip(args.motion.split(":", 1)[1]))
+        check_images(args, clip_frames(clip.duration_s, args.fps, args.speed),
+                     what=f"{args.motion} played at {args.speed:g}x")
+        motion = retarget_deepmimic(puppet, clip, fps=args.fps, speed=args.speed)
     else:
         path = Path(args.motion)
         if path.suffix.lower() != ".bvh":
-            raise ValueError(f"--motion must be 'keyframes' or a .bvh file, got {args.motion!r}")
+            raise ValueError(f"--motion must be 'keyframes' or a .bvh file or 'deepmimic:NAME', "
+                             f"got {args.motion!r}")
         bvh = load_bvh(path)
         check_images(args, bvh_frames(bvh, args.fps, args.speed), what=f"{path} played at {args.speed:g}x")
         motion = retarget_bvh(puppet, bvh, fps=args.fps, speed=args.speed)
@@ -115,12 +127,18 @@ def keyframe_frames(keys, fps):
     return keys * int(round(HOLD_S * fps)) + (keys - 1) * int(round(MOVE_S * fps))
 
 
+def clip_frames(duration_s, fps, speed):
+    """The frames of a clip ``duration_s`` long resampled to ``fps`` playing at ``speed`` (as the retargeters make
+    them, to a frame)."""
+    duration = duration_s / speed
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ValueError(f"the clip's length ({duration_s!r} s) is no duration")
+    return int(math.floor(duration * fps + 1e-9 * fps)) + 1 if duration * fps < 1e12 else math.inf
+
+
 def bvh_frames(bvh, fps, speed):
     """The frames of a BVH clip resampled to ``fps`` playing at ``speed`` (as :func:`retarget_bvh` makes them)."""
-    duration = (bvh.frames - 1) * bvh.frame_time_s / speed
-    if not (math.isfinite(duration) and duration >= 0):
-        raise ValueError(f"the BVH clip's length ({bvh.frames} frames of {bvh.frame_time_s!r} s) is no duration")
-    return int(math.floor(duration * fps + 1e-9 * fps)) + 1 if duration * fps < 1e12 else math.inf
+    return clip_frames((bvh.frames - 1) * bvh.frame_time_s, fps, speed)
 
 
 def check_images(args, frames, what="the keyframe motion"):

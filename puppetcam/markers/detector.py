@@ -4,14 +4,20 @@
    ``inRange`` gates out pixels too grey (saturation) or too dark (value): one label image for all colours.
 2. A 3x3 morphological close fills small holes (noise, small specular highlights, which are white and so
    gated out).
-3. One ``connectedComponentsWithStats`` over all colours, then one compiled sweep (:mod:`.kernels`) over
-   the boxes of the components big enough to matter sums pixels and moments per (component, colour) pair,
-   so touching markers of different colours stay apart. Area and roundness checks run on those sums as
-   arrays; the centroid is the mean of the blob's pixel centres after filling its highlight hole and growing
-   it into its shadowed rim (see ``_refine``).
-4. Per colour, the blobs passing the area and roundness checks are given to its joints: the nearest to the
-   joint's predicted position (within ``gate_px``) when the caller passes predictions, else the roundest;
-   several joints sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
+3. One ``connectedComponentsWithStats`` over all colours, then one compiled sweep (:mod:`.kernels`) over the
+   boxes of the components big enough to matter: per (component, colour) pair its moments and a circle fitted
+   to its rim, the cut edges of an occluder left out (touching markers of different colours stay apart).
+4. A blob is judged as a *partly covered disc*: its rim must cover enough of the circle's circumference, its
+   area enough of the circle's, nothing may stick out of the circle, and its radius must be a marker's (the
+   profile's range; with ``expected_radius_px``, near what the tracker expects at that depth). Pieces of one
+   colour on one circle (a marker cut in two by a rod or a finger) are joined first.
+5. Per colour, the blobs that pass are given to its joints: the nearest to the joint's predicted position
+   (within ``gate_px``) when the caller passes predictions (or, for a colour no other joint wears, its only
+   clear disc in the region, with low confidence), else the best disc of the typical size; several joints
+   sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
+6. The centre (:mod:`.refine`): the area centroid of a whole disc, grown into its shadowed rim; the centre of
+   the circle through the visible rim for a covered one (the centroid of a cut disc leans to the side that
+   shows).
 
 With predictions and ``roi_margin_px`` the pass runs only over the box around the predicted points.
 """
@@ -20,32 +26,50 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from .assign import assign_by_prediction
 from .image import check_image
-from .kernels import pair_stats
+from .kernels import piece_stats
 from .profile import ColourProfile, hue_distance
+from .refine import Refiner
 
 logger = logging.getLogger(__name__)
+
+OUTSIDE_MAX = 0.1  # share of rim points allowed outside the fitted circle: a disc has none
+FILL_MAX = 1.25  # area over the circle's: a blob much larger than its rim circle is not a disc
+EXPECTED_RADIUS_RANGE = (0.7, 1.45)  # how far a blob's radius may be from the tracker's expectation
+TYPICAL_RADIUS_RANGE = (0.5, 2.0)  # without one: from the typical marker's in this image (depth varies)
+FAR_QUALITY_MIN = 0.6  # a marker's only blob far from its prediction must be this clearly a disc
 
 
 @dataclass(frozen=True)
 class Blobs:
-    """Candidate blobs that passed the checks. xy : (K, 2) centroids in image pixels; area_px, roundness : (K,);
-    colour : (K,) int, index into the profile's colours."""
+    """Candidate blobs that passed the checks. xy : (K, 2) centres in image pixels (area centroids);
+    area_px : (K,); radius_px : (K,) radius of the circle through the rim; coverage : (K,) share of that
+    circle's rim that shows; fill : (K,) area over the circle's; colour : (K,) int, index into the profile's
+    colours; hue_deg : (K,) mean hue of its pixels. ``roundness`` (K,) is min(coverage, fill): 1 for a whole
+    disc."""
 
     xy: np.ndarray
     area_px: np.ndarray
-    roundness: np.ndarray
+    radius_px: np.ndarray
+    coverage: np.ndarray
+    fill: np.ndarray
     colour: np.ndarray
+    hue_deg: np.ndarray = None
+
+    @property
+    def roundness(self):
+        return np.minimum(self.coverage, np.minimum(self.fill, 1.0))
 
 
 def _no_blobs():
-    return Blobs(np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0, int))
+    z = np.zeros(0)
+    return Blobs(np.zeros((0, 2)), z, z, z, z, np.zeros(0, int), z)
 
 
 @dataclass(frozen=True)
@@ -53,9 +77,11 @@ class Detection:
     """Detected markers, rows in the detector's ``marker_names`` order.
 
     points_px : ndarray, shape (M, 2), NaN where not found; confidence : (M,), 0..1 (0 where not found);
-    area_px : (M,) blob areas (NaN where not found); ambiguous : (M,) bool, shared-colour joints left out because
-    the assignment was not decidable; label_mask : (H, W) uint8, 0 for no colour else colour index + 1 (the
-    cleaned label image, zero outside the region of interest); blobs : every candidate that passed the checks.
+    area_px, radius_px, coverage : (M,) of the chosen blob (NaN where not found); hue_deg : (M,) the chosen
+    blob's mean hue (NaN where not found); ambiguous : (M,) bool, shared-colour joints left out because the
+    assignment was not decidable; label_mask : (H, W) uint8, 0 for no colour else colour index + 1 (the cleaned
+    label image, zero outside the region of interest); blobs : every candidate that passed the checks;
+    roi : (x0, y0, x1, y1) of the region searched.
     """
 
     points_px: np.ndarray
@@ -65,6 +91,9 @@ class Detection:
     label_mask: np.ndarray
     blobs: Blobs
     roi: tuple
+    radius_px: np.ndarray = None
+    coverage: np.ndarray = None
+    hue_deg: np.ndarray = None
 
     @property
     def found(self):
@@ -83,7 +112,7 @@ class MarkerDetector:
         if not isinstance(profile, ColourProfile):
             raise ValueError(f"profile must be a ColourProfile, got {type(profile).__name__}")
         profile.check_joints(marker_names)
-        if close_px < 0 or gate_px <= 0:
+        if close_px < 0 or not gate_px > 0:
             raise ValueError(f"close_px must be >= 0 and gate_px > 0, got {close_px}, {gate_px}")
         self.profile = profile
         self.marker_names = tuple(marker_names)
@@ -99,10 +128,13 @@ class MarkerDetector:
             lut[take] = k + 1
             best[take] = d[take]
         self._lut = lut
-        self._loose = np.stack([hue_distance(hue, c.hue_deg) <= 1.5 * c.hue_tolerance_deg for c in profile.colours])
-        self._k5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         self._lower = (0, int(round(profile.saturation_min * 255)), int(round(profile.value_min * 255)))
+        loose = np.stack([hue_distance(hue, c.hue_deg) <= 1.5 * c.hue_tolerance_deg for c in profile.colours])
+        self._refiner = Refiner(loose, self._lower)
         self._rows = [np.array([self.marker_names.index(j) for j in c.joints]) for c in profile.colours]
+        self._unique_joint = np.array([rows[0] if len(rows) == 1 else -1 for rows in self._rows])
+        self._shared = [k for k, rows in enumerate(self._rows) if len(rows) > 1]
+        self._colour_of_joint = [profile.colours[profile.colour_of(n)] for n in self.marker_names]
 
     def classify(self, image):
         """The cleaned label image (H, W) uint8: 0 no colour, k + 1 for colour k."""
@@ -115,33 +147,6 @@ class MarkerDetector:
         if self._kernel is not None:
             labels = cv2.morphologyEx(labels, cv2.MORPH_CLOSE, self._kernel)
         return labels, hsv
-
-    def _refine(self, hsv, labels, pieces, b, colour):
-        """Sub-pixel centroid of blob ``b``: the mean of its pixel centres after filling its holes (the white
-        specular highlight) and growing it into its shadowed rim.
-
-        Compression strips the colour from the dark side of a shaded marker first (chroma is quantised in
-        absolute steps), which biases a plain centroid towards the light. Pixels next to the blob that are
-        darker than 0.8 of its mean, of roughly its hue and at least half the saturation gate are added back.
-        """
-        cc, comps, boxes = pieces
-        x0, y0, x1, y1 = boxes[b]
-        h, w = hsv.shape[:2]
-        X0, Y0, X1, Y1 = max(x0 - 2, 0), max(y0 - 2, 0), min(x1 + 3, w), min(y1 + 3, h)
-        blob = ((cc[Y0:Y1, X0:X1] == comps[b]) & (labels[Y0:Y1, X0:X1] == colour + 1)).view(np.uint8)
-        contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        if len(contours) == 1 and len(contours[0]) > 2:
-            blob = np.zeros_like(blob)
-            cv2.drawContours(blob, contours, -1, 1, -1)
-        c = hsv[Y0:Y1, X0:X1]
-        value = c[:, :, 2]
-        # the rim candidates: dark enough to be the shadowed side, bright and saturated enough to be colour
-        lo = (0, self._lower[1] // 2, self._lower[2] // 3)
-        hi = (255, 255, max(int(0.8 * cv2.mean(value, blob)[0]) - 1, 0))
-        rim = cv2.bitwise_and(cv2.inRange(c, lo, hi), cv2.dilate(blob, self._k5))
-        grow = (rim > 0) & self._loose[colour][c[:, :, 0]]
-        mom = cv2.moments((blob.astype(bool) | grow).view(np.uint8), binaryImage=True)
-        return X0 + mom["m10"] / mom["m00"], Y0 + mom["m01"] / mom["m00"]
 
     def _roi(self, shape, predicted, margin):
         h, w = shape[:2]
@@ -157,63 +162,70 @@ class MarkerDetector:
             return 0, 0, 0, 0
         return int(x0), int(y0), int(x1), int(y1)
 
-    def blobs(self, labels, offset=(0, 0)):
-        """Candidate blobs of a label image (see :class:`Blobs`), centroids shifted by ``offset``."""
-        blobs, _ = self._blobs(labels)
-        return Blobs(blobs.xy + np.asarray(offset, dtype=float), blobs.area_px, blobs.roundness, blobs.colour)
+    def blobs(self, labels, offset=(0, 0), hue=None):
+        """Candidate blobs of a label image (see :class:`Blobs`), centres shifted by ``offset``; ``hue`` (H, W)
+        uint8 the hue channel, for the blobs' hues."""
+        hue = np.zeros_like(labels) if hue is None else hue
+        blobs, _ = self._blobs(labels, hue, labels.shape)
+        return replace(blobs, xy=blobs.xy + np.asarray(offset, dtype=float))
 
-    def _blobs(self, labels):
-        """(Blobs in the label image's coordinates, pieces) where pieces = (cc, component, box) locate each
-        blob's pixels: ``cc == component[i]`` and ``labels == colour[i] + 1`` inside ``box[i]`` (x0, y0, x1, y1).
-
-        One connected-components pass over all colours, then one compiled sweep over the boxes of the
-        components big enough to matter sums each (component, colour) pair's pixels and moments: a component
-        holding two touching markers of different colours splits into its colours. Area and roundness checks
-        (axis ratio and fill of the moment ellipse, aspect and fill of the pair's box; 1 for a disc) run on
-        those sums as arrays.
-        """
+    def _blobs(self, labels, hue, image_shape):
+        """(Blobs in the label image's coordinates, pieces): pieces[i] lists the pieces (cc, component, box,
+        colour label, seed pixel, alone: the component's only piece of that colour) whose pixels make blob i (one,
+        or several pieces of one marker on one circle)."""
         p = self.profile
+        r_min, r_max = p.radius_range_px(image_shape)
         n_col = len(p.colours) + 1
         n, cc, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(labels, 8, cv2.CV_32S, cv2.CCL_BBDT)
         # BBDT: about 3x faster here than OpenCV's default (Spaghetti) on sparse 8-connected masks
         area = stats[:, cv2.CC_STAT_AREA]
-        comps = np.flatnonzero((area >= p.min_area_px) & (area <= 4 * p.max_area_px))
+        a_min = max(5.0, 0.5 * p.fill_min * math.pi * r_min ** 2)
+        a_max = FILL_MAX * math.pi * (r_max + 1.0) ** 2
+        comps = np.flatnonzero((area >= a_min) & (area <= 4 * a_max))
         comps = comps[comps > 0]
         if comps.size == 0:
-            return _no_blobs(), (cc, np.zeros(0, int), np.zeros((0, 4), int))
-        sums, boxes = pair_stats(labels, cc, stats[comps, :4].astype(np.int64), comps.astype(np.int32), n_col)
-        cnt = sums[:, :, 0]
-        good = (cnt >= p.min_area_px) & (cnt <= p.max_area_px)
-        good[:, 0] = False
-        ki, ci = np.nonzero(good)
-        s = sums[ki, ci]
-        a = s[:, 0]
-        mx, my = s[:, 1] / a, s[:, 2] / a
-        vxx, vyy, vxy = s[:, 3] / a - mx * mx, s[:, 4] / a - my * my, s[:, 5] / a - mx * my
-        half_tr = 0.5 * (vxx + vyy)
-        root = np.sqrt(np.maximum(0.25 * (vxx - vyy) ** 2 + vxy ** 2, 0.0))
-        l1, l2 = half_tr + root, np.maximum(half_tr - root, 1e-12)
-        ellipse_fill = a / (4.0 * math.pi * np.sqrt(l1 * l2))
-        box = boxes[ki, ci]
-        bw, bh = (box[:, 2] - box[:, 0] + 1).astype(float), (box[:, 3] - box[:, 1] + 1).astype(float)
-        box_fill = a / (0.25 * math.pi * bw * bh)
-        roundness = np.minimum.reduce([np.sqrt(l2 / l1), ellipse_fill, 1.0 / ellipse_fill,
-                                       np.minimum(bw, bh) / np.maximum(bw, bh), box_fill, 1.0 / box_fill])
-        ok = roundness >= p.roundness_min
-        blobs = Blobs(np.stack([mx[ok], my[ok]], axis=1), a[ok], roundness[ok], ci[ok] - 1)
-        return blobs, (cc, comps[ki[ok]], box[ok])
+            return _no_blobs(), []
+        info, sums, boxes, circ = piece_stats(labels, cc, hue, stats[comps, :4].astype(np.int64),
+                                              comps.astype(np.int32), a_min)
+        a = sums[:, 0]
+        mx, my = sums[:, 1] / np.maximum(a, 1), sums[:, 2] / np.maximum(a, 1)
+        r = circ[:, 2] + 0.5  # the circle runs through the rim pixels' centres, half a pixel inside the edge
+        fill = a / (math.pi * r ** 2)
+        piece = (a <= a_max) & np.isfinite(r) & (circ[:, 4] <= OUTSIDE_MAX) & (fill <= FILL_MAX) & (r <= r_max * 1.1)
+        idx = np.flatnonzero(piece)
+        members = [[int(i)] for i in idx]
+        xy = np.stack([mx[idx], my[idx]], axis=1)
+        centre = circ[idx, :2]
+        radius, cover, areas, colour = r[idx], circ[idx, 3], a[idx], info[idx, 1] - 1
+        hue_xy = sums[idx, 7:9].copy()
+        members, xy, centre, radius, cover, areas, colour, hue_xy = _join_pieces(members, xy, centre, radius, cover,
+                                                                                 areas, colour, hue_xy)
+        hue_deg = np.degrees(np.arctan2(hue_xy[:, 1], hue_xy[:, 0])) % 360.0 if len(hue_xy) else np.zeros(0)
+        fill = areas / (math.pi * radius ** 2)
+        ok = (cover >= p.rim_coverage_min) & (fill >= p.fill_min) & (radius >= r_min) & (radius <= r_max)
+        keep = np.flatnonzero(ok)
+        blobs = Blobs(xy[keep], areas[keep], radius[keep], np.minimum(cover[keep], 1.0), fill[keep], colour[keep],
+                      hue_deg[keep])
+        pieces = [[(cc, int(comps[info[i, 0]]), boxes[i], int(info[i, 1]), (int(info[i, 2]), int(info[i, 3])),
+                    bool(info[i, 4])) for i in members[k]] for k in keep]
+        return blobs, pieces
 
-    def _typical_area(self, blobs):
-        """The median over colours of each colour's roundest blob's area (a marker's expected size)."""
-        roundest = [blobs.area_px[blobs.colour == k][np.argmax(blobs.roundness[blobs.colour == k])]
-                    for k in range(len(self._rows)) if np.any(blobs.colour == k)]
-        return float(np.median(roundest)) if roundest else 1.0
+    @staticmethod
+    def _typical_radius(blobs):
+        """The median over colours of each colour's best blob's radius (a marker's expected size)."""
+        if not len(blobs.colour):
+            return 1.0
+        order = np.lexsort((-blobs.roundness, blobs.colour))  # by colour, the roundest first
+        first = order[np.r_[True, np.diff(blobs.colour[order]) != 0]]
+        return float(np.median(blobs.radius_px[first]))
 
-    def detect(self, image, *, predicted_px=None, roi_margin_px=None):
+    def detect(self, image, *, predicted_px=None, roi_margin_px=None, expected_radius_px=None):
         """Detect the markers of ``image`` (H, W, 3) uint8 BGR.
 
         predicted_px : optional ndarray, shape (M, 2): where each marker is expected (NaN rows for unknown).
         roi_margin_px : with predictions, search only the box around them grown by this many pixels.
+        expected_radius_px : optional ndarray, shape (M,): each marker's expected radius in pixels (NaN for
+            unknown); a blob far from it (under 0.7 or over 1.45 times) is not that marker.
         Returns a :class:`Detection`.
         """
         check_image(image)
@@ -225,61 +237,196 @@ class MarkerDetector:
             pred = np.asarray(predicted_px, dtype=float)
             if pred.shape != (m, 2):
                 raise ValueError(f"predicted_px must have shape ({m}, 2), got {pred.shape}")
+        expected = None
+        if expected_radius_px is not None:
+            expected = np.asarray(expected_radius_px, dtype=float)
+            if expected.shape != (m,):
+                raise ValueError(f"expected_radius_px must have shape ({m},), got {expected.shape}")
         if roi_margin_px is not None and not roi_margin_px > 0:
             raise ValueError(f"roi_margin_px must be positive, got {roi_margin_px}")
         x0, y0, x1, y1 = self._roi(image.shape, pred, roi_margin_px)
         mask = np.zeros(image.shape[:2], np.uint8)
         points = np.full((m, 2), np.nan)
         conf = np.zeros(m)
-        area = np.full(m, np.nan)
+        area, radius, coverage, hue = (np.full(m, np.nan) for _ in range(4))
         ambiguous = np.zeros(m, dtype=bool)
         if x1 <= x0:
-            return Detection(points, conf, area, ambiguous, mask, _no_blobs(), (x0, y0, x1, y1))
+            return Detection(points, conf, area, ambiguous, mask, _no_blobs(), (x0, y0, x1, y1), radius, coverage,
+                             hue)
         sub = image[y0:y1, x0:x1]
         labels, hsv = self._classify(sub)
         mask[y0:y1, x0:x1] = labels
-        local, pieces = self._blobs(labels)
-        blobs = Blobs(local.xy + (x0, y0), local.area_px, local.roundness, local.colour)
-        chosen = np.full(m, -1)
-        typical = None
-        for k, rows in enumerate(self._rows):
-            sel = np.flatnonzero(blobs.colour == k)
+        local, pieces = self._blobs(labels, cv2.extractChannel(hsv, 0), image.shape)
+        blobs = replace(local, xy=local.xy + (x0, y0))
+        chosen = self._choose(blobs, pred, expected, conf, ambiguous)
+        for j in np.flatnonzero(chosen >= 0):
+            b = chosen[j]
+            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(blobs.coverage[b] >= 0.9
+                                                                            and blobs.fill[b] >= 0.85))
+            points[j] = (x + x0, y + y0)
+            area[j], radius[j], coverage[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b]
+            hue[j] = blobs.hue_deg[b]
+        if ambiguous.any():
+            logger.debug("ambiguous shared-colour markers: %s",
+                         ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))
+        return Detection(points, conf, area, ambiguous, mask, blobs, (x0, y0, x1, y1), radius, coverage, hue)
+
+    def _choose(self, blobs, pred, expected, conf, ambiguous):
+        """Per joint the index of its blob (-1 for none); fills ``conf`` and ``ambiguous``."""
+        chosen = np.full(len(self.marker_names), -1)
+        if not len(blobs.xy):
+            return chosen
+        typical = self._typical_radius(blobs)
+        colour, r, quality = blobs.colour, blobs.radius_px, blobs.roundness
+        joint = self._unique_joint[colour]  # the joint wearing each blob's colour (-1: a shared colour)
+        # a blob no marker of its colour could be: at the depth the tracker expects, or beside the others
+        want = np.full(len(r), typical)
+        lo, hi = np.full(len(r), TYPICAL_RADIUS_RANGE[0]), np.full(len(r), TYPICAL_RADIUS_RANGE[1])
+        if expected is not None:
+            e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
+            known = np.isfinite(e)
+            want[known], lo[known], hi[known] = e[known], EXPECTED_RADIUS_RANGE[0], EXPECTED_RADIUS_RANGE[1]
+        size_ok = (r >= lo * want) & (r <= hi * want)
+        score = quality - np.abs(np.log(r / typical))
+        if pred is not None:
+            pj = np.where((joint >= 0)[:, None], pred[np.maximum(joint, 0)], np.nan)
+            d = np.hypot(blobs.xy[:, 0] - pj[:, 0], blobs.xy[:, 1] - pj[:, 1])
+            with_pred = np.isfinite(d)
+        else:
+            d = np.full(len(r), np.inf)
+            with_pred = np.zeros(len(r), dtype=bool)
+        cand = np.flatnonzero((joint >= 0) & size_ok)
+        if cand.size:
+            key = np.where(with_pred[cand], d[cand], -score[cand])  # the nearest, else the best disc
+            order = cand[np.lexsort((key, colour[cand]))]
+            first = np.r_[True, colour[order][1:] != colour[order][:-1]]
+            counts = np.diff(np.r_[np.flatnonzero(first), len(order)])
+            for pos, n in zip(np.flatnonzero(first), counts):
+                b = order[pos]
+                j = joint[b]
+                if with_pred[b]:
+                    if d[b] > self.gate_px:
+                        continue
+                    near = n > 1 and d[order[pos + 1]] - d[b] < self.margin_px
+                    c = quality[b] * (0.5 if near else 1.0)
+                else:
+                    c = quality[b] / n
+                chosen[j] = b
+                conf[j] = min(1.0, c)
+        for k in self._shared:
+            sel = np.flatnonzero((colour == k) & size_ok)
             if sel.size == 0:
                 continue
-            xy = blobs.xy[sel]
-            if len(rows) == 1:
-                j = rows[0]
-                if pred is not None and np.isfinite(pred[j]).all():
-                    diff = xy - pred[j]
-                    d = np.sqrt(diff[:, 0] ** 2 + diff[:, 1] ** 2)
-                    best = int(np.argmin(d))
-                    if d[best] > self.gate_px:
-                        continue
-                    near = d.size > 1 and np.partition(d, 1)[1] - d[best] < self.margin_px
-                    c = blobs.roundness[sel[best]] * (0.5 if near else 1.0)
-                else:
-                    if typical is None:
-                        typical = self._typical_area(blobs)
-                    score = blobs.roundness[sel] - np.abs(np.log(blobs.area_px[sel] / typical))
-                    best = int(np.argmax(score))
-                    c = blobs.roundness[sel[best]] / sel.size
-                chosen[j] = sel[best]
-                conf[j] = min(1.0, c)
-                area[j] = blobs.area_px[sel[best]]
-                continue
+            rows = self._rows[k]
             p = pred[rows] if pred is not None else np.full((len(rows), 2), np.nan)
-            result = assign_by_prediction(xy, p, gate_px=self.gate_px, margin_px=self.margin_px)
+            result = assign_by_prediction(blobs.xy[sel], p, gate_px=self.gate_px, margin_px=self.margin_px)
             ambiguous[rows] = result.ambiguous
             for j, idx in zip(rows, result.index):
                 if idx >= 0:
                     chosen[j] = sel[idx]
-                    conf[j] = min(1.0, blobs.roundness[sel[idx]])
-                    area[j] = blobs.area_px[sel[idx]]
-        for j in np.flatnonzero(chosen >= 0):
-            b = chosen[j]
-            x, y = self._refine(hsv, labels, pieces, b, local.colour[b])
-            points[j] = (x + x0, y + y0)
-        if ambiguous.any():
-            logger.debug("ambiguous shared-colour markers: %s",
-                         ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))
-        return Detection(points, conf, area, ambiguous, mask, blobs, (x0, y0, x1, y1))
+                    conf[j] = min(1.0, quality[sel[idx]])
+        if pred is not None and (chosen < 0).any():
+            self._claim_by_position(blobs, pred, expected, typical, chosen, conf, ambiguous)
+            self._far_from_prediction(blobs, pred, expected, typical, chosen, conf)
+        return chosen
+
+    def _far_from_prediction(self, blobs, pred, expected, typical, chosen, conf):
+        """A joint with nothing near its prediction, of a colour no other joint wears, takes its colour's one
+        clear disc in the region searched (the prediction may come from a pose that went wrong where one camera
+        could not tell), with low confidence; the tracker checks it against the fit. Not a blob that sits where
+        another joint is predicted."""
+        free = self._free_blobs(blobs, chosen, expected, typical) & (blobs.roundness >= FAR_QUALITY_MIN)
+        if not free.any():
+            return
+        joint = self._unique_joint[blobs.colour]
+        # a blob where another joint is predicted is that joint's, whatever its colour says
+        d = np.hypot(blobs.xy[:, None, 0] - pred[None, :, 0], blobs.xy[:, None, 1] - pred[None, :, 1])
+        d[np.arange(len(joint)), np.maximum(joint, 0)] = np.inf
+        free &= ~np.any(np.nan_to_num(d, nan=np.inf) <= 0.5 * self.gate_px, axis=1)
+        for j in np.flatnonzero((chosen < 0) & np.isfinite(pred[:, 0])):
+            sel = np.flatnonzero(free & (joint == j))
+            if sel.size == 1:
+                chosen[j] = sel[0]
+                conf[j] = 0.25 * blobs.roundness[sel[0]]
+
+    def _free_blobs(self, blobs, chosen, expected, typical):
+        """(K,) bool: blobs no joint took, of a size some missing joint of their colour could have."""
+        free = np.ones(len(blobs.xy), dtype=bool)
+        free[chosen[chosen >= 0]] = False
+        joint = self._unique_joint[blobs.colour]
+        want = np.full(len(free), typical)
+        if expected is not None:
+            e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
+            want = np.where(np.isfinite(e), e, want)
+        lo, hi = EXPECTED_RADIUS_RANGE
+        return free & (blobs.radius_px >= lo * want) & (blobs.radius_px <= hi * want)
+
+    def _claim_by_position(self, blobs, pred, expected, typical, chosen, conf, ambiguous):
+        """A joint with no blob of its colour near its prediction takes an unclaimed blob of a neighbouring
+        colour right there whose pixels' hue is near its own: white balance drifting in a take moves a hue
+        across the line between two colours' windows before the hue adaptation has followed it."""
+        if blobs.hue_deg is None:
+            return
+        missing = np.flatnonzero((chosen < 0) & ~ambiguous & np.isfinite(pred[:, 0]))
+        if not missing.size:
+            return
+        taken = np.zeros(len(blobs.xy), dtype=bool)
+        taken[chosen[chosen >= 0]] = True
+        for j in missing:
+            c = self._colour_of_joint[j]
+            want = expected[j] if expected is not None and np.isfinite(expected[j]) else typical
+            d = np.hypot(blobs.xy[:, 0] - pred[j, 0], blobs.xy[:, 1] - pred[j, 1])
+            ok = (~taken & (d <= 0.5 * self.gate_px)
+                  & (hue_distance(blobs.hue_deg, c.hue_deg) <= 1.5 * c.hue_tolerance_deg)
+                  & (blobs.radius_px >= EXPECTED_RADIUS_RANGE[0] * want)
+                  & (blobs.radius_px <= EXPECTED_RADIUS_RANGE[1] * want))
+            if not ok.any():
+                continue
+            b = int(np.flatnonzero(ok)[np.argmin(d[ok])])
+            chosen[j] = b
+            conf[j] = 0.5 * min(1.0, blobs.roundness[b])
+            taken[b] = True
+
+
+def _join_pieces(members, xy, centre, radius, cover, areas, colour, hue_xy):
+    """Join blobs of one colour lying on one circle (a marker cut in two or three by an occluder)."""
+    cols, counts = np.unique(colour, return_counts=True)
+    shared = cols[counts > 1]
+    if not shared.size:
+        return members, xy, centre, radius, cover, areas, colour, hue_xy
+    parent = list(range(len(members)))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    joined = False
+    for col in shared:
+        idx = np.flatnonzero(colour == col)
+        c, r, cv = centre[idx], radius[idx], cover[idx]
+        rr = np.maximum(r[:, None], r[None, :])
+        same = ((np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1]) <= 0.25 * rr + 1.0)
+                & (np.abs(r[:, None] - r[None, :]) <= 0.25 * rr + 1.0) & (cv[:, None] + cv[None, :] <= 1.15))
+        for u, v in zip(*np.nonzero(np.triu(same, 1))):
+            parent[root(idx[u])] = root(idx[v])
+            joined = True
+    if not joined:
+        return members, xy, centre, radius, cover, areas, colour, hue_xy
+    groups = {}
+    for i in range(len(members)):
+        groups.setdefault(root(i), []).append(i)
+    out = [[], [], [], [], [], [], [], []]
+    for g in groups.values():
+        w = areas[g] / areas[g].sum()
+        out[0].append([mem for i in g for mem in members[i]])
+        out[1].append(w @ xy[g])
+        out[2].append(w @ centre[g])
+        out[3].append(float(w @ radius[g]))
+        out[4].append(float(cover[g].sum()))
+        out[5].append(float(areas[g].sum()))
+        out[6].append(int(colour[g[0]]))
+        out[7].append(hue_xy[g].sum(axis=0))
+    return (out[0], np.array(out[1]), np.array(out[2]), np.array(out[3]), np.array(out[4]), np.array(out[5]),
+            np.array(out[6]), np.array(out[7]))

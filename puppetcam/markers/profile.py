@@ -1,11 +1,20 @@
 """Marker colour profiles: which hue marks which joint(s), how far a pixel may stray, and what a blob may look like.
 
-A profile is a versioned JSON file (``"format": "puppetcam.colours"``, ``"version": 1``)::
+A profile is a versioned JSON file (``"format": "puppetcam.colours"``, ``"version": 2``)::
 
-    {"format": "puppetcam.colours", "version": 1,
+    {"format": "puppetcam.colours", "version": 2,
      "saturation_min": 0.55, "value_min": 0.2,            # pixel gates, 0..1 (HSV)
-     "area_px": [12, 4000], "roundness_min": 0.6,         # blob checks
+     "marker_radius_px": [2.0, null],                     # a marker's radius in the image (null: a quarter of
+                                                          # the image's shorter side); learned by `colours learn`
+     "rim_coverage_min": 0.4, "fill_min": 0.25,           # what a partly covered disc looks like (see below)
      "colours": [{"name": "pelvis", "hue_deg": 18.0, "hue_tolerance_deg": 12.0, "joints": ["pelvis"]}, ...]}
+
+The blob gates describe a *partly covered disc*, not one renderer's blobs: a circle is fitted to the blob's
+rim (the cut edges an occluder leaves lie inside it and are left out), and the blob passes when its rim covers
+at least ``rim_coverage_min`` of that circle's circumference and its area at least ``fill_min`` of the circle's
+(a marker half hidden by a rod covers about 0.5 of both), nothing sticks out of the circle, and the radius lies
+in ``marker_radius_px``. Version 1 files (``area_px`` and ``roundness_min``, a gate fitted to puppetcam's own
+renderer) still load: their minimum area becomes the minimum radius, the rest takes the defaults.
 
 A colour lists one joint, or several when markers share it (left and right limbs, say): the detector then tells
 them apart from predicted positions (:mod:`puppetcam.markers.assign`). The default colours are the puppet
@@ -24,13 +33,16 @@ import cv2
 import numpy as np
 
 from .. import FileFormatError
+from ..fields import FieldReader
 from ..fileio import atomic_write_json, read_json
 from .image import check_image
 
 logger = logging.getLogger(__name__)
 
 FORMAT = "puppetcam.colours"
-VERSION = 1
+VERSION = 2
+READS = (1, 2)
+MAX_PROFILE_BYTES = 2**20
 DEFAULT_TOLERANCE_DEG = 12.0
 
 
@@ -50,15 +62,17 @@ class MarkerColour:
 
 @dataclass(frozen=True)
 class ColourProfile:
-    """Marker colours plus the pixel gates (saturation and value, 0..1) and blob checks (area in pixels,
-    roundness 0..1: 1 for a disc)."""
+    """Marker colours plus the pixel gates (saturation and value, 0..1) and the blob gates of a partly covered
+    disc (see the module docstring): a marker's radius in pixels (``max_radius_px`` None: a quarter of the
+    image's shorter side), the share of its rim that must show and the share of its area."""
 
     colours: tuple
     saturation_min: float = 0.55
     value_min: float = 0.2
-    min_area_px: float = 12.0
-    max_area_px: float = 2500.0
-    roundness_min: float = 0.7
+    min_radius_px: float = 2.0
+    max_radius_px: float | None = None
+    rim_coverage_min: float = 0.4
+    fill_min: float = 0.25
 
     def __post_init__(self):
         if not self.colours:
@@ -73,12 +87,18 @@ class ColourProfile:
                 if j in seen:
                     raise ValueError(f"joint {j!r} is in colours {seen[j]!r} and {c.name!r}")
                 seen[j] = c.name
-        for name in ("saturation_min", "value_min", "roundness_min"):
+        for name in ("saturation_min", "value_min", "fill_min"):
             v = getattr(self, name)
             if not 0.0 <= v < 1.0:
                 raise ValueError(f"{name} must be in [0, 1), got {v}")
-        if not 0 < self.min_area_px < self.max_area_px:
-            raise ValueError(f"area_px must satisfy 0 < min < max, got [{self.min_area_px}, {self.max_area_px}]")
+        if not 0.0 < self.rim_coverage_min < 1.0:
+            raise ValueError(f"rim_coverage_min must be in (0, 1), got {self.rim_coverage_min}")
+        if not (math.isfinite(self.min_radius_px) and 0.5 <= self.min_radius_px <= 1000.0):
+            raise ValueError(f"marker_radius_px: the minimum must be in [0.5, 1000] px, got {self.min_radius_px}")
+        if self.max_radius_px is not None and not (math.isfinite(self.max_radius_px)
+                                                   and self.min_radius_px < self.max_radius_px <= 10000.0):
+            raise ValueError(f"marker_radius_px: the maximum must exceed the minimum ({self.min_radius_px}) and be "
+                             f"at most 10000 px, got {self.max_radius_px}")
 
     @property
     def joints(self):
@@ -102,6 +122,11 @@ class ColourProfile:
         missing = [j for j in names if j not in self.joints]
         if missing:
             raise ValueError(f"colour profile has no colour for markers {', '.join(missing)}")
+
+    def radius_range_px(self, image_shape):
+        """(min, max) marker radius in pixels for an image of ``image_shape`` (H, W, ...)."""
+        top = self.max_radius_px if self.max_radius_px is not None else 0.25 * min(image_shape[:2])
+        return self.min_radius_px, max(top, self.min_radius_px + 1.0)
 
     def with_hues(self, hues_deg):
         """A copy with each colour's hue replaced (``hues_deg``: one per colour)."""
@@ -158,7 +183,8 @@ def profile_document(profile):
     return {
         "format": FORMAT, "version": VERSION,
         "saturation_min": profile.saturation_min, "value_min": profile.value_min,
-        "area_px": [profile.min_area_px, profile.max_area_px], "roundness_min": profile.roundness_min,
+        "marker_radius_px": [profile.min_radius_px, profile.max_radius_px],
+        "rim_coverage_min": profile.rim_coverage_min, "fill_min": profile.fill_min,
         "colours": [{"name": c.name, "hue_deg": round(c.hue_deg, 3), "hue_tolerance_deg": round(c.hue_tolerance_deg, 3),
                      "joints": list(c.joints)} for c in profile.colours],
     }
@@ -168,53 +194,48 @@ def save_profile(path, profile):
     atomic_write_json(path, profile_document(profile))
 
 
-def _number(path, doc, key, lo=-math.inf, hi=math.inf):
-    v = doc.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
-        raise FileFormatError(path, key, f"expected a number in [{lo}, {hi}], got {v!r:.60}")
-    return float(v)
-
-
 def profile_from_document(doc, *, path="<dict>"):
-    if not isinstance(doc, dict):
-        raise FileFormatError(path, "", "expected a JSON object")
-    if doc.get("format") != FORMAT:
-        raise FileFormatError(path, "format", f"expected {FORMAT!r}, got {doc.get('format')!r}")
-    if doc.get("version") != VERSION:
-        raise FileFormatError(path, "version", f"unsupported version {doc.get('version')!r} (this puppetcam reads {VERSION})")
-    area = doc.get("area_px")
-    if not (isinstance(area, list) and len(area) == 2 and all(isinstance(a, (int, float)) for a in area)):
-        raise FileFormatError(path, "area_px", f"expected [min, max], got {area!r:.60}")
-    raw = doc.get("colours")
-    if not isinstance(raw, list) or not raw:
-        raise FileFormatError(path, "colours", "expected a non-empty list")
+    """The :class:`ColourProfile` of a parsed profile document (version 1 or 2); FileFormatError names the
+    file (``path``) and the field."""
+    r = FieldReader(path)
+    version = r.header(doc, FORMAT, READS, what="colour profile")
+    gates = _gates_v1(r, doc) if version == 1 else _gates_v2(r, doc)
     colours = []
-    for k, c in enumerate(raw):
+    for k, c in enumerate(r.list(doc, "colours", min_len=1, max_len=256)):
         where = f"colours[{k}]"
-        if not isinstance(c, dict):
-            raise FileFormatError(path, where, "expected an object")
-        joints = c.get("joints")
-        if not (isinstance(joints, list) and joints and all(isinstance(j, str) for j in joints)):
-            raise FileFormatError(path, f"{where}.joints", f"expected a non-empty list of joint names, got {joints!r:.60}")
-        name = c.get("name", "+".join(joints))
-        if not isinstance(name, str):
-            raise FileFormatError(path, f"{where}.name", f"expected a string, got {name!r:.60}")
-        colours.append(MarkerColour(name, _number(path, c, "hue_deg", 0.0, 360.0) % 360.0,
-                                    _number(path, c, "hue_tolerance_deg", 0.0, 90.0), tuple(joints)))
-    try:
-        return ColourProfile(tuple(colours), saturation_min=_number(path, doc, "saturation_min", 0.0, 1.0),
-                             value_min=_number(path, doc, "value_min", 0.0, 1.0), min_area_px=float(area[0]),
-                             max_area_px=float(area[1]), roundness_min=_number(path, doc, "roundness_min", 0.0, 1.0))
-    except ValueError as exc:
-        if isinstance(exc, FileFormatError):
-            raise
-        raise FileFormatError(path, "colours", str(exc)) from None
+        r.object(c, None, where)
+        joints = r.list(c, "joints", where, min_len=1, max_len=64)
+        names = tuple(r.string(joints, i, f"{where}.joints", nonempty=True, max_len=100) for i in range(len(joints)))
+        name = r.string(c, "name", where, default="+".join(names), max_len=200)
+        colours.append(MarkerColour(name, r.number(c, "hue_deg", where, lo=0.0, hi=360.0) % 360.0,
+                                    r.number(c, "hue_tolerance_deg", where, lo=0.0, hi=90.0), names))
+    with r.checking("colours"):
+        return ColourProfile(tuple(colours), saturation_min=r.number(doc, "saturation_min", lo=0.0, hi=1.0),
+                             value_min=r.number(doc, "value_min", lo=0.0, hi=1.0), **gates)
+
+
+def _gates_v1(r, doc):
+    """Version 1's ``area_px`` [min, max] and ``roundness_min``: the smallest area gives the smallest radius; the
+    largest area and the roundness gate were fitted to puppetcam's renderer, so they give way to the defaults."""
+    area = r.array(doc, "area_px", shape=(2,), lo=1e-9)
+    if not area[0] < area[1]:
+        raise r.fail("area_px", f"must be [min, max] with min < max, got {area.tolist()}")
+    r.number(doc, "roundness_min", lo=0.0, hi=1.0)
+    return {"min_radius_px": float(min(max(math.sqrt(area[0] / math.pi), 0.5), 1000.0))}
+
+
+def _gates_v2(r, doc):
+    radius = r.list(doc, "marker_radius_px", min_len=2, max_len=2)
+    return {"min_radius_px": r.number(radius, 0, "marker_radius_px", lo=0.5, hi=1000.0),
+            "max_radius_px": r.number(radius, 1, "marker_radius_px", lo=0.5, hi=10000.0, default=None),
+            "rim_coverage_min": r.number(doc, "rim_coverage_min", lo=0.0, hi=1.0),
+            "fill_min": r.number(doc, "fill_min", lo=0.0, hi=1.0)}
 
 
 def load_profile(path):
     """Read a profile file; FileFormatError names the file and the field when it is malformed."""
     path = Path(path)
-    return profile_from_document(read_json(path, what="colour profile"), path=path)
+    return profile_from_document(read_json(path, what="colour profile", max_bytes=MAX_PROFILE_BYTES), path=path)
 
 
 def _circular_median_deg(h):
@@ -225,7 +246,7 @@ def _circular_median_deg(h):
     return (mean + float(np.median(off))) % 360.0, float(np.percentile(np.abs(off - np.median(off)), 95))
 
 
-def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAULT_TOLERANCE_DEG):
+def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAULT_TOLERANCE_DEG, learn_size=True):
     """Sample each marker's hue around a clicked pixel and return ``base`` with the learned hues.
 
     image : ndarray, shape (H, W, 3), uint8 BGR.
@@ -233,7 +254,8 @@ def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAUL
         joints takes the hues of all its clicked joints; colours with no click keep their hue.
     base : the profile to update (its joints, grouping and gates), e.g. :func:`default_profile`.
     Tolerances become the smaller of ``tolerance_deg`` and half the gap to the nearest other colour, and
-    never less than the spread of the sampled hues. ValueError names a joint whose sample holds no
+    never less than the spread of the sampled hues. With ``learn_size`` the markers' radius range is learned too
+    (see :func:`_learn_size`): this camera's markers, not a renderer's. ValueError names a joint whose sample holds no
     saturated pixel, or a position outside the image.
     """
 
@@ -268,19 +290,36 @@ def learn_profile(image, positions, *, base, radius_px=5.0, tolerance_deg=DEFAUL
         spreads.append(spread)
     tols = np.maximum(_tolerances(hues, tolerance_deg), np.minimum(spreads, tolerance_deg))
     logger.info("learned %d marker hues from %d clicks", sum(bool(s) for s in samples.values()), len(positions))
-    return replace(base, colours=tuple(replace(c, hue_deg=float(h), hue_tolerance_deg=float(t))
-                                       for c, h, t in zip(base.colours, hues, tols)))
+    learned = replace(base, colours=tuple(replace(c, hue_deg=float(h), hue_tolerance_deg=float(t))
+                                          for c, h, t in zip(base.colours, hues, tols)))
+    return _learn_size(learned, image, positions) if learn_size else learned
+
+
+def _learn_size(profile, image, positions):
+    """The profile with its largest marker radius set from the clicked markers' radii in this camera: four times
+    their median (the puppet may come nearer than when learned), or as it was when fewer than three clicked
+    markers are found as discs."""
+    from .detector import MarkerDetector
+
+    names = profile.joints
+    pred = np.full((len(names), 2), np.nan)
+    for joint, xy in positions.items():
+        pred[names.index(joint)] = xy
+    det = MarkerDetector(profile, names).detect(image, predicted_px=pred)
+    r = det.radius_px[np.isfinite(det.radius_px) & (det.coverage >= 0.8)]
+    if r.size < 3:
+        return profile
+    hi = float(np.clip(4.0 * np.median(r), profile.min_radius_px + 1.0, 10000.0))
+    return replace(profile, max_radius_px=hi)
 
 
 def load_positions(path):
     """Clicked marker positions: a JSON object joint -> [x, y] (or {"points": {...}})."""
     path = Path(path)
-    doc = read_json(path, what="positions file")
+    doc = read_json(path, what="positions file", max_bytes=MAX_PROFILE_BYTES)
     if isinstance(doc, dict) and isinstance(doc.get("points"), dict):
         doc = doc["points"]
     if not isinstance(doc, dict) or not doc:
         raise FileFormatError(path, "", "expected an object of joint name -> [x, y]")
-    for joint, xy in doc.items():
-        if not (isinstance(xy, list) and len(xy) == 2 and all(isinstance(v, (int, float)) for v in xy)):
-            raise FileFormatError(path, joint, f"expected [x, y], got {xy!r:.60}")
-    return {k: (float(v[0]), float(v[1])) for k, v in doc.items()}
+    r = FieldReader(path)
+    return {k: tuple(r.array(doc, k, shape=(2,), lo=-1e6, hi=1e6)) for k in doc}

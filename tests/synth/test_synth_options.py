@@ -58,3 +58,11 @@ def test_a_bvh_clip_played_too_slowly_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(path) in err and "100,001 frames" in err
     assert not out.exists()
+
+
+def test_a_deepmimic_clip_played_too_slowly_is_refused(tmp_path, capsys):
+    out = tmp_path / "sess"
+    assert main(["synth", "--motion", "deepmimic:walk", "--out", str(out), "--speed", "0.01", "--fps", "1000"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "deepmimic:walk played at 0.01x" in err and "images" in err
+    assert not out.exists()
