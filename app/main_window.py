@@ -20,6 +20,7 @@ from PyQt6.QtWidgets import (QApplication, QDockWidget, QDoubleSpinBox, QFileDia
 
 from puppetcam.model import default_puppet
 from puppetcam.project import SUFFIX, CameraEntry, Project
+from puppetcam.project.document import resolve_source
 from puppetcam.timeline import INTERPOLATIONS
 
 from .camera_view import CameraView
@@ -97,6 +98,7 @@ class MainWindow(QMainWindow):
         self.pace = pace
         self.isolate = isolate
         self.worker = None
+        self._unstopped = []  # workers that would not stop: a QThread dropped while it runs takes the app down
         self.spec = None
         self.packet = None
         self._text_shown_at = 0.0
@@ -280,7 +282,9 @@ class MainWindow(QMainWindow):
     def stop_capture(self):
         if self.worker is not None:
             self.worker.frame_ready.disconnect()
-            self.worker.stop()
+            if not self.worker.stop():  # (the worker logged what would not stop)
+                self._unstopped.append(self.worker)
+                self.show_message("the capture did not stop in time: it ends in the background")
             self.worker = None
 
     def toggle_cameras(self):
@@ -413,10 +417,14 @@ class MainWindow(QMainWindow):
         except (ValueError, OSError) as exc:
             self.inform("Cannot open", str(exc))
             return False
-        spec = SourceSpec.from_project(self.document.project)
+        spec = SourceSpec.from_project(self.document.project, path)  # relative sources: from the file's folder
         if spec is not None:
             start_sources(self, spec)  # live cameras that do not open are reported by name
         self.show_message(f"opened {path}")
+        missing = [resolve_source(e, path).path for e in self.document.project.sources
+                   if e.kind in ("session", "video")] if spec is None else []
+        if missing:
+            self.show_message(f"the project's recordings are not there: {', '.join(missing)}")
         return True
 
     def save(self):
