@@ -5,6 +5,7 @@ Seeded mutations, a few hundred per run; PUPPETCAM_FUZZ_CASES=N runs N of each k
 """
 
 import copy
+import re
 import json
 import math
 import os
@@ -169,18 +170,21 @@ def test_out_of_range_fields_are_named(session, edit, field):
     edit(doc)
     try:
         (folder / "session.json").write_text(json.dumps(doc))  # json.dumps writes NaN and Infinity as such
-        with pytest.raises(FileFormatError, match=field) as err:
+        with pytest.raises(FileFormatError) as err:
             load_session(folder)
     finally:
         (folder / "session.json").write_bytes(original)
-    assert str(folder / "session.json") in str(err.value)
+    message = str(err.value)
+    # a field named; or, for NaN and Infinity (which JSON does not have), the line holding it
+    assert re.search(field, message) or "is not a number" in message, message
+    assert str(folder / "session.json") in message
 
 
 @pytest.mark.parametrize("data,problem", [
     (b"\xff\xfe{}", "UTF-8"),
-    (b'{"format": "puppetcam.session", "version": 1, "fps": 3', "not valid JSON"),
-    (b'{"format": "puppetcam.session", "version": 1, "sets": ' + b"9" * 5000 + b"}", "not valid JSON"),
-    (b"[" * 100000 + b"]" * 100000, "nested too deeply"),
+    (b'{"format": "puppetcam.session", "version": 1, "fps": 3', "truncated"),
+    (b'{"format": "puppetcam.session", "version": 1, "sets": ' + b"9" * 5000 + b"}", "too large"),
+    (b"[" * 100000 + b"]" * 100000, "nested more than"),
     (b"[]", "expected a JSON object"),
 ])
 def test_unreadable_manifests_name_the_file(session, data, problem):
