@@ -53,6 +53,12 @@ def register(sub):
     p.add_argument("--no-distractors", action="store_true", help="no marker-coloured objects in the room")
     p.add_argument("--codec", choices=["mjpg", "ffv1"], default="mjpg")
     p.add_argument("--overwrite", action="store_true", help="replace a session already in --out")
+    p.add_argument("--scenario", metavar="NAME", default=None,
+                   help="render a stress scenario instead (what 'puppetcam bench robust' runs): "
+                        "baseline, rods, small_markers, large_markers, top_light, side_light, random_poses, "
+                        "real_5fps, real_10fps, real_30fps, hidden_torso, hands, motion_blur, drift, jpeg60, hd, "
+                        "cameras1, cameras3, cameras4, stress_mix (its own cameras, size and frame rate)")
+    p.add_argument("--frames", type=int, default=60, help="with --scenario: frame-sets to render")
     p.add_argument("--samples", action="store_true",
                    help="regenerate the bundled sample sessions (sample_videos/ and calib/samples/) and exit")
     p.set_defaults(func=_run)
@@ -74,6 +80,8 @@ def _run(args):
         return 0
     if not args.out:
         raise ValueError("--out is required (or use --samples)")
+    if args.scenario is not None:
+        return _scenario(args, puppet)
     check_options(args)
     rng = np.random.default_rng(args.seed)
     if args.motion == "keyframes":
@@ -100,6 +108,18 @@ def _run(args):
                                  clutter=not args.no_clutter, distractors=not args.no_distractors,
                                  disturbance=args.disturbance, codec=args.codec, overwrite=args.overwrite)
     print(f"wrote {folder}: {motion.frames} frames x {len(cameras)} cameras")
+    return 0
+
+
+def _scenario(args, puppet):
+    from ..synth.scenarios import get_scenario, write_scenario_session
+
+    scenario = get_scenario(args.scenario)
+    _check_range(args.frames, 1, MAX_IMAGES // scenario.cameras, "--frames")
+    folder = write_scenario_session(args.out, puppet, scenario, args.frames, seed=args.seed, codec=args.codec,
+                                    overwrite=args.overwrite)
+    print(f"wrote {folder}: scenario {scenario.name} ({scenario.summary}), {args.frames} frame-sets x "
+          f"{scenario.cameras} cameras")
     return 0
 
 

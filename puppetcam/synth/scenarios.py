@@ -326,6 +326,19 @@ def _degradation(scenario, camera_look, f, frames, rng):
                        jpeg_quality=scenario.jpeg_quality)
 
 
+def write_scenario_session(folder, puppet: Puppet, scenario: Scenario, frames, *, seed=0, codec="mjpg",
+                           overwrite=False):
+    """Render ``frames`` frame-sets of ``scenario`` into a session folder with its ``truth.json`` (as
+    ``puppetcam synth --scenario`` does); returns the folder."""
+    from .session import write_rendered_session
+
+    cameras, stream = render_scenario(puppet, scenario, frames, seed=seed)
+    rendered = ((f.images, f.truths, f.pose, f.R_world_from_root, f.t_world_from_root) for f in stream)
+    return write_rendered_session(folder, puppet, cameras, rendered, fps=scenario.fps, frames=frames,
+                                  label=scenario.motion if scenario.name != "stress_mix" else "mix", codec=codec,
+                                  overwrite=overwrite, session_name=scenario.name)
+
+
 def scenario_names():
     return tuple(SCENARIOS)
 
@@ -338,4 +351,4 @@ def get_scenario(name, **changes) -> Scenario:
 
 
 __all__ = ["Scenario", "ScenarioFrame", "SCENARIOS", "get_scenario", "render_scenario", "scenario_cameras",
-           "scenario_motion", "scenario_names", "FrameTruth"]
+           "scenario_motion", "scenario_names", "write_scenario_session", "FrameTruth"]

@@ -90,12 +90,45 @@ def write_synth_session(folder, puppet: Puppet, motion: PuppetMotion, cameras, r
     calib_dir : where to write each camera's intrinsics YAML (``<session_name>_<id>.yaml``); default the
         session folder itself.
     """
-    folder = Path(folder)
     if not cameras:
         raise ValueError("cameras must not be empty")
-    name = session_name or folder.name
-    calibs, props, rasters, backgrounds, looks = {}, {}, {}, {}, {}
+    rasters, backgrounds, looks = {}, {}, {}
     hues = [float(h) for h in _marker_hues(puppet)] if distractors else []
+    for cam in cameras:
+        w, h = cam.intrinsics.width, cam.intrinsics.height
+        rasters[cam.camera_id] = Raster(cam.intrinsics.K, w, h)
+        pick = list(rng.choice(hues, size=min(3, len(hues)), replace=False)) if hues else []
+        backgrounds[cam.camera_id] = clutter_background(w, h, rng, clutter=clutter, distractor_hues_deg=pick,
+                                                        texture=texture)
+        d = random_degradation(rng, strength=disturbance)
+        looks[cam.camera_id] = Degradation(d.gain, d.white_balance_rgb, d.blur_sigma_px, d.noise_sigma * noise_scale, None)
+
+    def rendered():
+        for f in range(motion.frames):
+            images, truths = [], []
+            for cam in cameras:
+                view = view_of_root(cam, motion.R_world_from_root[f], motion.t_world_from_root[f])
+                ras = rasters[cam.camera_id]
+                truths.append(render_figure(ras, puppet, motion.poses[f], view, cam.intrinsics, hand=motion.hands[f],
+                                            background_rgb=backgrounds[cam.camera_id]))
+                images.append(degrade(ras.colour, rng, looks[cam.camera_id]))
+            yield images, truths, motion.poses[f], motion.R_world_from_root[f], motion.t_world_from_root[f]
+
+    return write_rendered_session(folder, puppet, cameras, rendered(), fps=motion.fps, frames=motion.frames,
+                                  label=motion.label, calib_dir=calib_dir, codec=codec, overwrite=overwrite,
+                                  session_name=session_name)
+
+
+def write_rendered_session(folder, puppet: Puppet, cameras, rendered, *, fps, frames, label, calib_dir=None,
+                           codec="mjpg", overwrite=False, session_name=None):
+    """Write frames already rendered into the session ``folder`` with its ``truth.json``; returns its path.
+
+    rendered : ``frames`` items (images (C,) BGR, truths (C,) FrameTruth, pose, R_world_from_root (3, 3),
+        t_world_from_root (3,)); cameras : the SynthCameras that took them; label : where the motion came from.
+    """
+    folder = Path(folder)
+    name = session_name or folder.name
+    calibs, props = {}, {}
     texts = {cam.camera_id: intrinsics_yaml(cam.intrinsics, camera_name=f"synthetic {cam.camera_id}",
                                             calibration_time=FIXED_TIME) for cam in cameras}
     if calib_dir is not None:
@@ -106,56 +139,48 @@ def write_synth_session(folder, puppet: Puppet, motion: PuppetMotion, cameras, r
             atomic_write_text(calibs[cam.camera_id], texts[cam.camera_id])
     for cam in cameras:
         w, h = cam.intrinsics.width, cam.intrinsics.height
-        props[cam.camera_id] = SourceProperties("synthetic", f"synth:{cam.camera_id}", w, h, motion.fps, motion.frames)
-        rasters[cam.camera_id] = Raster(cam.intrinsics.K, w, h)
-        pick = list(rng.choice(hues, size=min(3, len(hues)), replace=False)) if hues else []
-        backgrounds[cam.camera_id] = clutter_background(w, h, rng, clutter=clutter, distractor_hues_deg=pick,
-                                                        texture=texture)
-        d = random_degradation(rng, strength=disturbance)
-        looks[cam.camera_id] = Degradation(d.gain, d.white_balance_rgb, d.blur_sigma_px, d.noise_sigma * noise_scale, None)
+        props[cam.camera_id] = SourceProperties("synthetic", f"synth:{cam.camera_id}", w, h, fps, frames)
     n_m = len(puppet.marker_joints)
-    proj = {c.camera_id: np.full((motion.frames, n_m, 2), np.nan) for c in cameras}
-    vis = {c.camera_id: np.zeros((motion.frames, n_m)) for c in cameras}
-    writer = SessionWriter(folder, props, fps=motion.fps, codec=codec, calibrations=calibs, overwrite=overwrite)
+    proj = {c.camera_id: np.full((frames, n_m, 2), np.nan) for c in cameras}
+    vis = {c.camera_id: np.zeros((frames, n_m)) for c in cameras}
+    poses, Rs, ts = [], [], []
+    writer = SessionWriter(folder, props, fps=fps, codec=codec, calibrations=calibs, overwrite=overwrite)
     with writer:
-        for f in range(motion.frames):
-            frames = []
-            for cam in cameras:
-                view = view_of_root(cam, motion.R_world_from_root[f], motion.t_world_from_root[f])
-                ras = rasters[cam.camera_id]
-                truth = render_figure(ras, puppet, motion.poses[f], view, cam.intrinsics, hand=motion.hands[f],
-                                      background_rgb=backgrounds[cam.camera_id])
-                image = degrade(ras.colour, rng, looks[cam.camera_id])
+        for f, (images, truths, pose, R_w, t_w) in enumerate(rendered):
+            out = []
+            for cam, image, truth in zip(cameras, images, truths):
                 proj[cam.camera_id][f] = truth.projections_px
                 vis[cam.camera_id][f] = truth.visible_fraction
-                frames.append(Frame(image, f, f / motion.fps, cam.camera_id))
-            ids = tuple(c.camera_id for c in cameras)
-            writer.write(FrameSet(f, ids, tuple(frames), 0.0, ()))
+                out.append(Frame(image, f, f / fps, cam.camera_id))
+            poses.append(pose)
+            Rs.append(R_w)
+            ts.append(t_w)
+            writer.write(FrameSet(f, tuple(c.camera_id for c in cameras), tuple(out), 0.0, ()))
     if calib_dir is None:  # no calibration folder: the session keeps the only copy
         for cam in cameras:
             calibs[cam.camera_id] = folder / f"{cam.camera_id}.calib.yaml"
             atomic_write_text(calibs[cam.camera_id], texts[cam.camera_id])
     _fix_manifest(folder, {cid: p.name if calib_dir is None else f"{cid}.calib.yaml" for cid, p in calibs.items()})
     doc = {
-        "format": TRUTH_FORMAT, "version": TRUTH_VERSION, "puppet": puppet.name, "motion": motion.label,
-        "fps": motion.fps, "frames": motion.frames, "markers": list(puppet.marker_names),
-        "angles_rad": [[round(float(v), 6) for v in angles_from_pose(puppet, p)] for p in motion.poses],
-        "R_world_from_root": np.round(motion.R_world_from_root, 6).tolist(),
-        "t_world_from_root": np.round(motion.t_world_from_root, 6).tolist(),
+        "format": TRUTH_FORMAT, "version": TRUTH_VERSION, "puppet": puppet.name, "motion": label,
+        "fps": fps, "frames": frames, "markers": list(puppet.marker_names),
+        "angles_rad": [[round(float(v), 6) for v in angles_from_pose(puppet, p)] for p in poses],
+        "R_world_from_root": np.round(np.array(Rs), 6).tolist(),
+        "t_world_from_root": np.round(np.array(ts), 6).tolist(),
         "cameras": [{"id": c.camera_id, "calibration": f"{c.camera_id}.calib.yaml",
                      "R_cam_from_world": np.round(c.world_view.R_cam_from_root, 9).tolist(),
                      "t_cam_from_world": np.round(c.world_view.t_cam_from_root, 9).tolist(),
                      "projections_px": [_nulls(fr) for fr in proj[c.camera_id]],
                      "visible_fraction": np.round(vis[c.camera_id], 3).tolist()} for c in cameras],
     }
-    if motion.label == "bvh":
+    if label == "bvh":
         from .retarget import CMU_CREDIT
         doc["credit"] = CMU_CREDIT
-    elif motion.label.startswith("deepmimic:"):
+    elif label.startswith("deepmimic:") or label in ("real", "mix"):
         from .deepmimic import DEEPMIMIC_CREDIT
         doc["credit"] = DEEPMIMIC_CREDIT
     atomic_write_json(folder / TRUTH_NAME, doc)
-    logger.info("wrote synthetic session %s: %d frames x %d cameras", folder, motion.frames, len(cameras))
+    logger.info("wrote synthetic session %s: %d frames x %d cameras", folder, frames, len(cameras))
     return folder
 
 
