@@ -12,9 +12,9 @@ tracking; the whole-frame times are measured too and shown beside the table (not
 
 A marker counts as *visible* when at least 90 % of it is unhidden, its centre projects inside the image and
 its radius is at least 5 px: recall and centroid errors are over those. A report is *at the wrong joint* when
-it lies on another marker (within that marker's radius + 1 px) and not within 3 px of its own; a report is a
-*false positive* when its marker is hidden (under 5 % visible or outside the image), at the wrong joint, or
-more than 3 px from its marker's true centre.
+it lies on another marker (within that marker's radius + 1 px, and nearer that marker's centre than its own)
+and not within 3 px of its own; a report is a *false positive* when its marker is hidden (under 5 % visible or
+outside the image), at the wrong joint, or more than 3 px from its marker's true centre.
 """
 
 from __future__ import annotations
@@ -135,7 +135,11 @@ def run(puppet: Puppet, config: DetectBenchConfig, *, progress=True):
             hidden = (truth.visible_fraction < 0.05) | ~np.isfinite(gt[:, 0])
             d_other = np.linalg.norm(px[:, None, :] - gt[None, :, :], axis=2)
             np.fill_diagonal(d_other, np.inf)
-            on_other = np.any((d_other <= truth.radius_px[None, :] + 1.0) & (truth.visible_fraction[None, :] > 0), axis=1)
+            d_other = np.nan_to_num(d_other, nan=np.inf)
+            # on another marker, and nearer its centre than its own (a covered marker's centre a few pixels off,
+            # over the marker in front of it, is inaccurate, not given to the wrong joint)
+            on_other = np.any((d_other <= truth.radius_px[None, :] + 1.0) & (truth.visible_fraction[None, :] > 0)
+                              & (d_other < np.nan_to_num(err, nan=np.inf)[:, None]), axis=1)
             wrong_here = rep & on_other & ~(err <= 3.0)
             ok = vis & rep & (err <= 3.0)
             errors.extend(err[ok])

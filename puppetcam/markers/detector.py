@@ -43,7 +43,7 @@ logger = logging.getLogger(__name__)
 OUTSIDE_MAX = 0.1  # share of rim points allowed outside the fitted circle: a disc has none
 FILL_MAX = 1.25  # area over the circle's: a blob much larger than its rim circle is not a disc
 EXPECTED_RADIUS_RANGE = (0.7, 1.45)  # how far a blob's radius may be from the tracker's expectation
-TYPICAL_RADIUS_RANGE = (0.5, 2.0)  # without one: from the typical marker's in this image (depth varies)
+TYPICAL_RADIUS_RANGE = (0.6, 1.8)  # without one: from the typical marker's in this image (depth varies)
 RADIUS_SLACK_PX = 2.0  # a small marker's rim loses a pixel or two to its neighbours' colour fringes
 
 

@@ -337,33 +337,3 @@ def hough_centre(xs, ys, n, r):
         return np.nan, np.nan, 0
     cx, cy, used = fit_centre_known_radius(xs, ys, n, x_lo + bx * step, y_lo + by * step, r)
     return cx, cy, used
-
-
-@njit(cache=True, nogil=True)
-def fit_contour(points, x0, y0, width, height, radius=-1.0):
-    """:func:`fit_rim_circle` of a contour's points (N, 2) int, shifted by (x0, y0) into an image of ``width`` x
-    ``height``, leaving out the points on its border: (cx, cy, r, coverage, outside, inliers). With ``radius`` > 0
-    (the marker's expected radius, its rim pixels' centres that far from its centre) the centre is then found
-    with that radius (:func:`hough_centre`) when the free fit's radius is off by more than 10 %: the free fit
-    of a disc cut near its centre can settle on a smaller circle through the cut."""
-    out = np.full(6, np.nan)
-    n = points.shape[0]
-    xs = np.empty(n)
-    ys = np.empty(n)
-    k = 0
-    for i in range(n):
-        x = points[i, 0] + x0
-        y = points[i, 1] + y0
-        if 0 < x < width - 1 and 0 < y < height - 1:
-            xs[k] = x
-            ys[k] = y
-            k += 1
-    if k >= 8:
-        fit_rim_circle(xs, ys, k, out)
-        if radius > 0 and np.isfinite(out[2]) and abs(out[2] - radius) > KNOWN_RADIUS_CHECK * radius:
-            cx, cy, used = hough_centre(xs, ys, k, radius)
-            if used >= 5:
-                out[0] = cx
-                out[1] = cy
-                out[2] = radius
-    return out
