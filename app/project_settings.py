@@ -12,7 +12,7 @@ from pathlib import Path
 from PyQt6.QtGui import QAction
 from PyQt6.QtWidgets import QFileDialog, QInputDialog
 
-from puppetcam.markers import default_profile, load_profile
+from puppetcam.markers import load_profile
 
 from .commands import set_project
 

@@ -10,7 +10,6 @@ them), so the detector's windows follow the drift. Bounds keep it from wandering
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -29,7 +28,7 @@ class HueAdapter:
     this far since the last one."""
 
     def __init__(self, profile: ColourProfile, *, rate=0.4, max_shift_deg=20.0, min_gap_fraction=0.5,
-                 rebuild_deg=0.75):
+                 rebuild_deg=1.5):
         if not isinstance(profile, ColourProfile):
             raise ValueError(f"profile must be a ColourProfile, got {type(profile).__name__}")
         if not 0.0 < rate <= 1.0 or not max_shift_deg >= 0 or not 0.0 <= min_gap_fraction < 1.0:
@@ -64,16 +63,15 @@ class HueAdapter:
             return None
         n = len(self.hues)
         seen = np.degrees(np.arctan2(np.bincount(colours, np.sin(a), n), np.bincount(colours, np.cos(a), n)))
-        for k in np.unique(colours):
-            step = self.rate * float(_signed(seen[k], self.hues[k]))
-            new = self.learned[k] + float(np.clip(_signed(self.hues[k] + step, self.learned[k]),
-                                                  -self.max_shift_deg, self.max_shift_deg))
-            # never closer to another colour's current hue than its share of their learned gap
-            d = np.abs(_signed(new, self.hues))
-            d[k] = np.inf
-            if np.any(d < self._min_gap[k]):
-                continue
-            self.hues[k] = new % 360.0
+        k = np.unique(colours)
+        step = self.rate * _signed(seen[k], self.hues[k])
+        new = self.learned[k] + np.clip(_signed(self.hues[k] + step, self.learned[k]), -self.max_shift_deg,
+                                        self.max_shift_deg)
+        # never closer to another colour's current hue than its share of their learned gap
+        d = np.abs(_signed(new[:, None], self.hues[None, :]))
+        d[np.arange(len(k)), k] = np.inf
+        ok = np.all(d >= self._min_gap[k], axis=1)
+        self.hues[k[ok]] = new[ok] % 360.0
         if np.max(np.abs(_signed(self.hues, self._built))) < self.rebuild_deg:
             return None
         self._built = self.hues.copy()

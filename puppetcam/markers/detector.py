@@ -11,11 +11,13 @@
    area enough of the circle's, nothing may stick out of the circle, and its radius must be a marker's (the
    profile's range; with ``expected_radius_px``, near what the tracker expects at that depth). Pieces of one
    colour on one circle (a marker cut in two by a rod or a finger) are joined first. A blob shaped like a disc
-   smeared along a line (motion blur) passes too, as a capsule as wide as a marker, centred on its middle.
+   smeared along a line (motion blur) passes too, as a capsule as wide as a marker, centred on its middle
+   (both in :mod:`.shapes`).
 5. Per colour, the blobs that pass are given to its joints: the nearest to the joint's predicted position
    (within ``gate_px``) when the caller passes predictions (or, for a colour no other joint wears, its only
    clear disc in the region, with low confidence), else the best disc of the typical size; several joints
-   sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity.
+   sharing a colour are assigned by :mod:`puppetcam.markers.assign`, which reports ambiguity (all in
+   :mod:`.choose`).
 6. The centre (:mod:`.refine`): the area centroid of a whole disc, grown into its shadowed rim; the centre of
    the circle through the visible rim for a covered one (the centroid of a cut disc leans to the side that
    shows).
@@ -32,32 +34,17 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from .assign import assign_by_prediction
+from .choose import MarkerChooser
 from .image import check_image
 from .kernels import piece_stats
 from .profile import ColourProfile, hue_distance
 from .refine import Refiner
+from .shapes import STREAK_QUALITY, join_pieces, streaks
 
 logger = logging.getLogger(__name__)
 
 OUTSIDE_MAX = 0.1  # share of rim points allowed outside the fitted circle: a disc has none
 FILL_MAX = 1.25  # area over the circle's: a blob much larger than its rim circle is not a disc
-EXPECTED_RADIUS_RANGE = (0.7, 1.45)  # how far a blob's radius may be from the tracker's expectation
-TYPICAL_RADIUS_RANGE = (0.6, 1.8)  # without one: from the typical marker's in this image (depth varies)
-RADIUS_SLACK_PX = 2.0  # a small marker's rim loses a pixel or two to its neighbours' colour fringes
-
-
-def size_ok(radius, want, range_):
-    """Whether blob radii ``radius`` fit a marker expected at ``want`` px: within ``range_`` (lo, hi) times it,
-    or within RADIUS_SLACK_PX of it (small markers, where a pixel is a large share of the radius)."""
-    lo, hi = range_
-    return (radius >= np.minimum(lo * want, want - RADIUS_SLACK_PX)) & (radius <= np.maximum(hi * want,
-                                                                                              want + RADIUS_SLACK_PX))
-FAR_QUALITY_MIN = 0.6  # a marker's only blob far from its prediction must be this clearly a disc
-CLAIM_HUE_TOLERANCES = 2.0  # a blob of another colour at a joint's prediction may be its marker this far in hue
-STREAK_ELONGATION = 0.8  # a smeared marker is at most this wide for its length (a rounder one is a disc)
-STREAK_QUALITY = 0.5  # how much a smeared marker counts against a disc when a marker has both
-STREAK_LENGTH_MAX = 5.0  # the straight part of a smear, in half widths
 
 
 @dataclass(frozen=True)
@@ -135,21 +122,16 @@ class MarkerDetector:
         self.margin_px = float(margin_px)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px)) if close_px > 1 else None
         hue = (np.arange(256) + 0.5) * 360.0 / 256.0
-        lut = np.zeros(256, np.uint8)
-        best = np.full(256, np.inf)
-        for k, c in enumerate(profile.colours):
-            d = hue_distance(hue, c.hue_deg)
-            take = (d <= c.hue_tolerance_deg) & (d < best)
-            lut[take] = k + 1
-            best[take] = d[take]
-        self._lut = lut
+        d = hue_distance(hue[:, None], np.array([c.hue_deg for c in profile.colours])[None, :])  # (256, K)
+        tol = np.array([c.hue_tolerance_deg for c in profile.colours])
+        near = np.where(d <= tol[None, :], d, np.inf)
+        nearest = np.argmin(near, axis=1)  # a pixel's hue goes to the nearest colour within its tolerance
+        self._lut = np.where(np.isfinite(near[np.arange(256), nearest]), nearest + 1, 0).astype(np.uint8)
         self._lower = (0, int(round(profile.saturation_min * 255)), int(round(profile.value_min * 255)))
-        loose = np.stack([hue_distance(hue, c.hue_deg) <= 1.5 * c.hue_tolerance_deg for c in profile.colours])
+        loose = (d <= 1.5 * tol[None, :]).T
         self._refiner = Refiner(loose, self._lower)
-        self._rows = [np.array([self.marker_names.index(j) for j in c.joints]) for c in profile.colours]
-        self._unique_joint = np.array([rows[0] if len(rows) == 1 else -1 for rows in self._rows])
-        self._shared = [k for k, rows in enumerate(self._rows) if len(rows) > 1]
-        self._colour_of_joint = [profile.colours[profile.colour_of(n)] for n in self.marker_names]
+        self._chooser = MarkerChooser(profile, self.marker_names, gate_px=self.gate_px, margin_px=self.margin_px)
+        self.colour_index = np.array([profile.colour_of(n) for n in self.marker_names])  # (M,) each joint's colour
 
     def classify(self, image):
         """The cleaned label image (H, W) uint8: 0 no colour, k + 1 for colour k."""
@@ -190,7 +172,6 @@ class MarkerDetector:
         or several pieces of one marker on one circle)."""
         p = self.profile
         r_min, r_max = p.radius_range_px(image_shape)
-        n_col = len(p.colours) + 1
         n, cc, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(labels, 8, cv2.CV_32S, cv2.CCL_BBDT)
         # BBDT: about 3x faster here than OpenCV's default (Spaghetti) on sparse 8-connected masks
         area = stats[:, cv2.CC_STAT_AREA]
@@ -213,14 +194,14 @@ class MarkerDetector:
         centre = circ[idx, :2]
         radius, cover, areas, colour = r[idx], circ[idx, 3], a[idx], info[idx, 1] - 1
         hue_xy = sums[idx, 7:9].copy()
-        members, xy, centre, radius, cover, areas, colour, hue_xy = _join_pieces(members, xy, centre, radius, cover,
+        members, xy, centre, radius, cover, areas, colour, hue_xy = join_pieces(members, xy, centre, radius, cover,
                                                                                  areas, colour, hue_xy)
         hue_deg = np.degrees(np.arctan2(hue_xy[:, 1], hue_xy[:, 0])) % 360.0 if len(hue_xy) else np.zeros(0)
         fill = areas / (math.pi * radius ** 2)
         ok = (cover >= p.rim_coverage_min) & (fill >= p.fill_min) & (radius >= r_min) & (radius <= r_max)
         keep = np.flatnonzero(ok)
         taken = {i for k in keep for i in members[k]}
-        streak = [i for i in _streaks(sums, r_min, r_max) if i not in taken]
+        streak = [i for i in streaks(sums, r_min, r_max) if i not in taken]
         # a marker smeared by motion: a capsule as wide as a marker, its centre the middle of the exposure
         # its size for the size checks: the disc of its area (the smear's edges lose their colour to the background)
         s_r = np.sqrt(a[streak] / np.pi) if streak else np.zeros(0)
@@ -235,22 +216,15 @@ class MarkerDetector:
                     bool(info[i, 4])) for i in group] for group in [members[k] for k in keep] + [[i] for i in streak]]
         return blobs, pieces
 
-    @staticmethod
-    def _typical_radius(blobs):
-        """The median over colours of each colour's best blob's radius (a marker's expected size)."""
-        if not len(blobs.colour):
-            return 1.0
-        order = np.lexsort((-blobs.roundness, blobs.colour))  # by colour, the roundest first
-        first = order[np.r_[True, np.diff(blobs.colour[order]) != 0]]
-        return float(np.median(blobs.radius_px[first]))
-
-    def detect(self, image, *, predicted_px=None, roi_margin_px=None, expected_radius_px=None):
+    def detect(self, image, *, predicted_px=None, roi_margin_px=None, expected_radius_px=None, search_box=None):
         """Detect the markers of ``image`` (H, W, 3) uint8 BGR.
 
         predicted_px : optional ndarray, shape (M, 2): where each marker is expected (NaN rows for unknown).
         roi_margin_px : with predictions, search only the box around them grown by this many pixels.
         expected_radius_px : optional ndarray, shape (M,): each marker's expected radius in pixels (NaN for
             unknown); a blob far from it (under 0.7 or over 1.45 times) is not that marker.
+        search_box : optional (x0, y0, x1, y1) pixels: search this box (clipped to the image) instead of the one
+            around the predictions.
         Returns a :class:`Detection`.
         """
         check_image(image)
@@ -269,7 +243,13 @@ class MarkerDetector:
                 raise ValueError(f"expected_radius_px must have shape ({m},), got {expected.shape}")
         if roi_margin_px is not None and not roi_margin_px > 0:
             raise ValueError(f"roi_margin_px must be positive, got {roi_margin_px}")
-        x0, y0, x1, y1 = self._roi(image.shape, pred, roi_margin_px)
+        if search_box is not None:
+            h, w = image.shape[:2]
+            bx0, by0, bx1, by1 = (int(v) for v in search_box)
+            x0, y0, x1, y1 = max(bx0, 0), max(by0, 0), min(bx1, w), min(by1, h)
+            x0, y0 = min(x0, x1), min(y0, y1)
+        else:
+            x0, y0, x1, y1 = self._roi(image.shape, pred, roi_margin_px)
         mask = np.zeros(image.shape[:2], np.uint8)
         points = np.full((m, 2), np.nan)
         conf = np.zeros(m)
@@ -283,7 +263,7 @@ class MarkerDetector:
         mask[y0:y1, x0:x1] = labels
         local, pieces = self._blobs(labels, cv2.extractChannel(hsv, 0), image.shape)
         blobs = replace(local, xy=local.xy + (x0, y0))
-        chosen = self._choose(blobs, pred, expected, conf, ambiguous)
+        chosen = self._chooser.choose(blobs, pred, expected, conf, ambiguous)
         for j in np.flatnonzero(chosen >= 0):
             b = chosen[j]
             whole = blobs.streak[b] or (blobs.coverage[b] >= 0.9 and blobs.fill[b] >= 0.85)  # else: the rim's centre
@@ -296,190 +276,3 @@ class MarkerDetector:
             logger.debug("ambiguous shared-colour markers: %s",
                          ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))
         return Detection(points, conf, area, ambiguous, mask, blobs, (x0, y0, x1, y1), radius, coverage, hue)
-
-    def _choose(self, blobs, pred, expected, conf, ambiguous):
-        """Per joint the index of its blob (-1 for none); fills ``conf`` and ``ambiguous``."""
-        chosen = np.full(len(self.marker_names), -1)
-        if not len(blobs.xy):
-            return chosen
-        typical = self._typical_radius(blobs)
-        colour, r, quality = blobs.colour, blobs.radius_px, blobs.roundness
-        joint = self._unique_joint[colour]  # the joint wearing each blob's colour (-1: a shared colour)
-        # a blob no marker of its colour could be: at the depth the tracker expects, or beside the others
-        fits = size_ok(r, typical, TYPICAL_RADIUS_RANGE)
-        if expected is not None:
-            e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
-            known = np.isfinite(e)
-            fits[known] = size_ok(r[known], e[known], EXPECTED_RADIUS_RANGE)
-        score = quality - np.abs(np.log(r / typical))
-        if pred is not None:
-            pj = np.where((joint >= 0)[:, None], pred[np.maximum(joint, 0)], np.nan)
-            d = np.hypot(blobs.xy[:, 0] - pj[:, 0], blobs.xy[:, 1] - pj[:, 1])
-            with_pred = np.isfinite(d)
-        else:
-            d = np.full(len(r), np.inf)
-            with_pred = np.zeros(len(r), dtype=bool)
-        cand = np.flatnonzero((joint >= 0) & fits)
-        if cand.size:
-            key = np.where(with_pred[cand], d[cand], -score[cand])  # the nearest, else the best disc
-            order = cand[np.lexsort((key, colour[cand]))]
-            first = np.r_[True, colour[order][1:] != colour[order][:-1]]
-            counts = np.diff(np.r_[np.flatnonzero(first), len(order)])
-            for pos, n in zip(np.flatnonzero(first), counts):
-                b = order[pos]
-                j = joint[b]
-                if with_pred[b]:
-                    if d[b] > self.gate_px:
-                        continue
-                    near = n > 1 and d[order[pos + 1]] - d[b] < self.margin_px
-                    c = quality[b] * (0.5 if near else 1.0)
-                else:
-                    c = quality[b] / n
-                chosen[j] = b
-                conf[j] = min(1.0, c)
-        for k in self._shared:
-            sel = np.flatnonzero((colour == k) & fits)
-            if sel.size == 0:
-                continue
-            rows = self._rows[k]
-            p = pred[rows] if pred is not None else np.full((len(rows), 2), np.nan)
-            result = assign_by_prediction(blobs.xy[sel], p, gate_px=self.gate_px, margin_px=self.margin_px)
-            ambiguous[rows] = result.ambiguous
-            for j, idx in zip(rows, result.index):
-                if idx >= 0:
-                    chosen[j] = sel[idx]
-                    conf[j] = min(1.0, quality[sel[idx]])
-        if pred is not None and (chosen < 0).any():
-            self._claim_by_position(blobs, pred, expected, typical, chosen, conf, ambiguous)
-            self._far_from_prediction(blobs, pred, expected, typical, chosen, conf)
-        return chosen
-
-    def _far_from_prediction(self, blobs, pred, expected, typical, chosen, conf):
-        """A joint with nothing near its prediction, of a colour no other joint wears, takes its colour's one
-        clear disc in the region searched (the prediction may come from a pose that went wrong where one camera
-        could not tell), with low confidence; the tracker checks it against the fit. Not a blob that sits where
-        another joint is predicted."""
-        free = self._free_blobs(blobs, chosen, expected, typical) & ((blobs.roundness >= FAR_QUALITY_MIN)
-                                                                     | blobs.streak)
-        if not free.any():
-            return
-        joint = self._unique_joint[blobs.colour]
-        # a blob where another joint is predicted is that joint's, whatever its colour says
-        d = np.hypot(blobs.xy[:, None, 0] - pred[None, :, 0], blobs.xy[:, None, 1] - pred[None, :, 1])
-        d[np.arange(len(joint)), np.maximum(joint, 0)] = np.inf
-        free &= ~np.any(np.nan_to_num(d, nan=np.inf) <= 0.5 * self.gate_px, axis=1)
-        for j in np.flatnonzero((chosen < 0) & np.isfinite(pred[:, 0])):
-            sel = np.flatnonzero(free & (joint == j))
-            if sel.size == 1:
-                chosen[j] = sel[0]
-                conf[j] = 0.25 * blobs.roundness[sel[0]]
-
-    def _free_blobs(self, blobs, chosen, expected, typical):
-        """(K,) bool: blobs no joint took, of a size some missing joint of their colour could have."""
-        free = np.ones(len(blobs.xy), dtype=bool)
-        free[chosen[chosen >= 0]] = False
-        joint = self._unique_joint[blobs.colour]
-        want = np.full(len(free), typical)
-        if expected is not None:
-            e = np.where(joint >= 0, expected[np.maximum(joint, 0)], np.nan)
-            want = np.where(np.isfinite(e), e, want)
-        return free & size_ok(blobs.radius_px, want, EXPECTED_RADIUS_RANGE)
-
-    def _claim_by_position(self, blobs, pred, expected, typical, chosen, conf, ambiguous):
-        """A joint with no blob of its colour near its prediction takes an unclaimed blob of a neighbouring
-        colour right there whose pixels' hue is near its own: white balance drifting in a take moves a hue
-        across the line between two colours' windows before the hue adaptation has followed it."""
-        if blobs.hue_deg is None:
-            return
-        missing = np.flatnonzero((chosen < 0) & ~ambiguous & np.isfinite(pred[:, 0]))
-        if not missing.size:
-            return
-        taken = np.zeros(len(blobs.xy), dtype=bool)
-        taken[chosen[chosen >= 0]] = True
-        for j in missing:
-            c = self._colour_of_joint[j]
-            want = expected[j] if expected is not None and np.isfinite(expected[j]) else typical
-            d = np.hypot(blobs.xy[:, 0] - pred[j, 0], blobs.xy[:, 1] - pred[j, 1])
-            ok = (~taken & (d <= 0.5 * self.gate_px)
-                  & (hue_distance(blobs.hue_deg, c.hue_deg) <= CLAIM_HUE_TOLERANCES * c.hue_tolerance_deg)
-                  & size_ok(blobs.radius_px, want, EXPECTED_RADIUS_RANGE))
-            if not ok.any():
-                continue
-            b = int(np.flatnonzero(ok)[np.argmin(d[ok])])
-            chosen[j] = b
-            conf[j] = 0.5 * min(1.0, blobs.roundness[b])
-            taken[b] = True
-
-
-def _minor_variance(sums):
-    """(P,) the smallest variance of each piece's pixels (the second moments of ``sums`` rows)."""
-    a = sums[:, 0]
-    mx, my = sums[:, 1] / a, sums[:, 2] / a
-    vxx, vyy, vxy = sums[:, 3] / a - mx * mx, sums[:, 4] / a - my * my, sums[:, 5] / a - mx * my
-    return np.maximum(0.5 * (vxx + vyy) - np.sqrt(0.25 * (vxx - vyy) ** 2 + vxy ** 2), 0.0)
-
-
-def _streaks(sums, r_min, r_max):
-    """Indices of the pieces shaped like a disc smeared along a line (a capsule): elongated, as wide as a marker,
-    their second moment along the line what a capsule of that width and area has. Such a blob is a marker the
-    puppet moved during the exposure."""
-    a = sums[:, 0]
-    mx, my = sums[:, 1] / a, sums[:, 2] / a
-    vxx, vyy, vxy = sums[:, 3] / a - mx * mx, sums[:, 4] / a - my * my, sums[:, 5] / a - mx * my
-    half, root = 0.5 * (vxx + vyy), np.sqrt(np.maximum(0.25 * (vxx - vyy) ** 2 + vxy ** 2, 0.0))
-    l1, l2 = half + root, np.maximum(half - root, 1e-12)
-    r = 1.9 * np.sqrt(l2)  # a capsule's half width from its spread across (between a disc's 2 and a band's 1.73)
-    length = (a - np.pi * r ** 2) / (2.0 * r)  # the straight part, from the area
-    # a smear longer than a few diameters has lost its colour to the background: a long band is no marker
-    ok = (r >= r_min) & (r <= r_max) & (l2 < STREAK_ELONGATION ** 2 * l1) & (length >= 0.5 * r) \
-        & (length <= STREAK_LENGTH_MAX * r)
-    L = np.maximum(length, 0.0)
-    # the capsule's second moment along its line: the band plus its two half-disc ends
-    inertia = 2 * r * L ** 3 / 12.0 + 2.0 * (np.pi * r ** 4 / 8.0 + (2.0 / 3.0) * r ** 3 * L + np.pi * r ** 2 * L ** 2 / 8.0)
-    expected = inertia / np.maximum(a, 1e-9)
-    ok &= (l1 >= 0.8 * expected) & (l1 <= 1.25 * expected)
-    return [int(i) for i in np.flatnonzero(ok)]
-
-
-def _join_pieces(members, xy, centre, radius, cover, areas, colour, hue_xy):
-    """Join blobs of one colour lying on one circle (a marker cut in two or three by an occluder)."""
-    cols, counts = np.unique(colour, return_counts=True)
-    shared = cols[counts > 1]
-    if not shared.size:
-        return members, xy, centre, radius, cover, areas, colour, hue_xy
-    parent = list(range(len(members)))
-
-    def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    joined = False
-    for col in shared:
-        idx = np.flatnonzero(colour == col)
-        c, r, cv = centre[idx], radius[idx], cover[idx]
-        rr = np.maximum(r[:, None], r[None, :])
-        same = ((np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1]) <= 0.25 * rr + 1.0)
-                & (np.abs(r[:, None] - r[None, :]) <= 0.25 * rr + 1.0) & (cv[:, None] + cv[None, :] <= 1.15))
-        for u, v in zip(*np.nonzero(np.triu(same, 1))):
-            parent[root(idx[u])] = root(idx[v])
-            joined = True
-    if not joined:
-        return members, xy, centre, radius, cover, areas, colour, hue_xy
-    groups = {}
-    for i in range(len(members)):
-        groups.setdefault(root(i), []).append(i)
-    out = [[], [], [], [], [], [], [], []]
-    for g in groups.values():
-        w = areas[g] / areas[g].sum()
-        out[0].append([mem for i in g for mem in members[i]])
-        out[1].append(w @ xy[g])
-        out[2].append(w @ centre[g])
-        out[3].append(float(w @ radius[g]))
-        out[4].append(float(cover[g].sum()))
-        out[5].append(float(areas[g].sum()))
-        out[6].append(int(colour[g[0]]))
-        out[7].append(hue_xy[g].sum(axis=0))
-    return (out[0], np.array(out[1]), np.array(out[2]), np.array(out[3]), np.array(out[4]), np.array(out[5]),
-            np.array(out[6]), np.array(out[7]))

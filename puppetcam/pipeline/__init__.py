@@ -5,7 +5,8 @@ Joins the stages in the order data flows: capture -> markers -> solve -> timelin
 
 from .keys import MODES, EveryNth, HoldKeys, key_selector
 from .replay import FrameRow, ReplayReport, open_sources, replay
-from .tracker import FrameFit, Tracker, predict_px
+from .framefit import FrameFit, predict_px
+from .tracker import Tracker
 
 __all__ = ["MODES", "EveryNth", "HoldKeys", "key_selector", "FrameRow", "ReplayReport", "open_sources", "replay",
            "FrameFit", "Tracker", "predict_px"]

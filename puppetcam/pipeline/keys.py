@@ -16,7 +16,7 @@ import numpy as np
 from ..model.kinematics import Skeleton
 from ..model.puppet import Puppet
 from ..timeline import keyframe_from_solve
-from .tracker import FrameFit
+from .framefit import FrameFit
 
 MODES = ("every", "nth", "holds")
 

@@ -23,7 +23,8 @@ from ..model.camera import default_intrinsics, scale_intrinsics
 from ..model.puppet import Puppet
 from ..timeline import Timeline
 from .keys import key_selector
-from .tracker import FrameFit, Tracker
+from .framefit import FrameFit
+from .tracker import Tracker
 
 log = logging.getLogger(__name__)
 

@@ -24,7 +24,7 @@ and the FrameFit's ``notes`` say why.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -32,77 +32,19 @@ from ..markers.adapt import HueAdapter
 from ..markers.detector import MarkerDetector
 from ..markers.image import check_image
 from ..model.camera import Intrinsics
-from ..model.kinematics import Skeleton
 from ..model.puppet import Puppet
-from ..model.views import Rig, View
-from ..solve import SolveResult, SolverOptions, rig_from_solves, skeleton, solve
+from ..model.views import Rig
+from ..solve import SolverOptions, rig_from_solves, skeleton
+from .fitting import FrameSolver, better
+from .framefit import FrameFit, inliers, predict_markers
 
 log = logging.getLogger(__name__)
 
-INLIER_PX = 3.0  # a marker the fit explains lies this close to where the pose puts it
-ROBUST_HUBER_PX = 2.0  # the robust refit's loss: residuals beyond this count linearly, so a wrong blob cannot pull
 THIN_LOSS = 2  # a camera finding this many markers fewer than last frame is searched over its whole image
-REACQUIRE_EVERY = 10  # a camera missing markers is searched over its whole image at least every this many frames
-REACQUIRE_UNSURE_EVERY = 3  # ... or this often while it misses a marker that only one other camera placed
+REACQUIRE_EVERY = 30  # a camera missing markers is searched over its whole image at least every this many frames
 JUMPY = (2, 5)  # when this many of the last frames needed recovering, every frame is searched whole and solved
 # cold as well (independent poses, a 5 fps capture of fast motion): predictions have stopped predicting
 MAX_RADIUS_SAMPLES = 400
-
-
-@dataclass(frozen=True)
-class FrameFit:
-    """The outcome of one frame-set.
-
-    index : frame-set number; time_s : its time; points_px : (C, M, 2) detected markers, NaN where not found;
-    result : the SolveResult (None when nothing could be solved); failed : True when there is no usable pose;
-    reason : why it failed, empty otherwise; locked : solved with the rig locked; recovered : the whole images
-    were searched again and solved cold this frame (after a jump or a lost fit); notes : per-camera problems
-    with this frame-set's images (a camera that sat it out because its image was missing, of the wrong size or
-    not an image), as "cam N: ..." strings.
-    """
-
-    index: int
-    time_s: float
-    points_px: np.ndarray
-    result: SolveResult | None
-    failed: bool
-    reason: str = ""
-    locked: bool = False
-    recovered: bool = False
-    notes: tuple = ()
-
-    @property
-    def rms_px(self):
-        return float("nan") if self.result is None else self.result.rms_px
-
-
-def predict_px(puppet: Puppet, result: SolveResult, cameras):
-    """Where the markers of ``result`` fall in each camera: (C, M, 2) pixels, NaN behind a camera."""
-    return predict_markers(puppet, result, cameras)[0]
-
-
-def predict_markers(puppet: Puppet, result: SolveResult, cameras):
-    """(pixels (C, M, 2), depth (C, M) metres) of the markers of ``result`` in each camera; NaN behind a camera
-    or for a camera without a view."""
-    P = skeleton(puppet).marker_positions(result.pose.R_local)
-    px, depth = [], []
-    for view, cam in zip(result.views, cameras):
-        if view is None:
-            px.append(np.full((len(P), 2), np.nan))
-            depth.append(np.full(len(P), np.nan))
-            continue
-        X = P @ view.R_cam_from_root.T + view.t_cam_from_root
-        px.append(cam.project(X))
-        depth.append(np.where(X[:, 2] > 1e-9, X[:, 2], np.nan))
-    return np.stack(px), np.stack(depth)
-
-
-def inliers(result: SolveResult, *, limit_px=INLIER_PX):
-    """(C, M) bool: the observed markers the fit explains (residual within ``limit_px``)."""
-    if result is None or result.pose is None:
-        return np.zeros((0, 0), dtype=bool)
-    r = result.residuals_px
-    return np.isfinite(r) & (r <= limit_px)
 
 
 class Tracker:
@@ -143,7 +85,7 @@ class Tracker:
             raise ValueError(f"roi_margin_px must be positive or None, got {roi_margin_px}")
         self.detectors = detectors
         self.options = options or SolverOptions()
-        self._warm_options = replace(self.options, cold_fallback=False)
+        self._solver = FrameSolver(puppet, self.cameras, self.options, recover=recover)
         self.rig = rig
         self._rig_given = rig is not None
         self.lock_rig_after = lock_rig_after
@@ -157,6 +99,7 @@ class Tracker:
         self._troubled = []  # per recent frame: whether it needed recovering
         self._free_solves = []  # good free-view results kept until the rig is estimated
         self._radius_samples = []  # marker radius in metres, from well-seen markers of good fits
+        self._predicted = None  # (result, pixels, depth) of the last prediction
         self._marker_radius_m = None
 
     @property
@@ -213,7 +156,7 @@ class Tracker:
         cams = range(len(images)) if cameras is None else cameras
         predicted = depth = None
         if previous is not None and not whole:
-            predicted, depth = predict_markers(self.puppet, previous, self.cameras)
+            predicted, depth = self._predictions(previous)
         out = {}
         for c in cams:
             if images[c] is None:
@@ -226,6 +169,12 @@ class Tracker:
                     kw["expected_radius_px"] = self.cameras[c].focal_px * self._marker_radius_m / depth[c]
             out[c] = self.detectors[c].detect(images[c], **kw)
         return out
+
+    def _predictions(self, result):
+        """predict_markers of ``result``, computed once however often it is asked for."""
+        if self._predicted is None or self._predicted[0] is not result:
+            self._predicted = (result,) + predict_markers(self.puppet, result, self.cameras)
+        return self._predicted[1], self._predicted[2]
 
     def detect(self, images):
         """(C, M, 2) marker pixels in each camera's image (None for a camera without a frame), searched around
@@ -254,27 +203,40 @@ class Tracker:
             self._since_whole[:] = 0
         elif self.recover:
             thin = self._thin(dets)
-            # markers missing for a while may have left the region searched (a figure turned, a pose jumped); a
-            # limb only one camera placed may be where the others would see it if its depth were the other guess
-            unsure = self._unsure_cameras(previous)
+            # markers missing for a while may have left the region searched (a figure turned, a pose jumped)
             again = [c for c, det in dets.items() if det is not None and c not in thin and not det.found.all()
-                     and (self._since_whole[c] >= REACQUIRE_EVERY
-                          or (c in unsure and self._since_whole[c] >= REACQUIRE_UNSURE_EVERY))]
+                     and self._since_whole[c] >= REACQUIRE_EVERY]
             if thin or again:  # a big move: the search around the predictions missed what the whole image shows
                 dets.update(self._detect(images, None, thin + again, whole=True))
             self._since_whole += 1
             self._since_whole[thin + again] = 0
         found = _points(dets, C, M)
         result, points = self._fit(found, previous)
+        if result and previous is not None and self.recover and self.roi_margin_px is not None:
+            result, points, dets, found = self._follow(images, dets, found, result, points, previous)
         recovered = False
         dropped = np.isfinite(found[..., 0]).sum() > np.isfinite(points[..., 0]).sum()
-        if self.recover and previous is not None and (thin or dropped or self._doubtful(result, points)):
+        # a marker two cameras saw last frame that one of them lost now: a move the search around the
+        # predictions missed in that camera, or a limb that went the wrong way where only one camera saw it
+        lost = self._newly_lost(previous, result) if self.recover and previous is not None and not forced else []
+        doubtful = thin or dropped or self._solver.doubtful(result, points)
+        if self.recover and previous is not None and lost and not doubtful and self.roi_margin_px is not None:
+            # search the whole image of a camera that lost a marker, and race only when that finds more than the
+            # search around the predictions did (usually the marker went behind something)
+            wider = self._detect(images, None, [c for c in lost if self._since_whole[c] > 0], whole=True)
+            gained = [c for c, det in wider.items() if det is not None
+                      and int(det.found.sum()) > int(dets[c].found.sum())]
+            self._since_whole[list(wider)] = 0
+            if gained:
+                dets.update(wider)
+                doubtful = True
+        if self.recover and previous is not None and doubtful:
             if self.roi_margin_px is not None:
-                rest = [c for c in range(C) if self._since_whole[c] > 0]
+                rest = [c for c in range(C) if self._since_whole[c] > 0 and c not in lost]
                 dets.update(self._detect(images, None, rest, whole=True))
                 self._since_whole[rest] = 0
             cold, cold_points = self._fit(_points(dets, C, M), None)
-            if _better(cold, result):
+            if better(cold, result):
                 result, points, recovered = self._nearest_twin(cold, previous), cold_points, True
         if previous is not None and self.recover:
             troubled = bool((thin and not forced) or dropped or recovered or not result)
@@ -293,33 +255,8 @@ class Tracker:
         return FrameFit(index, time_s, points, result, False, "", self.rig_locked, recovered, notes)
 
     def _fit(self, points, previous, *, rig="tracker"):
-        """(result, points used): solve warm from ``previous`` (cold when None); a fit that leaves found markers
-        unexplained is fitted again robustly and without them."""
-        options = self._warm_options if previous is not None and self.recover else self.options
-        result = self._solve(points, previous, options, rig=rig)
-        if not self.recover or not self._doubtful(result, points):
-            return result, points
-        clean, clean_points = self._robust(points, result, previous, rig)
-        if clean and (not result or int(inliers(clean).sum()) >= int(inliers(result).sum())):
-            return clean, clean_points
-        return result, points
-
-    def _robust(self, points, result, previous, rig):
-        """A fit with a Huber loss from the previous pose (or from ``result``), then without the markers it
-        leaves unexplained: (result, points without them)."""
-        seed = previous if previous is not None else (result if result.pose is not None else None)
-        if seed is None:
-            return result, points
-        robust = self._solve(points, seed, replace(self._warm_options, huber_px=ROBUST_HUBER_PX), rig=rig)
-        if robust.pose is None:
-            return result, points
-        r = robust.residuals_px
-        bad = np.isfinite(r) & (r > max(INLIER_PX, 4.0 * float(np.nanmedian(r))))
-        if not bad.any():
-            return self._solve(points, robust, self._warm_options, rig=rig), points
-        kept = points.copy()
-        kept[bad] = np.nan
-        return self._solve(kept, robust, self._warm_options, rig=rig), kept
+        """(result, points used) of :meth:`FrameSolver.fit` with the tracker's rig (or ``rig``)."""
+        return self._solver.fit(points, previous, self.rig if rig == "tracker" else rig)
 
     def _nearest_twin(self, result, previous):
         """Of a cold fit and its alternatives that fit as well (limbs only one camera saw, mirrored in depth),
@@ -333,15 +270,46 @@ class Tracker:
                    key=lambda h: float(np.linalg.norm(skel.marker_positions(h.pose.R_local) - before, axis=1).sum()))
         return best if best is result else replace(best, hypotheses=result.hypotheses)
 
-    def _unsure_cameras(self, result):
-        """Cameras that missed a limb marker only one other camera saw: its depth (so where these cameras would
-        see it) is a guess between mirror twins."""
-        if not result.ambiguous_markers:
-            return set()
+    def _follow(self, images, dets, found, result, points, previous):
+        """After a move bigger than the search gate (the whole figure shifted, a limb swung), search again around
+        where the warm fit put the markers and fit again when that finds more. Returns (result, points, dets,
+        found)."""
+        before, _ = self._predictions(previous)
+        after, depth = predict_markers(self.puppet, result, self.cameras)
+        moved = np.nanmax(np.hypot(*(after - before).transpose(2, 0, 1)), axis=1, initial=0.0)
+        gate = min(d.gate_px for d in self.detectors)
+        cams = [c for c in range(len(self.cameras)) if images[c] is not None and moved[c] > 0.5 * gate
+                and dets[c] is not None and not dets[c].found.all()]
+        if not cams:
+            return result, points, dets, found
+        again = {}
+        for c in cams:
+            kw = {"predicted_px": after[c], "roi_margin_px": self.roi_margin_px}
+            if self._marker_radius_m is not None:
+                kw["expected_radius_px"] = self.cameras[c].focal_px * self._marker_radius_m / depth[c]
+            again[c] = self.detectors[c].detect(images[c], **kw)
+        gained = {c: d for c, d in again.items() if int(d.found.sum()) > int(dets[c].found.sum())}
+        if not gained:
+            return result, points, dets, found
+        new_dets = {**dets, **gained}
+        new_found = _points(new_dets, len(self.cameras), len(self.puppet.marker_joints))
+        refit, refit_points = self._fit(new_found, result)
+        if refit and int(inliers(refit).sum()) > int(inliers(result).sum()):
+            return refit, refit_points, new_dets, new_found
+        return result, points, dets, found
+
+    def _newly_lost(self, previous, result):
+        """Cameras that no longer see a limb marker they saw last frame while another camera still does (its
+        depth is now a guess between mirror twins)."""
+        if result.pose is None or not result.ambiguous_markers:
+            return []
         names = self.puppet.marker_names
-        rows = [names.index(n) for n in result.ambiguous_markers]
-        seen = np.isfinite(result.residuals_px[:, rows])
-        return {c for c in range(len(self.cameras)) if not seen[c].all()}
+        new = [names.index(n) for n in result.ambiguous_markers if n not in previous.ambiguous_markers]
+        if not new:
+            return []
+        before = np.isfinite(previous.residuals_px[:, new])
+        now = np.isfinite(result.residuals_px[:, new])
+        return [c for c in range(len(self.cameras)) if np.any(before[c] & ~now[c])]
 
     def _thin(self, dets):
         """Cameras whose search around the predictions found far fewer markers than they had last frame."""
@@ -356,13 +324,6 @@ class Tracker:
                 out.append(c)
         return out
 
-    def _doubtful(self, result, points):
-        """A warm fit not to trust: failed, or leaving a found marker unexplained (a wrong blob, or a pose that
-        went the wrong way where one camera could not tell: the other camera's view of it disagrees)."""
-        if not result:
-            return True
-        return int(inliers(result).sum()) < int(np.isfinite(points[..., 0]).sum())
-
     def _try_unlocking(self, points, result):
         """An estimated rig that no longer fits (the cameras were moved): solve with free views; if that works,
         drop the rig and learn it again. Returns (result, points)."""
@@ -375,53 +336,12 @@ class Tracker:
         self._free_solves = []
         return free, free_points
 
-    def _solve(self, points, previous, options, *, rig="tracker"):
-        rig = self.rig if rig == "tracker" else rig
-        found = np.isfinite(points[..., 0]).sum(axis=1)
-        active = np.flatnonzero(found >= (1 if rig is not None else 3))
-        if previous is not None and (len(previous.views) != len(self.cameras)
-                                     or any(previous.views[c] is None for c in active)):
-            previous = None
-        try:
-            if active.size == len(self.cameras):
-                return solve(self.puppet, points, self.cameras, rig=rig, start=previous, options=options)
-            if active.size == 0:
-                return solve(self.puppet, points, self.cameras, rig=rig, options=options)  # says why
-            cams = [self.cameras[c] for c in active]
-            sub_rig = None if rig is None else Rig(rig.R_cam_from_rig[active], rig.t_cam_from_rig[active])
-            start = None
-            if previous is not None:
-                start = (previous.pose, tuple(previous.views[c] for c in active))
-            sub = solve(self.puppet, points[active], cams, rig=sub_rig, start=start, options=options)
-        except ValueError as exc:  # a frame the solver refuses (absurd points): a failed frame, not a crash
-            from ..solve.fitter import failed_result
-            from ..solve.solver import build_problem
-
-            log.warning("solve refused the frame: %s", exc)
-            problem = build_problem(self.puppet, np.full_like(points, np.nan), self.cameras)
-            return failed_result(problem, f"the solver refused this frame: {exc}", 0, "none")
-        # back to all cameras: the ones that sat out have no view and no residuals
-        views = [None] * len(self.cameras)
-        residuals = np.full(points.shape[:2], np.nan)
-        for k, c in enumerate(active):
-            views[c] = sub.views[k]
-            residuals[c] = sub.residuals_px[k]
-        if sub_rig is not None and sub.root_in_rig is not None:
-            # a locked rig still knows where the figure stands for the cameras that sat out
-            root = sub.root_in_rig
-            for c in np.setdiff1d(np.arange(len(self.cameras)), active):
-                R_cr, t_cr = rig.R_cam_from_rig[c], rig.t_cam_from_rig[c]
-                views[c] = View(R_cr @ root.R_cam_from_root, R_cr @ root.t_cam_from_root + t_cr)
-        note = f"camera(s) {[int(c) for c in np.setdiff1d(np.arange(len(self.cameras)), active)]} sat this frame out"
-        return replace(sub, views=tuple(views), residuals_px=residuals, message=f"{sub.message}; {note}",
-                       hypotheses=())
-
     # --- what good frames teach ---------------------------------------------------------------------------------
     def _learn(self, result, dets, points):
         good = inliers(result)
         if not good.size:
             return
-        _, depth = predict_markers(self.puppet, result, self.cameras)
+        _, depth = self._predictions(result)
         for c, det in dets.items():
             if det is None or det.radius_px is None:
                 continue
@@ -433,9 +353,7 @@ class Tracker:
                 adapter = self._adapters[c]
                 if adapter is None:
                     adapter = self._adapters[c] = HueAdapter(self.detectors[c].profile)
-                prof = self.detectors[c].profile
-                colours = [prof.colour_of(self.puppet.marker_names[m]) for m in np.flatnonzero(ok)]
-                new = adapter.update(colours, det.hue_deg[ok])
+                new = adapter.update(self.detectors[c].colour_index[ok], det.hue_deg[ok])
                 if new is not None:
                     detectors = list(self.detectors)
                     d = self.detectors[c]
@@ -463,17 +381,3 @@ def _points(dets, C, M):
         if det is not None:
             points[c] = det.points_px
     return points
-
-
-def _better(cold, warm):
-    """Whether the cold fit explains the frame better than the warm one: a sane residual first, then more
-    markers within INLIER_PX, then a clearly lower RMS. Otherwise the warm fit stays: it carries the previous
-    frames' choice where one camera cannot tell (the mirror twins fit equally well)."""
-    if not cold:
-        return False
-    if not warm:
-        return True
-    nc, nw = int(inliers(cold).sum()), int(inliers(warm).sum())
-    if nc != nw:
-        return nc > nw
-    return cold.rms_px < 0.8 * warm.rms_px
