@@ -35,7 +35,8 @@ def typical_radius(blobs):
         return 1.0
     order = np.lexsort((-blobs.roundness, blobs.colour))  # by colour, the roundest first
     first = order[np.r_[True, np.diff(blobs.colour[order]) != 0]]
-    return float(np.median(blobs.radius_px[first]))
+    r = np.sort(blobs.radius_px[first])  # the median, without np.median's overhead on a handful of values
+    return float(0.5 * (r[(len(r) - 1) // 2] + r[len(r) // 2]))
 
 
 class MarkerChooser:

@@ -42,9 +42,12 @@ log = logging.getLogger(__name__)
 
 THIN_LOSS = 2  # a camera finding this many markers fewer than last frame is searched over its whole image
 REACQUIRE_EVERY = 30  # a camera missing markers is searched over its whole image at least every this many frames
+FIGURE_GROW = 0.35  # a marker lost in one camera is looked for this share of the figure's size around it
 JUMPY = (2, 5)  # when this many of the last frames needed recovering, every frame is searched whole and solved
 # cold as well (independent poses, a 5 fps capture of fast motion): predictions have stopped predicting
 MAX_RADIUS_SAMPLES = 400
+DROPPED_DOUBT = 2  # a fit that had to leave out this many found markers is raced against a cold one (one is
+# usually a marker half hidden behind a limb, its centre off)
 
 
 class Tracker:
@@ -150,20 +153,25 @@ class Tracker:
             out.append(image)
         return out, tuple(notes)
 
-    def _detect(self, images, previous, cameras=None, *, whole=False):
+    def _detect(self, images, previous, cameras=None, *, whole=False, around=None):
         """Detections per camera (None for a camera without an image), around ``previous``'s predictions unless
-        ``whole``; only ``cameras`` (default all)."""
+        ``whole``; only ``cameras`` (default all). ``around`` (a result): search without predictions, as over a
+        whole image, but only in the box around that result's figure grown by FIGURE_GROW of its size (a limb
+        that went the wrong way, a marker the search around the predictions missed)."""
         cams = range(len(images)) if cameras is None else cameras
         predicted = depth = None
         if previous is not None and not whole:
             predicted, depth = self._predictions(previous)
+        figure = self._predictions(around)[0] if around is not None else None
         out = {}
         for c in cams:
             if images[c] is None:
                 out[c] = None
                 continue
             kw = {}
-            if predicted is not None:
+            if figure is not None:
+                kw = {"search_box": _grown_box(figure[c], self.roi_margin_px)}
+            elif predicted is not None:
                 kw = {"predicted_px": predicted[c], "roi_margin_px": self.roi_margin_px}
                 if self._marker_radius_m is not None:
                     kw["expected_radius_px"] = self.cameras[c].focal_px * self._marker_radius_m / depth[c]
@@ -215,7 +223,7 @@ class Tracker:
         if result and previous is not None and self.recover and self.roi_margin_px is not None:
             result, points, dets, found = self._follow(images, dets, found, result, points, previous)
         recovered = False
-        dropped = np.isfinite(found[..., 0]).sum() > np.isfinite(points[..., 0]).sum()
+        dropped = np.isfinite(found[..., 0]).sum() - np.isfinite(points[..., 0]).sum() >= DROPPED_DOUBT
         # a marker two cameras saw last frame that one of them lost now: a move the search around the
         # predictions missed in that camera, or a limb that went the wrong way where only one camera saw it
         lost = self._newly_lost(previous, result) if self.recover and previous is not None and not forced else []
@@ -223,10 +231,10 @@ class Tracker:
         if self.recover and previous is not None and lost and not doubtful and self.roi_margin_px is not None:
             # search the whole image of a camera that lost a marker, and race only when that finds more than the
             # search around the predictions did (usually the marker went behind something)
-            wider = self._detect(images, None, [c for c in lost if self._since_whole[c] > 0], whole=True)
+            wider = self._detect(images, None, [c for c in lost if self._since_whole[c] > 0], whole=True,
+                                 around=result)
             gained = [c for c, det in wider.items() if det is not None
                       and int(det.found.sum()) > int(dets[c].found.sum())]
-            self._since_whole[list(wider)] = 0
             if gained:
                 dets.update(wider)
                 doubtful = True
@@ -235,9 +243,17 @@ class Tracker:
                 rest = [c for c in range(C) if self._since_whole[c] > 0 and c not in lost]
                 dets.update(self._detect(images, None, rest, whole=True))
                 self._since_whole[rest] = 0
-            cold, cold_points = self._fit(_points(dets, C, M), None)
+            every = _points(dets, C, M)
+            cold, cold_points = self._fit(every, None)
             if better(cold, result):
-                result, points, recovered = self._nearest_twin(cold, previous), cold_points, True
+                cold = self._nearest_twin(cold, previous)
+                # the cold fit may win only for the markers the wider search added: fitted warm to those too, the
+                # previous pose keeps a limb one camera sees on the side it was (the images cannot tell)
+                warm, warm_points = self._fit(every, previous) if _differs(every, found) else (None, None)
+                if warm is not None and not better(cold, warm):
+                    result, points = warm, warm_points
+                else:
+                    result, points, recovered = cold, cold_points, True
         if previous is not None and self.recover:
             troubled = bool((thin and not forced) or dropped or recovered or not result)
             self._troubled = self._troubled[-JUMPY[1]:] + [troubled]
@@ -275,7 +291,7 @@ class Tracker:
         where the warm fit put the markers and fit again when that finds more. Returns (result, points, dets,
         found)."""
         before, _ = self._predictions(previous)
-        after, depth = predict_markers(self.puppet, result, self.cameras)
+        after, depth = self._predictions(result)  # cached: the next frame's predictions if this fit stays
         moved = np.nanmax(np.hypot(*(after - before).transpose(2, 0, 1)), axis=1, initial=0.0)
         gate = min(d.gate_px for d in self.detectors)
         cams = [c for c in range(len(self.cameras)) if images[c] is not None and moved[c] > 0.5 * gate
@@ -373,6 +389,23 @@ class Tracker:
             self.rig = rig_from_solves(self._free_solves)
             self._free_solves = []
             log.info("camera rig estimated from %d frames; solving with it locked from now on", self.lock_rig_after)
+
+
+def _grown_box(points, margin):
+    """(x0, y0, x1, y1): the box around ``points`` (M, 2) (NaN rows ignored) grown by FIGURE_GROW of its larger
+    side and at least ``margin`` px; the whole plane when no point is known."""
+    ok = np.isfinite(points[:, 0])
+    if not ok.any():
+        return -10**6, -10**6, 10**6, 10**6
+    lo, hi = points[ok].min(axis=0), points[ok].max(axis=0)
+    grow = max(FIGURE_GROW * float(np.max(hi - lo)), float(margin or 0.0))
+    return (int(np.floor(lo[0] - grow)), int(np.floor(lo[1] - grow)), int(np.ceil(hi[0] + grow)) + 1,
+            int(np.ceil(hi[1] + grow)) + 1)
+
+
+def _differs(a, b):
+    """Whether two (C, M, 2) point arrays differ (NaN equal to NaN)."""
+    return not np.array_equal(a, b, equal_nan=True)
 
 
 def _points(dets, C, M):

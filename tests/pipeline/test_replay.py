@@ -157,3 +157,27 @@ def test_holds_of_the_bundled_sample(puppet):
     assert len(report.timeline) == len(holds) >= 3
     for t, (a, b) in zip(report.timeline.times, holds):
         assert a <= t <= b
+
+
+@pytest.mark.parametrize("name", ["walk", "keyframes"])
+def test_every_frame_of_the_bundled_samples_matches_its_truth(puppet, name):
+    """Frame by frame, not only on average: a limb left on the wrong side for a few frames (a hand over a
+    marker, the fit recovered cold and tracked on from the mirror twin) is a few percent of the height off."""
+    from puppetcam.cli.demo import SAMPLES_DIR
+
+    session = SAMPLES_DIR / name
+    truth = load_truth(session / "truth.json")
+    skel = Skeleton(puppet)
+    errors = {}
+
+    def on_frame(fit, images, cameras):
+        assert not fit.failed, f"frame {fit.index}: {fit.reason}"
+        true = pose_from_angles(puppet, np.asarray(truth["angles_rad"][fit.index], dtype=float))
+        d = skel.marker_positions(fit.result.pose.R_local) - skel.marker_positions(true.R_local)
+        errors[fit.index] = 100.0 * float(np.linalg.norm(d, axis=1).mean()) / puppet.height_m
+
+    report = replay([session], puppet, keys="every", on_frame=on_frame)
+    assert len(errors) == report.frames == truth["frames"]
+    worst = max(errors, key=errors.get)
+    assert np.median(list(errors.values())) < 0.3
+    assert errors[worst] < 1.0, f"frame {worst} is {errors[worst]:.2f} % of the height off"
