@@ -6,7 +6,7 @@ The tracker is the streaming heart of replay and of the app's live view. Each st
    the right blob and search only around the predictions;
 2. detects the markers in each camera's image; a camera whose search comes back with fewer markers than it
    had (a big move, a dropped frame, a cut in the recording) is searched again over its whole image, and so
-   is one that has been missing markers for a few frames (they may have left the region searched);
+   is one that has been missing markers for 30 frames (they may have left the region searched);
 3. solves warm from the previous frame. When that fails, leaves found markers unexplained, or followed a thin
    detection, the whole images are searched and solved cold as well, and the answer that explains more markers
    with a sane residual is kept: a jump between frames costs that frame some extra work, not the frame;
