@@ -6,7 +6,7 @@ playhead advancing by the "advance" step).
 HoldKeys names a hold by its best-fitting frame (``source_frames``); the key is built from that frame's FrameFit
 (the last :data:`KEEP` fits are kept here, without their frames), in the project's world frame and with the chosen hypothesis, like a
 captured key. A failed fit is never keyed: HoldKeys skips failed frames, and a key whose frame fails the fit
-check (:func:`app.fit_check.assess` says BAD) is dropped with a message. A doubtful fit (WARN) is keyed, since
+check (:func:`puppetcam.pipeline.review.assess` says BAD) is dropped with a message. A doubtful fit (WARN) is keyed, since
 nobody is there to ask, with the check's text as the key's review note: the timeline flags it.
 """
 
@@ -16,8 +16,8 @@ from collections import deque
 
 from puppetcam.pipeline import HoldKeys
 
-from .capture_ops import key_from_fit
-from .fit_check import BAD, assess
+from puppetcam.pipeline.fit_keys import key_from_fit
+from puppetcam.pipeline.review import BAD, assess
 
 KEEP = 900  # fits kept to find a hold's best frame (30 s at 30 fps; a longer hold is keyed from a later frame)
 

@@ -178,7 +178,7 @@ def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
     from .document import Document
     from .main import calm_garbage_collector
     from .main_window import MainWindow
-    from .sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     from .view3d import View3D
 
     app = QApplication.instance() or timed_application_class()(sys.argv[:1])

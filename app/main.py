@@ -9,7 +9,7 @@ from pathlib import Path
 
 def source_spec(args):
     """The SourceSpec the arguments ask for, or None."""
-    from .sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     if args.camera and args.video:
         raise ValueError("give --camera or --video, not both")
     size, rate = getattr(args, "size", None), getattr(args, "camera_fps", None)
@@ -31,7 +31,7 @@ def make_window(args):
     """The main window for parsed arguments (the QApplication must exist)."""
     from .document import Document
     from .main_window import MainWindow
-    from .sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     from .sources_dialog import start_sources
 
     autosave_dir = Path(args.autosave_dir) if args.autosave_dir else Path.home() / ".local/share/puppetcam"

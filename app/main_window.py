@@ -24,9 +24,9 @@ from puppetcam.project.document import resolve_source
 from puppetcam.timeline import INTERPOLATIONS
 
 from .camera_view import CameraView
-from .capture_ops import capture_command, key_from_fit
-from .fit_check import BAD, WARN, assess
-from .sources import SourceSpec
+from puppetcam.pipeline.fit_keys import capture_command, key_from_fit
+from puppetcam.pipeline.review import BAD, WARN, assess
+from puppetcam.pipeline.sources import SourceSpec
 from .sources_dialog import start_sources
 from .status_panel import StatusPanel
 from . import layout, project_settings, tools

@@ -21,8 +21,8 @@ from PyQt6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QF
 from puppetcam.capture import DeviceMode, DeviceSource, list_cameras
 from puppetcam.cli.demo import SAMPLES_DIR
 
-from .source_checks import check_calibrations, check_session, check_videos
-from .sources import SourceSpec
+from puppetcam.capture.source_checks import check_calibrations, check_session, check_videos
+from puppetcam.pipeline.sources import SourceSpec
 
 SIZES = ("640x480", "800x600", "1280x720", "1920x1080")
 TABS = ("cameras", "files", "session")

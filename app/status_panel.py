@@ -10,7 +10,7 @@ from PyQt6.QtCore import pyqtSignal
 from PyQt6.QtWidgets import QLabel, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget
 
 from .alternatives import AlternativesView
-from .fit_check import BAD, GOOD, assess
+from puppetcam.pipeline.review import BAD, GOOD, assess
 
 _STYLE = {GOOD: "color: #1a7f1a;", "warn": "color: #b36b00; font-weight: bold;",
           BAD: "color: #c00000; font-weight: bold;"}

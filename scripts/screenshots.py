@@ -21,7 +21,7 @@ from PyQt6.QtWidgets import QApplication  # noqa: E402
 
 from app.document import Document  # noqa: E402
 from app.main_window import MainWindow  # noqa: E402
-from app.sources import SourceSpec  # noqa: E402
+from puppetcam.pipeline.sources import SourceSpec  # noqa: E402
 
 
 def pump(app, seconds):

@@ -8,7 +8,7 @@ from PyQt6.QtWidgets import QApplication
 
 from app.document import Document
 from app.main_window import MainWindow
-from app.sources import SourceSpec
+from puppetcam.pipeline.sources import SourceSpec
 
 
 class Answers:

@@ -66,7 +66,7 @@ def test_a_bad_fit_is_never_keyed_silently(qtbot, tmp_path):
 def test_a_doubtful_fit_asks_first_and_no_means_no_key(qtbot, tmp_path):
     window = make_window(qtbot, tmp_path, yes=False)
     wait_for_fit(qtbot, window)
-    from app.fit_check import WARN, assess
+    from puppetcam.pipeline.review import WARN, assess
 
     def doubtful():
         assert assess(window.packet.fit, window.document.project.puppet).level == WARN

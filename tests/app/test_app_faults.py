@@ -59,7 +59,7 @@ def test_an_error_in_the_worker_is_shown_not_a_crash(qtbot, tmp_path):
 
 
 def test_sources_that_end_without_looping_say_so(qtbot):
-    from app.sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), loop=False, pace=False)
     with qtbot.waitSignal(worker.ended, timeout=60000):
         worker.start()
@@ -68,7 +68,7 @@ def test_sources_that_end_without_looping_say_so(qtbot):
 
 
 def test_looping_files_start_again_and_seek_moves_to_a_frame(qtbot):
-    from app.sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), pace=False)
     worker.start()
     try:
@@ -110,7 +110,7 @@ def _solver_of(worker):
 def test_stopping_while_the_solver_process_starts_is_clean(qtbot):
     """Stopped as soon as the solver process exists (still starting: importing, compiling), the worker returns
     from stop() only when its thread and the process are gone."""
-    from app.sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), isolate=True)
     started, seen = _solver_of(worker)
     worker.start()
@@ -164,7 +164,7 @@ def test_a_running_solver_process_answers_then_ends_when_asked(puppet):
 def test_a_worker_that_will_not_stop_says_so_and_stops_later(qtbot, caplog):
     """A thread held in its opener (a camera that hangs on open) cannot stop: stop() says so (False and a
     warning) instead of returning as if it had; once the opener returns, the thread ends."""
-    from app.sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
     entered, release = threading.Event(), threading.Event()
 
     def hanging_opener():
@@ -186,7 +186,7 @@ def test_a_worker_that_will_not_stop_says_so_and_stops_later(qtbot, caplog):
 
 def test_a_solver_process_that_will_not_end_is_reported(qtbot, caplog, monkeypatch):
     import app.worker
-    from app.sources import SourceSpec
+    from puppetcam.pipeline.sources import SourceSpec
 
     class Stubborn(SolverProcess):
         def close(self, timeout_s=5.0):

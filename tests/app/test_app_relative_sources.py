@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from app.sources import SourceSpec
+from puppetcam.pipeline.sources import SourceSpec
 from app_helpers import make_window, wait_for_fit
 from puppetcam.capture import DeviceMode
 from puppetcam.cli.demo import SAMPLES_DIR

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from app.sources import SourceSpec
+from puppetcam.pipeline.sources import SourceSpec
 from app.sources_dialog import SourcesDialog, open_sources_dialog
 from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
 from puppetcam.capture import CameraInfo, DeviceMode

@@ -195,7 +195,7 @@ def test_auto_key_never_keys_a_failed_fit(qtbot, tmp_path):
 
 
 def test_auto_key_flags_a_doubtful_hold_for_review(qtbot, tmp_path):
-    from app.fit_check import WARN, assess
+    from puppetcam.pipeline.review import WARN, assess
 
     window = make_window(qtbot, tmp_path)
     wait_for_fit(qtbot, window)

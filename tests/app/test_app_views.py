@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from PyQt6.QtGui import QColor, QImage
 
-from app.capture_ops import chosen_result, key_from_fit
+from puppetcam.pipeline.fit_keys import chosen_result, key_from_fit
 from app.camera_view import CameraView
-from app.fit_check import BAD, GOOD, WARN, assess
+from puppetcam.pipeline.review import BAD, GOOD, WARN, assess
 from app.status_panel import StatusPanel
 from app.view3d import View3D
 from app.worker import Packet

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from puppetcam.calibration.yaml_io import load_intrinsics
-from puppetcam.capture import load_session, source_from_spec
+from ..calibration.yaml_io import load_intrinsics
+from .session import load_session
+from .spec import source_from_spec
 
 
 def _naming(path, exc):

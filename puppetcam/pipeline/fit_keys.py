@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from puppetcam.timeline import InsertKeys, ReplaceKey, keyframe_from_solve
+from ..timeline import InsertKeys, ReplaceKey, keyframe_from_solve
 
-from .fit_check import WARN
+from .review import WARN
 
 
 def chosen_result(fit, hypothesis=0):

@@ -5,14 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from puppetcam.capture import DeviceMode, MultiCapture, source_from_spec
-from puppetcam.calibration.yaml_io import load_intrinsics
-from puppetcam.capture.session import MANIFEST_NAME, load_session
-from puppetcam.model import Intrinsics
-from puppetcam.cli.demo import SAMPLES_DIR
-from puppetcam.project import SourceEntry
-from puppetcam.project.document import resolve_source
-from puppetcam.pipeline import open_sources
+from ..calibration.yaml_io import load_intrinsics
+from ..capture import DeviceMode, MultiCapture, source_from_spec
+from ..capture.session import MANIFEST_NAME, load_session
+from ..model import Intrinsics
+from ..project import SourceEntry
+from ..project.document import resolve_source
+from .replay import open_sources
 
 DEFAULT_SAMPLE = "keyframes"
 
@@ -52,6 +51,7 @@ class SourceSpec:
     @classmethod
     def sample(cls, name=DEFAULT_SAMPLE):
         """A bundled sample session (sample_videos/NAME)."""
+        from ..cli.demo import SAMPLES_DIR  # here: the command line imports the pipeline
         return cls(paths=(str(SAMPLES_DIR / name),))
 
     @property
