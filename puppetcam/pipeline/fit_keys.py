@@ -1,10 +1,10 @@
-"""Turning the live fit into a key: which result to key (the chosen hypothesis with one camera), the command."""
+"""Turning a fit into a key the way the app captures one: which result to key (the chosen hypothesis with one camera), the command."""
 
 from __future__ import annotations
 
 from ..timeline import InsertKeys, ReplaceKey, keyframe_from_solve
 
-from .review import WARN
+from .review import review_note
 
 
 def chosen_result(fit, hypothesis=0):
@@ -25,7 +25,8 @@ def key_from_fit(fit, time_s, world, camera_ids, *, hypothesis=0, interpolation=
     key = keyframe_from_solve(time_s, result, reference_camera=ref, R_world_from_cam=world.R_world_from_cam,
                               t_world_from_cam=world.t_world_from_cam, interpolation=interpolation,
                               source_frames=(int(fit.index),))
-    return key.replace(review=verdict.text) if verdict is not None and verdict.level == WARN else key
+    note = review_note(verdict)
+    return key.replace(review=note) if note else key
 
 
 def capture_command(timeline, key):

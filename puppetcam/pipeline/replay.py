@@ -24,6 +24,7 @@ from ..model.puppet import Puppet
 from ..timeline import Timeline
 from .keys import key_selector
 from .framefit import FrameFit
+from .review import reviewer
 from .tracker import Tracker
 
 log = logging.getLogger(__name__)
@@ -172,7 +173,8 @@ def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibra
     multi, cams, camera_ids = open_sources(paths, calibrations=calibrations)
     profiles = camera_profiles(profile, len(camera_ids), puppet)
     detectors = [MarkerDetector(p or default_profile(puppet), puppet.marker_names) for p in profiles]
-    selector = key_selector(keys, puppet, nth=nth)
+    # a doubtful fit is keyed with the fit check's note, as the app keys one
+    selector = key_selector(keys, puppet, nth=nth, review=reviewer(puppet))
     rows = []
     made = []
     warned = []

@@ -1,4 +1,8 @@
-"""Is this fit good enough to key? A verdict with the reasons, so a bad key is never captured silently."""
+"""Is this fit good enough to key? A verdict with the reasons, so a bad key is never captured silently.
+
+The app asks before keying a doubtful fit (WARN) and refuses a bad one (BAD); whoever keys a doubtful fit
+without asking (the app's auto keys, offline replay) keeps the verdict's text as the key's review note
+(:func:`review_note`), so the timeline flags the same keys however they were made."""
 
 from __future__ import annotations
 
@@ -57,3 +61,15 @@ def assess(fit, puppet, *, max_rms_px=2.0, max_joint_std=0.03, max_joint_std_deg
     if len(r.hypotheses) > 1:
         problems.append(f"one camera: {len(r.hypotheses)} mirror poses fit; pick one in the status panel")
     return FitVerdict(WARN if problems else GOOD, tuple(problems))
+
+
+def review_note(verdict):
+    """The review note a key made from a fit with ``verdict`` carries: the problems of a doubtful (WARN) fit, else
+    "" (a good fit needs no look; a bad one is never keyed)."""
+    return verdict.text if verdict is not None and verdict.level == WARN else ""
+
+
+def reviewer(puppet, **limits):
+    """A function FrameFit -> review note (see :func:`assess` for ``limits``), for the key selectors
+    (:func:`puppetcam.pipeline.keys.key_selector`'s ``review``)."""
+    return lambda fit: review_note(assess(fit, puppet, **limits))
