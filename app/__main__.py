@@ -2,7 +2,7 @@
 
 import sys
 
-from .command import main
+from .cli import main
 
 if __name__ == "__main__":  # not when the solver process (spawned) imports this module as its parent's main
     sys.exit(main())

@@ -174,12 +174,12 @@ def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
 
     from puppetcam.cli.demo import SAMPLES_DIR
 
-    from .camera_view import CameraView
-    from .document import Document
+    from .widgets.camera_view import CameraView
+    from .open_project import Document
     from .main import calm_garbage_collector
     from .main_window import MainWindow
     from puppetcam.pipeline.sources import SourceSpec
-    from .view3d import View3D
+    from .widgets.view3d import View3D
 
     app = QApplication.instance() or timed_application_class()(sys.argv[:1])
     if not hasattr(app, "meter"):

@@ -1,4 +1,4 @@
-"""The app started from parsed command-line arguments (app/command.py parses them): the sources they ask for,
+"""The app started from parsed command-line arguments (app/cli.py parses them): the sources they ask for,
 the main window, the Qt event loop."""
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ def source_spec(args):
 
 def make_window(args):
     """The main window for parsed arguments (the QApplication must exist)."""
-    from .document import Document
+    from .open_project import Document
     from .main_window import MainWindow
     from puppetcam.pipeline.sources import SourceSpec
-    from .sources_dialog import start_sources
+    from .dialogs.sources_dialog import start_sources
 
     autosave_dir = Path(args.autosave_dir) if args.autosave_dir else Path.home() / ".local/share/puppetcam"
     doc = Document(autosave_dir=autosave_dir)

@@ -23,16 +23,17 @@ from puppetcam.project import SUFFIX, CameraEntry, Project
 from puppetcam.project.document import resolve_source
 from puppetcam.timeline import INTERPOLATIONS
 
-from .camera_view import CameraView
+from .widgets.camera_view import CameraView
 from puppetcam.pipeline.fit_keys import capture_command, key_from_fit
 from puppetcam.pipeline.review import BAD, WARN, assess
 from puppetcam.pipeline.sources import SourceSpec
-from .sources_dialog import start_sources
-from .status_panel import StatusPanel
-from . import layout, project_settings, tools
-from .timeline_widget import TimelineWidget
-from .view3d import View3D
-from .worker import CaptureWorker
+from .dialogs.sources_dialog import start_sources
+from .widgets.status_panel import StatusPanel
+from . import layout, tools
+from .dialogs import project_settings
+from .widgets.timeline_widget import TimelineWidget
+from .widgets.view3d import View3D
+from .threads.capture_worker import CaptureWorker
 
 log = logging.getLogger(__name__)
 

@@ -8,10 +8,10 @@ from __future__ import annotations
 from PyQt6.QtGui import QAction
 
 from .auto_keys import AutoKeys
-from .calibration_files import load_camera_calibration
-from .camera_calibration import install_camera_calibration
-from .colour_calibration import calibrate_colours
-from .sources_dialog import install_sources
+from .dialogs.calibration_files import load_camera_calibration
+from .dialogs.camera_calibration import install_camera_calibration
+from .dialogs.colour_calibration import calibrate_colours
+from .dialogs.sources_dialog import install_sources
 
 
 def install(window):

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from PyQt6.QtWidgets import QApplication  # noqa: E402
 
-from app.document import Document  # noqa: E402
+from app.open_project import Document  # noqa: E402
 from app.main_window import MainWindow  # noqa: E402
 from puppetcam.pipeline.sources import SourceSpec  # noqa: E402
 
@@ -80,7 +80,7 @@ def alternatives_shot(app, out_dir):
     right arm raised away from it) seen by one camera, solved, its hypotheses side by side, the second picked."""
     import numpy as np
 
-    from app.alternatives import AlternativesView
+    from app.widgets.alternatives import AlternativesView
     from puppetcam.model import default_puppet
     from puppetcam.model.kinematics import pose_from_angles
     from puppetcam.solve import solve

@@ -47,7 +47,7 @@ def test_solve_command_round_trips_a_problem_file(tmp_path, capsys):
 
 
 def test_the_app_command_knows_when_no_window_can_open():
-    from app.command import display_problem
+    from app.cli import display_problem
 
     def have(name):
         return f"lib{name}.so.0"

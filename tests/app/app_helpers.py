@@ -6,7 +6,7 @@ from PyQt6.QtCore import QPoint, QPointF, Qt
 from PyQt6.QtGui import QMouseEvent, QWheelEvent
 from PyQt6.QtWidgets import QApplication
 
-from app.document import Document
+from app.open_project import Document
 from app.main_window import MainWindow
 from puppetcam.pipeline.sources import SourceSpec
 

@@ -108,7 +108,7 @@ def test_the_timed_autosave_writes_a_snapshot_in_the_background(qtbot, tmp_path,
         writers.append(threading.current_thread())
         release.wait(5)
         return original(target, project)
-    monkeypatch.setattr("app.document.write_autosave", slow_write)
+    monkeypatch.setattr("app.open_project.write_autosave", slow_write)
     assert window.document.autosave_in_background()
     assert not window.document.autosave_in_background()  # one at a time
     window.timeline.set_playhead(5.0)

@@ -5,9 +5,9 @@ import dataclasses
 import pytest
 from PyQt6.QtCore import QSettings
 
-from app.document import Document
+from app.open_project import Document
 from app.main_window import MainWindow
-from app.project_settings import load_colour_profile, scale_selection, set_fps, use_profile
+from app.dialogs.project_settings import load_colour_profile, scale_selection, set_fps, use_profile
 from app_helpers import Answers, make_window, wait_for_fit
 from puppetcam.markers import default_profile, save_profile
 from puppetcam.markers.profile import profile_document
@@ -77,7 +77,7 @@ def test_loading_a_colour_profile_file_and_refusing_bad_ones(qtbot, tmp_path):
 
 
 def test_the_cameras_calibration_files_are_recorded_when_saving(qtbot, tmp_path):
-    from app.calibration_files import load_camera_calibration
+    from app.dialogs.calibration_files import load_camera_calibration
     from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
     from puppetcam.cli.demo import SAMPLES_DIR
 

@@ -20,7 +20,7 @@ from puppetcam.model import default_puppet
 from puppetcam.project import (SUFFIX, Project, discard_autosave, load_project, recover_project,
                                recovery_available, save_project, write_autosave)
 
-from . import commands
+from .undo import push
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +62,7 @@ class Document(QObject):
 
     def push(self, command):
         """Do a core timeline command and record it (ValueError when it cannot apply)."""
-        return commands.push(self.undo, self.project.timeline, command)
+        return push(self.undo, self.project.timeline, command)
 
     # --- files ---------------------------------------------------------------------------------------------------
     def replace(self, project, path=None):

@@ -24,7 +24,7 @@ from PyQt6.QtCore import QThread, pyqtSignal
 from puppetcam.calibration.intrinsics import (COVERAGE_GRID, MIN_CORNERS, MIN_TILT_DEG, BoardDetector, BoardView,
                                               coverage, coverage_grid, view_features)
 
-from .overlay import to_qimage
+from ..widgets.overlay import to_qimage
 
 RECOMMENDED_VIEWS = 20
 MIN_DISTANCE = 0.1  # feature distance to every view taken (about 10 % of the image, or 6 deg of tilt)

@@ -17,8 +17,8 @@ from PyQt6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QFileDialog, 
 
 from puppetcam.markers import MarkerDetector, default_profile, learn_profile, save_profile
 
-from .camera_view import CameraView
-from .overlay import to_qimage
+from ..widgets.camera_view import CameraView
+from ..widgets.overlay import to_qimage
 from .project_settings import use_profile
 
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from PyQt6.QtCore import QPointF
 
-from app.colour_calibration import ColourCalibrationDialog, calibrate_colours, image_to_widget, widget_to_image
-from app.calibration_files import load_camera_calibration
+from app.dialogs.colour_calibration import ColourCalibrationDialog, calibrate_colours, image_to_widget, widget_to_image
+from app.dialogs.calibration_files import load_camera_calibration
 from app_helpers import make_window, mouse, wait_for_fit, wheel
 from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
 from puppetcam.cli.demo import SAMPLES_DIR

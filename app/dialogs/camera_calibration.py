@@ -2,8 +2,8 @@
 OpenCV YAML and use it for the camera.
 
 The dialog is not modal: the capture goes on and every frame the window shows (``window.packet_shown``) goes,
-for the chosen camera, to a :class:`~app.board_feedback.BoardFeedback` thread that detects the board in the
-newest frame only. The GUI thread paints the result, keeps the views (:class:`~app.board_feedback.ViewCollector`)
+for the chosen camera, to a :class:`~app.threads.board_feedback.BoardFeedback` thread that detects the board in the
+newest frame only. The GUI thread paints the result, keeps the views (:class:`~app.threads.board_feedback.ViewCollector`)
 and runs nothing slower than a few comparisons. ``calibrate_views`` runs in a :class:`CalibrateThread`.
 
 "Use for this camera" applies the saved file with :func:`app.tools.load_camera_calibration`; a result not saved
@@ -25,8 +25,8 @@ from puppetcam.calibration.board import BoardSpec, load_board_json
 from puppetcam.calibration.intrinsics import calibrate_views
 from puppetcam.calibration.yaml_io import save_calibration_result
 
-from .board_feedback import BoardFeedback, ViewCollector
-from .board_picture import BoardPicture
+from ..threads.board_feedback import BoardFeedback, ViewCollector
+from ..widgets.board_picture import BoardPicture
 from .calibration_files import load_camera_calibration
 
 

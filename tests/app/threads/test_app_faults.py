@@ -10,8 +10,8 @@ import threading
 import numpy as np
 import pytest
 
-from app.solver import Cancelled, SolverProcess
-from app.worker import CaptureWorker
+from app.threads.solver_process import Cancelled, SolverProcess
+from app.threads.capture_worker import CaptureWorker
 from app_helpers import make_window, wait_for_fit
 from puppetcam.calibration.yaml_io import load_intrinsics
 from puppetcam.capture import FaultySource, MultiCapture, VideoFileSource
@@ -175,7 +175,7 @@ def test_a_worker_that_will_not_stop_says_so_and_stops_later(qtbot, caplog):
     worker.start()
     try:
         assert entered.wait(60)
-        with caplog.at_level(logging.WARNING, logger="app.worker"):
+        with caplog.at_level(logging.WARNING, logger="app.threads.capture_worker"):
             assert worker.stop(wait_ms=100) is False
         assert "capture thread did not stop within 0.1 s" in caplog.text and worker.isRunning()
     finally:
@@ -185,21 +185,21 @@ def test_a_worker_that_will_not_stop_says_so_and_stops_later(qtbot, caplog):
 
 
 def test_a_solver_process_that_will_not_end_is_reported(qtbot, caplog, monkeypatch):
-    import app.worker
+    import app.threads.capture_worker
     from puppetcam.pipeline.sources import SourceSpec
 
     class Stubborn(SolverProcess):
         def close(self, timeout_s=5.0):
             super().close(timeout_s)
             return False  # as if it had survived terminate and kill
-    monkeypatch.setattr(app.worker, "SolverProcess", Stubborn)
+    monkeypatch.setattr(app.threads.capture_worker, "SolverProcess", Stubborn)
     worker = CaptureWorker(SourceSpec.sample().open, default_puppet(), isolate=True)
     started, seen = _solver_of(worker)
     worker.start()
     try:
         qtbot.waitUntil(started, timeout=60000)
     finally:
-        with caplog.at_level(logging.WARNING, logger="app.worker"):
+        with caplog.at_level(logging.WARNING, logger="app.threads.capture_worker"):
             assert worker.stop(wait_ms=30000) is False
     assert f"solver process (pid {seen[0].pid}) would not end" in caplog.text and worker.isFinished()
 

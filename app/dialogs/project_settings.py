@@ -1,7 +1,7 @@
 """The project's settings in the window: its frame rate, the marker colours it tracks with, and the key edits
 that are not mouse gestures (scale the selection's span by a factor, mark keys reviewed).
 
-Changing a setting is an undoable edit (:class:`app.commands.ProjectSetting`) so it is saved with the project and
+Changing a setting is an undoable edit (:class:`app.undo.ProjectSetting`) so it is saved with the project and
 an unsaved change is noticed like any other. :func:`install` adds the actions to a MainWindow.
 """
 
@@ -14,7 +14,7 @@ from PyQt6.QtWidgets import QFileDialog, QInputDialog
 
 from puppetcam.markers import load_profile
 
-from .commands import set_project
+from ..undo import set_project
 
 
 def set_fps(window, fps=None):

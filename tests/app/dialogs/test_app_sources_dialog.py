@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from puppetcam.pipeline.sources import SourceSpec
-from app.sources_dialog import SourcesDialog, open_sources_dialog
+from app.dialogs.sources_dialog import SourcesDialog, open_sources_dialog
 from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
 from puppetcam.capture import CameraInfo, DeviceMode
 from puppetcam.cli.demo import SAMPLES_DIR
 from app_helpers import make_window, wait_for_fit
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 VIDEOS = [SAMPLES_DIR / "keyframes" / f"cam{c}.avi" for c in range(2)]
 CALIBS = [ROOT / "calib" / "samples" / f"keyframes_cam{c}.yaml" for c in range(2)]
 CAMERAS = (CameraInfo(0, "/dev/video0", "Left cam", 0), CameraInfo(1, "/dev/video1", "Left cam", 1),
@@ -206,7 +206,7 @@ def test_a_mistake_is_reported_naming_the_file_and_the_capture_goes_on(qtbot, tm
 
 
 def test_command_line_size_and_camera_fps(capsys):
-    from app.command import build_parser
+    from app.cli import build_parser
     from app.main import source_spec
     args = build_parser().parse_args(["--camera", "0", "--camera", "/dev/video2", "--size", "1280x720",
                                       "--camera-fps", "15"])

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from PyQt6.QtCore import Qt
 
-from app.alternatives import AlternativesView, differing_joints, flipped_names, hypothesis_joints
-from app.status_panel import StatusPanel
-from app.worker import Packet
+from app.widgets.alternatives import AlternativesView, differing_joints, flipped_names, hypothesis_joints
+from app.widgets.status_panel import StatusPanel
+from app.threads.capture_worker import Packet
 from app_helpers import make_window, mouse
 from puppetcam.capture import CameraStatus
 from puppetcam.model import Skeleton, default_puppet

@@ -8,11 +8,11 @@ import pytest
 from PyQt6.QtGui import QColor, QImage
 
 from puppetcam.pipeline.fit_keys import chosen_result, key_from_fit
-from app.camera_view import CameraView
+from app.widgets.camera_view import CameraView
 from puppetcam.pipeline.review import BAD, GOOD, WARN, assess
-from app.status_panel import StatusPanel
-from app.view3d import View3D
-from app.worker import Packet
+from app.widgets.status_panel import StatusPanel
+from app.widgets.view3d import View3D
+from app.threads.capture_worker import Packet
 from app_helpers import mouse, wheel
 from puppetcam.capture import CameraStatus
 from puppetcam.model import Intrinsics, View, default_puppet, rest_pose
@@ -136,7 +136,7 @@ def test_cli_has_the_app_command_without_importing_qt_at_import():
     from puppetcam.cli import build_parser
     args = build_parser().parse_args(["app", "--video", "a.avi", "--video", "b.avi", "--sample", "none"])
     assert args.video == ["a.avi", "b.avi"] and callable(args.func)
-    from app.command import build_parser as app_parser
+    from app.cli import build_parser as app_parser
     from app.main import source_spec
     spec = source_spec(app_parser().parse_args(["--video", "a.avi", "--video", "b.avi"]))
     assert spec.paths == ("a.avi", "b.avi")
@@ -152,7 +152,7 @@ def test_cli_has_the_app_command_without_importing_qt_at_import():
 
 
 def test_the_app_opens_the_bundled_sample_when_given_no_source(qtbot, tmp_path):
-    from app.command import build_parser as app_parser
+    from app.cli import build_parser as app_parser
     from app.main import make_window
     window = make_window(app_parser().parse_args(["--autosave-dir", str(tmp_path), "--no-layout", "--fps", "24"]))
     qtbot.addWidget(window, before_close_func=lambda w: w.stop_capture())

@@ -112,7 +112,7 @@ class View3D(QWidget):
 
     # --- projection ----------------------------------------------------------------------------------------------
     def projection(self):
-        """The view's current :class:`~app.figure3d.Projection` of world points into the widget."""
+        """The view's current :class:`~app.widgets.figure3d.Projection` of world points into the widget."""
         target = np.zeros(3) if self.target is None else self.target
         return Projection(self.width(), self.height(), target, orbit_matrix(self.yaw, self.pitch), self.distance,
                           self.perspective)

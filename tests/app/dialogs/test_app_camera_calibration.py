@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "calibration"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "calibration"))
 
-from app.board_feedback import Detection, ViewCollector  # noqa: E402
-from app.camera_calibration import default_calibration_path  # noqa: E402
+from app.threads.board_feedback import Detection, ViewCollector  # noqa: E402
+from app.dialogs.camera_calibration import default_calibration_path  # noqa: E402
 from puppetcam.pipeline.sources import SourceSpec  # noqa: E402
 from app_helpers import make_window  # noqa: E402
 from calib_scene import CHARUCO, K_TRUE, SIZE, views  # noqa: E402

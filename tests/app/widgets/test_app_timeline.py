@@ -6,8 +6,8 @@ import pytest
 from PyQt6.QtCore import Qt
 from PyQt6.QtGui import QUndoStack
 
-from app import commands
-from app.timeline_widget import TimelineWidget
+from app import undo
+from app.widgets.timeline_widget import TimelineWidget
 from app_helpers import mouse, wheel
 from puppetcam.model import default_puppet, rest_pose
 from puppetcam.timeline import InsertKeys, ReplaceKey, Timeline, keyframe_from_pose
@@ -18,7 +18,7 @@ def bench(qtbot):
     puppet = default_puppet()
     tl = Timeline(puppet, [keyframe_from_pose(t, rest_pose(puppet)) for t in (0.0, 1.0, 2.0)])
     stack = QUndoStack()
-    widget = TimelineWidget(tl, lambda c: commands.push(stack, tl, c), fps=30.0)
+    widget = TimelineWidget(tl, lambda c: undo.push(stack, tl, c), fps=30.0)
     qtbot.addWidget(widget)
     widget.resize(800, 100)
     widget.view_start, widget.view_span = 0.0, 4.0
@@ -121,7 +121,7 @@ def test_playback_advances_and_loops_over_the_keys(qtbot, bench):
 def test_an_insert_from_elsewhere_repaints_and_keeps_selection_valid(qtbot, bench):
     widget, tl, stack = bench
     widget.select([2.0])
-    commands.push(stack, tl, InsertKeys(keyframe_from_pose(3.0, rest_pose(tl.puppet))))
+    undo.push(stack, tl, InsertKeys(keyframe_from_pose(3.0, rest_pose(tl.puppet))))
     assert widget.selected_indices() == [2]
     stack.undo()
     stack.undo()  # nothing more on the stack: a no-op in Qt
@@ -168,7 +168,7 @@ def test_a_key_with_a_review_note_is_flagged_and_can_be_marked_reviewed(qtbot, b
     widget, tl, stack = bench
     widget.select([1.0])
     plain = widget.grab().toImage()
-    commands.push(stack, tl, ReplaceKey(1, tl[1].replace(review="markers missing in cam1: l_wrist")))
+    undo.push(stack, tl, ReplaceKey(1, tl[1].replace(review="markers missing in cam1: l_wrist")))
     flagged = widget.grab().toImage()
     assert flagged != plain  # the orange flag is drawn
     assert "review: markers missing in cam1" in widget.describe_key(1)

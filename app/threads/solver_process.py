@@ -16,7 +16,7 @@ import time
 from puppetcam.markers import MarkerDetector
 from puppetcam.pipeline import Tracker
 
-from .overlay import overlay_image
+from ..widgets.overlay import overlay_image
 
 log = logging.getLogger(__name__)
 

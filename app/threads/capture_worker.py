@@ -21,8 +21,8 @@ from puppetcam.markers import default_profile
 from puppetcam.model import default_intrinsics
 from puppetcam.pipeline import FrameFit
 
-from .overlay import fit_picture, to_qimage
-from .solver import Cancelled, LocalSolver, SolverProcess
+from ..widgets.overlay import fit_picture, to_qimage
+from .solver_process import Cancelled, LocalSolver, SolverProcess
 
 log = logging.getLogger(__name__)
 
