@@ -6,10 +6,11 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from PyQt6.QtWidgets import QFileDialog, QInputDialog
+from PyQt6.QtWidgets import QInputDialog
 
 from puppetcam.calibration.yaml_io import load_intrinsics
 
+from .file_prompt import open_and_load
 from .sources_dialog import start_sources
 
 
@@ -33,16 +34,12 @@ def load_camera_calibration(window, camera_id=None, path=None):
     if camera_id not in ids:
         window.inform("Load camera calibration", f"There is no camera {camera_id!r} (cameras: {', '.join(ids)}).")
         return False
-    if path is None:
-        path, _ = QFileDialog.getOpenFileName(window, f"Calibration of {camera_id}", "", "intrinsics (*.yaml *.yml)")
-        if not path:
-            return False
-    try:
-        intrinsics = load_intrinsics(path)
-    except (ValueError, OSError) as exc:
-        window.inform("Cannot load calibration", f"{path}:\n{exc}")
-        window.show_message(f"calibration not loaded: {exc}")
+    loaded = open_and_load(window, load_intrinsics, path=path, caption=f"Calibration of {camera_id}",
+                           file_filter="intrinsics (*.yaml *.yml)", error_title="Cannot load calibration",
+                           status="calibration")
+    if loaded is None:
         return False
+    path, intrinsics = loaded
     c = ids.index(camera_id)
     if packet is not None and c < len(packet.images) and packet.images[c] is not None:
         h, w = packet.images[c].shape[:2]

@@ -28,6 +28,7 @@ from puppetcam.calibration.yaml_io import save_calibration_result
 from ..threads.board_feedback import BoardFeedback, ViewCollector
 from ..widgets.board_picture import BoardPicture
 from .calibration_files import load_camera_calibration
+from .file_prompt import open_and_load
 
 
 def default_calibration_path(window, camera_id):
@@ -185,16 +186,11 @@ class CameraCalibrationDialog(QDialog):
 
     def choose_board(self, path=None):
         """Board...: a board description (``puppetcam board`` JSON); asks for the file when ``path`` is None."""
-        if path is None:
-            path, _ = QFileDialog.getOpenFileName(self, "Board description", "", "board (*.json)")
-            if not path:
-                return False
-        try:
-            spec = load_board_json(path)
-        except (ValueError, OSError) as exc:
-            self.window_.inform("Cannot load board", str(exc))
+        loaded = open_and_load(self.window_, load_board_json, path=path, parent=self, caption="Board description",
+                               file_filter="board (*.json)", error_title="Cannot load board", name_file=False)
+        if loaded is None:
             return False
-        self.set_board(spec)
+        self.set_board(loaded[1])
         return True
 
     # --- live feedback -------------------------------------------------------------------------------------------

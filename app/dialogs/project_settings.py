@@ -10,11 +10,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from PyQt6.QtGui import QAction
-from PyQt6.QtWidgets import QFileDialog, QInputDialog
+from PyQt6.QtWidgets import QInputDialog
 
 from puppetcam.markers import load_profile
 
 from ..undo import set_project
+from .file_prompt import open_and_load
 
 
 def set_fps(window, fps=None):
@@ -69,15 +70,11 @@ def use_profile(window, profile, text="use learned colours", *, camera_id=None):
 def load_colour_profile(window, path=None):
     """Tools > Load colour profile: a `puppetcam colours` file (asks for one when ``path`` is None). A file that
     cannot be read, or names joints the puppet has no marker on, is reported and nothing changes."""
-    if path is None:
-        path, _ = QFileDialog.getOpenFileName(window, "Load colour profile", "", "colour profiles (*.json)")
-        if not path:
-            return False
-    try:
-        profile = load_profile(path)
-    except (ValueError, OSError) as exc:
-        window.inform("Cannot load colour profile", f"{path}:\n{exc}")
+    loaded = open_and_load(window, load_profile, path=path, caption="Load colour profile",
+                           file_filter="colour profiles (*.json)", error_title="Cannot load colour profile")
+    if loaded is None:
         return False
+    path, profile = loaded
     markers = set(window.document.project.puppet.marker_names)
     unknown = sorted({j for c in profile.colours for j in c.joints} - markers)
     if unknown:
