@@ -1,7 +1,9 @@
 """The project document: the puppet, the cameras and their calibration, the sources, and the timeline.
 
-A :class:`Project` is a plain Python object; its timeline is evented (:class:`puppetcam.timeline.Timeline`).
-Cameras, sources and the world frame are frozen values. The file format is in
+A :class:`Project` is a plain Python object, evented like its timeline (:class:`puppetcam.timeline.Timeline`,
+the same :class:`puppetcam.events.Observable`): setting its frame rate, colour profiles, cameras, sources or
+world frame sends a :class:`ProjectChange` to its subscribers, so whoever shows the project follows every edit,
+undo included. Cameras, sources and the world frame are frozen values. The file format is in
 :mod:`puppetcam.project.fileformat` and docs/project-format.md.
 """
 
@@ -16,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..capture.device import DeviceMode
+from ..events import Observable
 from ..markers import ColourProfile
 from ..model.camera import Intrinsics
 from ..model.puppet import Puppet, load_puppet, puppet_from_dict
@@ -182,7 +185,25 @@ def definition_from_puppet(puppet: Puppet) -> dict:
             "joints": joints}
 
 
-class Project:
+@dataclass(frozen=True)
+class ProjectChange:
+    """A project setting changed: ``attribute`` (one of :data:`Project.EVENTED`), its ``old`` and ``new`` value."""
+
+    attribute: str
+    old: object
+    new: object
+
+
+def _same(a, b):
+    if a is b:
+        return True
+    try:
+        return bool(a == b)
+    except (ValueError, TypeError):  # values holding arrays compare element-wise
+        return False
+
+
+class Project(Observable):
     """Everything one animation needs, kept in one file.
 
     puppet_definition : the puppet file's contents as a dict (see docs/puppet-format.md); ``puppet`` is built from
@@ -192,30 +213,28 @@ class Project:
     these cameras (a :class:`puppetcam.markers.ColourProfile`), None for the puppet's own colours;
     camera_colour_profiles : {camera id: ColourProfile}, colours learned for one camera, which take precedence
     over ``colour_profile`` for it (every camera sees hues a little differently).
+
+    Observable: :meth:`subscribe` gets a :class:`ProjectChange` whenever one of :data:`EVENTED` is set to another
+    value (the timeline sends its own events).
     """
+
+    EVENTED = ("fps", "colour_profile", "camera_colour_profiles", "cameras", "sources", "world")
 
     def __init__(self, puppet_definition, *, name="", cameras=(), rig_reference=None, sources=(), world=None,
                  timeline=None, fps=DEFAULT_FPS, colour_profile=None, camera_colour_profiles=None,
                  source="<project>"):
         if not isinstance(puppet_definition, dict):
             raise ValueError(f"puppet_definition must be a dict, got {type(puppet_definition).__name__}")
+        super().__init__()
         self.puppet_definition = copy.deepcopy(puppet_definition)
         self.puppet = puppet_from_dict(self.puppet_definition, source=source)
         self.name = str(name)
-        self.cameras = tuple(cameras)
-        for c in self.cameras:
-            if not isinstance(c, CameraEntry):
-                raise ValueError(f"cameras must be CameraEntry values, got {type(c).__name__}")
+        self.cameras = cameras
         ids = [c.camera_id for c in self.cameras]
-        if len(set(ids)) != len(ids):
-            raise ValueError(f"camera ids must be unique, got {ids}")
         if rig_reference is not None and rig_reference not in ids:
             raise ValueError(f"rig_reference {rig_reference!r} is not one of the cameras {ids}")
         self.rig_reference = rig_reference
-        self.sources = tuple(sources)
-        for s in self.sources:
-            if not isinstance(s, SourceEntry):
-                raise ValueError(f"sources must be SourceEntry values, got {type(s).__name__}")
+        self.sources = sources
         self.world = WorldFrame() if world is None else world
         if self.world.reference_camera is not None and self.world.reference_camera not in ids:
             raise ValueError(f"world reference camera {self.world.reference_camera!r} is not one of {ids}")
@@ -228,13 +247,60 @@ class Project:
         self.colour_profile = colour_profile
         self.camera_colour_profiles = camera_colour_profiles or {}
 
+    def _set(self, attribute, value):
+        """Store a checked setting and tell the subscribers when it changed."""
+        old = getattr(self, "_" + attribute, None)
+        setattr(self, "_" + attribute, value)
+        if not _same(old, value):
+            self._emit(ProjectChange(attribute, old, value))
+
+    @property
+    def cameras(self):
+        """CameraEntry values, unique camera ids."""
+        return self._cameras
+
+    @cameras.setter
+    def cameras(self, cameras):
+        cameras = tuple(cameras)
+        for c in cameras:
+            if not isinstance(c, CameraEntry):
+                raise ValueError(f"cameras must be CameraEntry values, got {type(c).__name__}")
+        ids = [c.camera_id for c in cameras]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"camera ids must be unique, got {ids}")
+        self._set("cameras", cameras)
+
+    @property
+    def sources(self):
+        """SourceEntry values: what the project captures from."""
+        return self._sources
+
+    @sources.setter
+    def sources(self, sources):
+        sources = tuple(sources)
+        for s in sources:
+            if not isinstance(s, SourceEntry):
+                raise ValueError(f"sources must be SourceEntry values, got {type(s).__name__}")
+        self._set("sources", sources)
+
+    @property
+    def world(self):
+        """The WorldFrame the keys are placed in."""
+        return self._world
+
+    @world.setter
+    def world(self, world):
+        if not isinstance(world, WorldFrame):
+            raise ValueError(f"world must be a WorldFrame, got {type(world).__name__}")
+        self._set("world", world)
+
     @property
     def fps(self):
         return self._fps
 
     @fps.setter
     def fps(self, value):
-        self._fps = check_fps(value)
+        self._set("fps", check_fps(value))
 
     @property
     def colour_profile(self):
@@ -246,7 +312,7 @@ class Project:
             if not isinstance(profile, ColourProfile):
                 raise ValueError(f"colour_profile must be a ColourProfile or None, got {type(profile).__name__}")
             profile.check_joints(self.puppet.marker_names)
-        self._colour_profile = profile
+        self._set("colour_profile", profile)
 
     @property
     def camera_colour_profiles(self):
@@ -268,7 +334,7 @@ class Project:
                 profile.check_joints(self.puppet.marker_names)
             except ValueError as exc:
                 raise ValueError(f"camera_colour_profiles[{cam!r}]: {exc}") from None
-        self._camera_colour_profiles = dict(profiles)
+        self._set("camera_colour_profiles", dict(profiles))
 
     def profile_for(self, camera_id):
         """The colours to track camera ``camera_id`` with: its own, else the project's, else None (the puppet's)."""
@@ -279,6 +345,7 @@ class Project:
         (keys, cameras, sources, profile) or never changed in place, so only the timeline is new, holding the same
         keys."""
         copy_ = copy.copy(self)
+        copy_._observers = []  # nobody watches the copy being saved
         copy_.timeline = Timeline(self.puppet, self.timeline.keys)
         return copy_
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..events import Observable
 from ..model.kinematics import Pose, Skeleton
 from ..model.puppet import Puppet
 from . import quat
@@ -108,16 +109,18 @@ class Samples:
         return R_out, p_out
 
 
-class Timeline:
-    """Keys of one puppet's animation, sorted by time, at most one per time (within :data:`TIME_EPS_S`)."""
+class Timeline(Observable):
+    """Keys of one puppet's animation, sorted by time, at most one per time (within :data:`TIME_EPS_S`).
+
+    Observable: :meth:`subscribe` gets a :class:`TimelineChange` after every edit."""
 
     def __init__(self, puppet: Puppet, keys=()):
+        super().__init__()
         self.puppet = puppet
         self._hinges = np.array([i for i, j in enumerate(puppet.joints) if j.dof == "hinge"], dtype=int)
         self._axes = np.array([puppet.joints[i].axis for i in self._hinges], dtype=float).reshape(-1, 3)
         self._keys = []
         self._times = []
-        self._observers = []
         self._arrays = None
         for k in sorted(keys, key=lambda k: k.time_s):
             self._check(k)
@@ -206,16 +209,6 @@ class Timeline:
         s = self.evaluate(self.sample_times(fps, start_s=start_s, end_s=end_s))
         return Samples(s.times, s.q_wxyz, s.hinge_rad, s.root_q_wxyz, s.root_t_m, float(fps))
 
-    # --- observing -----------------------------------------------------------------------------------------------
-    def subscribe(self, callback):
-        """Call ``callback(change)`` after every change; returns a function that unsubscribes it."""
-        self._observers.append(callback)
-
-        def unsubscribe():
-            if callback in self._observers:
-                self._observers.remove(callback)
-        return unsubscribe
-
     # --- editing (through commands) ------------------------------------------------------------------------------
     def _check(self, key):
         if not isinstance(key, Keyframe):
@@ -265,6 +258,4 @@ class Timeline:
         change = TimelineChange(kind, text, tuple(k.time_s for k in edit.removed),
                                 tuple(k.time_s for k in edit.added), undo)
         log.debug("timeline %s: %s", "undo" if undo else "do", text)
-        for callback in list(self._observers):
-            callback(change)
-        return change
+        return self._emit(change)
