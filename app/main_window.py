@@ -154,7 +154,10 @@ class MainWindow(QMainWindow):
         self.resizeDocks([self.timeline_dock], [140], Qt.Orientation.Vertical)
 
     def _bind(self, project):
-        """(Re)build the widgets that show the project."""
+        """(Re)build the widgets that show the project, and follow its settings (their edits and undos)."""
+        if getattr(self, "_unsubscribe_project", None) is not None:
+            self._unsubscribe_project()
+        self._unsubscribe_project = project.subscribe(self._on_project_change)
         for dock in (self.view3d_dock, self.timeline_dock):
             if hasattr(dock.widget(), "detach"):  # stop the old widgets listening to the old timeline
                 dock.widget().detach()
@@ -170,6 +173,14 @@ class MainWindow(QMainWindow):
         if self.worker is not None:  # the opened project's colours take over from the next frame
             self.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
         self._update_title()
+
+    def _on_project_change(self, change):
+        """A project setting changed (an edit, its undo or redo): the widgets and the tracker follow it."""
+        if change.attribute == "fps":
+            self.timeline.set_fps(change.new)
+        elif change.attribute in ("colour_profile", "camera_colour_profiles") and self.worker is not None:
+            project = self.document.project  # from the next frame on
+            self.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
 
     def _camera_view(self, camera_id):
         view = self.camera_views.get(camera_id)

@@ -42,20 +42,17 @@ def push(stack, timeline, command):
 class ProjectSetting(QUndoCommand):
     """Set one attribute of the project (its frame rate, its colour profile) as an undoable edit.
 
-    apply(value) is called after every change (redo and undo) so the window can follow it: restart the
-    playback timer, hand the tracker the colours. Nothing happens when the value is already set.
+    The project tells its subscribers (:class:`puppetcam.project.ProjectChange`) after every change, redo and undo,
+    so the window follows it (the playback timer, the tracker's colours) without a callback here.
     """
 
-    def __init__(self, project, attribute, value, text, apply=None):
+    def __init__(self, project, attribute, value, text):
         super().__init__(text)
         self.project, self.attribute, self.value = project, attribute, value
         self.old = getattr(project, attribute)
-        self.apply = apply
 
     def _set(self, value):
-        setattr(self.project, self.attribute, value)  # the project validates
-        if self.apply is not None:
-            self.apply(value)
+        setattr(self.project, self.attribute, value)  # the project validates and sends the change
 
     def redo(self):
         self._set(self.value)
@@ -64,11 +61,9 @@ class ProjectSetting(QUndoCommand):
         self._set(self.old)
 
 
-def set_project(stack, project, attribute, value, text, apply=None):
+def set_project(stack, project, attribute, value, text):
     """Push a :class:`ProjectSetting` (ValueError, and nothing pushed, when the project refuses the value)."""
-    command = ProjectSetting(project, attribute, value, text, apply)
-    old = command.old
-    setattr(project, attribute, value)  # validate before anything reaches the stack
-    setattr(project, attribute, old)
+    command = ProjectSetting(project, attribute, value, text)
+    project.check_setting(attribute, value)  # before anything reaches the stack
     stack.push(command)
     return command

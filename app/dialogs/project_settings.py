@@ -29,8 +29,7 @@ def set_fps(window, fps=None):
     if float(fps) == project.fps:
         return False
     try:
-        set_project(window.document.undo, project, "fps", float(fps), f"frame rate {float(fps):g} fps",
-                    apply=lambda value: window.timeline.set_fps(value))
+        set_project(window.document.undo, project, "fps", float(fps), f"frame rate {float(fps):g} fps")
     except ValueError as exc:
         window.inform("Frame rate", str(exc))
         return False
@@ -42,23 +41,19 @@ def use_profile(window, profile, text="use learned colours", *, camera_id=None):
     """Track with ``profile`` from the next frame on: in camera ``camera_id`` alone (colours learned from its
     frame), or with None in every camera (None as ``profile``: the puppet's own colours, which also forgets the
     cameras' own). An undoable project edit, so the colours are saved with the project."""
-    project = window.document.project
-
-    def apply(_):
-        if window.worker is not None:
-            window.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
+    project = window.document.project  # the window follows the project's events: the tracker takes the colours
     stack = window.document.undo
     try:
         if camera_id is not None:
             set_project(stack, project, "camera_colour_profiles", {**project.camera_colour_profiles,
-                                                                     camera_id: profile}, text, apply=apply)
+                                                                     camera_id: profile}, text)
         elif not project.camera_colour_profiles:
-            set_project(stack, project, "colour_profile", profile, text, apply=apply)
+            set_project(stack, project, "colour_profile", profile, text)
         else:  # every camera: the shared profile, and no camera keeps colours of its own
             stack.beginMacro(text)
             try:
-                set_project(stack, project, "colour_profile", profile, text, apply=apply)
-                set_project(stack, project, "camera_colour_profiles", {}, text, apply=apply)
+                set_project(stack, project, "colour_profile", profile, text)
+                set_project(stack, project, "camera_colour_profiles", {}, text)
             finally:
                 stack.endMacro()
     except ValueError as exc:

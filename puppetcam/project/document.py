@@ -340,6 +340,14 @@ class Project(Observable):
         """The colours to track camera ``camera_id`` with: its own, else the project's, else None (the puppet's)."""
         return self._camera_colour_profiles.get(camera_id, self._colour_profile)
 
+    def check_setting(self, attribute, value):
+        """Raise ValueError (and change nothing, telling nobody) when ``attribute`` cannot be set to ``value``."""
+        if attribute not in self.EVENTED:
+            raise ValueError(f"attribute must be one of {', '.join(self.EVENTED)}, got {attribute!r}")
+        trial = copy.copy(self)
+        trial._observers = []
+        setattr(trial, attribute, value)
+
     def snapshot(self):
         """A copy to save while this project goes on being edited (in another thread): its values are all frozen
         (keys, cameras, sources, profile) or never changed in place, so only the timeline is new, holding the same

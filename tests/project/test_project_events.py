@@ -59,3 +59,14 @@ def test_the_timeline_and_the_project_share_one_event_mechanism(project):
     from puppetcam.events import Observable
 
     assert isinstance(project, Observable) and isinstance(project.timeline, Observable)
+
+
+def test_check_setting_refuses_without_changing_or_telling(project):
+    seen = []
+    project.subscribe(seen.append)
+    project.check_setting("fps", 24)
+    with pytest.raises(ValueError, match="fps"):
+        project.check_setting("fps", 0)
+    with pytest.raises(ValueError, match="attribute"):
+        project.check_setting("name", "x")
+    assert seen == [] and project.fps == 30.0

@@ -140,3 +140,21 @@ def test_scale_selection_from_the_menu_is_one_undoable_edit(qtbot, tmp_path):
     assert window.document.undo.count() == n_edits + 1
     window.actions["undo"].trigger()
     assert list(window.document.project.timeline.times) == pytest.approx([0.0, 1.0, 2.0])
+
+
+def test_the_window_follows_the_projects_events_not_a_callback(qtbot, tmp_path):
+    """Whoever changes the project (a script, an undo), the timeline and the tracker follow; a project that was
+    replaced (File > New) no longer drives the window."""
+    window = make_window(qtbot, tmp_path)
+    wait_for_fit(qtbot, window)
+    project = window.document.project
+    project.fps = 48.0
+    assert window.timeline.fps == 48.0 and window.timeline.snap(0.26) == pytest.approx(12 / 48)
+    learned = default_profile(project.puppet, saturation_min=0.4)
+    project.camera_colour_profiles = {"cam1": learned}
+    assert window.worker.camera_profiles == {"cam1": learned}
+    assert window.worker.profiles_for(("cam0", "cam1"))[1] is learned
+    window.new_project()
+    assert window.document.project is not project
+    project.fps = 10.0
+    assert window.timeline.fps == window.document.project.fps != 10.0
