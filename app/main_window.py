@@ -31,6 +31,7 @@ from .dialogs.sources_dialog import start_sources
 from .widgets.status_panel import StatusPanel
 from . import layout, tools
 from .dialogs import project_settings
+from .view_state import ViewState
 from .widgets.timeline_widget import TimelineWidget
 from .widgets.view3d import View3D
 from .threads.capture_worker import CaptureWorker
@@ -163,16 +164,22 @@ class MainWindow(QMainWindow):
                 dock.widget().detach()
         self.view3d = View3D(project)
         self.status_panel = StatusPanel(project.puppet)
-        self.timeline = TimelineWidget(project.timeline, self.document.push, fps=project.fps)
+        self.view_state = ViewState()  # a new project is looked at from its start
+        self.timeline = TimelineWidget(project.timeline, self.document.push, fps=project.fps, state=self.view_state)
         self.view3d_dock.setWidget(self.view3d)
         self.status_dock.setWidget(self.status_panel)
         self.timeline_dock.setWidget(self.timeline)
-        self.timeline.playhead_moved.connect(self.view3d.set_time)
+        self.view_state.subscribe(self._on_view_change)
         self.timeline.message.connect(self.show_message)
         self.view3d.set_time(self.timeline.playhead)
         if self.worker is not None:  # the opened project's colours take over from the next frame
             self.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
         self._update_title()
+
+    def _on_view_change(self, change):
+        """The view state changed (the timeline, a shortcut or a script moved the playhead): the 3D view follows."""
+        if change.attribute == "playhead":
+            self.view3d.set_time(change.new)
 
     def _on_project_change(self, change):
         """A project setting changed (an edit, its undo or redo): the widgets and the tracker follow it."""

@@ -18,6 +18,8 @@ from PyQt6.QtWidgets import QMenu, QToolTip, QWidget
 
 from puppetcam.timeline import INTERPOLATIONS, DeleteKeys, MoveKeys, ReplaceKey, ScaleRange, SetInterpolation
 
+from ..view_state import ViewState
+
 _MODE_COLOURS = {"stepped": QColor(220, 80, 80), "linear": QColor(90, 170, 255), "smooth": QColor(250, 200, 60)}
 HIT_PX = 6
 MIN_SCALE = 0.05  # a squeeze never collapses a span below this fraction of its length
@@ -26,21 +28,21 @@ POOR_RMS_PX = 2.0
 
 class TimelineWidget(QWidget):
     """Takes the project's timeline and ``push(command)`` (does a core command through the undo stack;
-    raises ValueError when it cannot apply). Emits ``playhead_moved(float)`` and ``message(str)``."""
+    raises ValueError when it cannot apply), and the :class:`app.view_state.ViewState` it shows and edits
+    (playhead, selection, loop; a new one when None). Emits ``playhead_moved(float)``, ``selection_changed()``
+    (both following the view state's events, whoever changed it) and ``message(str)``."""
 
     playhead_moved = pyqtSignal(float)
     message = pyqtSignal(str)
     selection_changed = pyqtSignal()
 
-    def __init__(self, timeline, push, *, fps=30.0, parent=None):
+    def __init__(self, timeline, push, *, fps=30.0, state=None, parent=None):
         super().__init__(parent)
         self.timeline = timeline
         self.push = push
         self.fps = float(fps)
-        self.playhead = 0.0
+        self.state = ViewState() if state is None else state
         self.view_start, self.view_span = -0.2, 5.0
-        self.selected = set()  # key times (stable across edits, unlike indices)
-        self.loop = True
         self._drag = None  # ["keys", x0, dt], ["scale", x0, dt, anchor_s, grabbed_s] or ["scrub"]
         self._play_timer = QTimer(self)
         self._play_timer.timeout.connect(self._tick)
@@ -49,10 +51,47 @@ class TimelineWidget(QWidget):
         self.setMinimumHeight(70)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
         self._unsubscribe = timeline.subscribe(self._timeline_changed)
+        self._unsubscribe_state = self.state.subscribe(self._state_changed)
 
     def detach(self):
         self._play_timer.stop()
         self._unsubscribe()
+        self._unsubscribe_state()
+
+    # --- the view state ------------------------------------------------------------------------------------------
+    @property
+    def playhead(self):
+        return self.state.playhead
+
+    @property
+    def selected(self):
+        """The selected keys' times (a frozenset; assigning sets the view state's selection)."""
+        return self.state.selected
+
+    @selected.setter
+    def selected(self, times):
+        self.state.selected = times
+
+    @property
+    def loop(self):
+        return self.state.loop
+
+    @loop.setter
+    def loop(self, on):
+        self.state.loop = on
+
+    def _state_changed(self, change):
+        if change.attribute == "playhead":
+            t = change.new
+            if not self.view_start <= t <= self.view_start + self.view_span:
+                self.view_start = t - 0.1 * self.view_span
+            self.update()
+            self.playhead_moved.emit(t)
+        elif change.attribute == "selected":
+            self.update()
+            self.selection_changed.emit()
+        else:
+            self.update()
 
     # --- coordinates ---------------------------------------------------------------------------------------------
     def x_of(self, t):
@@ -95,13 +134,7 @@ class TimelineWidget(QWidget):
 
     # --- playhead and playback -----------------------------------------------------------------------------------
     def set_playhead(self, t):
-        t = max(0.0, float(t))
-        if t != self.playhead:
-            self.playhead = t
-            if not self.view_start <= t <= self.view_start + self.view_span:
-                self.view_start = t - 0.1 * self.view_span
-            self.update()
-            self.playhead_moved.emit(t)
+        self.state.playhead = max(0.0, float(t))  # the view state's event scrolls, repaints and emits
 
     @property
     def playing(self):
@@ -195,9 +228,7 @@ class TimelineWidget(QWidget):
         return anchor + (t - anchor) * factor if t <= end else t + (end - anchor) * (factor - 1.0)
 
     def select(self, times, *, add=False):
-        self.selected = (self.selected if add else set()) | set(times)
-        self.update()
-        self.selection_changed.emit()
+        self.selected = (self.selected if add else frozenset()) | set(times)
 
     # --- mouse and keys ------------------------------------------------------------------------------------------
     def mousePressEvent(self, event):

@@ -1,0 +1,67 @@
+"""What the animator is looking at, apart from the project: the playhead, the selected keys, looping playback.
+
+A plain evented object (no Qt, :class:`puppetcam.events.Observable` like the project and its timeline): the
+timeline widget draws it and changes it through its setters, the window observes it (the 3D view follows the
+playhead), so a script or a test can move the playhead or select keys without touching a widget.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from puppetcam.events import Observable
+
+
+@dataclass(frozen=True)
+class ViewChange:
+    """``attribute`` ("playhead", "selected" or "loop") changed from ``old`` to ``new``."""
+
+    attribute: str
+    old: object
+    new: object
+
+
+class ViewState(Observable):
+    """playhead : seconds, >= 0; selected : frozenset of key times (stable across edits, unlike indices);
+    loop : whether playback starts over at the last key."""
+
+    def __init__(self, *, playhead=0.0, selected=(), loop=True):
+        super().__init__()
+        self._playhead, self._selected, self._loop = 0.0, frozenset(), True
+        self.playhead, self.selected, self.loop = playhead, selected, loop
+
+    def _set(self, attribute, value):
+        old = getattr(self, "_" + attribute)
+        if old != value:
+            setattr(self, "_" + attribute, value)
+            self._emit(ViewChange(attribute, old, value))
+
+    @property
+    def playhead(self):
+        return self._playhead
+
+    @playhead.setter
+    def playhead(self, t):
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+            raise ValueError(f"playhead must be a finite time >= 0 s, got {t!r}")
+        self._set("playhead", float(t))
+
+    @property
+    def selected(self):
+        return self._selected
+
+    @selected.setter
+    def selected(self, times):
+        times = frozenset(float(t) for t in times)
+        if not all(math.isfinite(t) for t in times):
+            raise ValueError(f"selected must be finite key times, got {sorted(times)}")
+        self._set("selected", times)
+
+    @property
+    def loop(self):
+        return self._loop
+
+    @loop.setter
+    def loop(self, on):
+        self._set("loop", bool(on))
