@@ -16,7 +16,12 @@ def test_sample_session_shows_fits_in_every_view(qtbot, window):
     assert packet.camera_ids == ("cam0", "cam1")
     assert set(window.camera_views) == {"cam0", "cam1"}
     qtbot.waitUntil(lambda: all(v.image is not None and v.paints > 0 for v in window.camera_views.values()))
-    assert window.camera_views["cam0"].image.width() == 640
+    view = window.camera_views["cam0"]
+    assert view.source_size == (640, 480)
+    # the worker scales pictures to the view's display size, which follows the window's layout (a view still
+    # being laid out under load gets a smaller one): at most the frame's size, at the frame's aspect
+    w, h = view.image.width(), view.image.height()
+    assert 0 < w <= 640 and abs(w / h - 640 / 480) < 0.02
     assert "RMS" in window.status_panel.summary.text()
     assert window.view3d.live is not None and np.isfinite(window.view3d.live).all()
     assert window.worker.isRunning()
