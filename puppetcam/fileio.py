@@ -13,7 +13,7 @@ Reading: every reader goes through one layer, so that a file from outside can on
 - :func:`parse_json` / :func:`read_json` refuse nesting deeper than a limit (checked before ``json.loads``,
   which recurses), integers beyond 64 bits, numbers that overflow a float, ``NaN``/``Infinity`` and keys given
   twice; :func:`read_toml` does the same for TOML (whose ``inf``/``nan`` and big integers the field checks refuse);
-- :class:`puppetcam.fields.FieldReader` (re-exported here) checks each field's type, range and finiteness.
+- :class:`puppetcam.fields.FieldReader` checks each field's type, range and finiteness (import it from there).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from . import FileFormatError
-from .fields import REQUIRED, FieldReader, describe  # noqa: F401  (the reading layer's public names)
+from .fields import FieldReader
 
 try:
     import fcntl
@@ -368,21 +368,3 @@ def read_toml(path, *, what="file", max_bytes=MAX_BYTES, max_depth=MAX_DEPTH):
         raise FileFormatError(path, "", f"not valid TOML: {exc}") from None
     except RecursionError:
         raise FileFormatError(path, "", "nested too deeply") from None
-
-
-def require_field(path, mapping, key, kinds=object, where=""):
-    """``mapping[key]``, or FileFormatError naming the file and the field when it is missing or not of ``kinds``
-    (a bool never passes for a number). ``where`` prefixes the field name, e.g. ``"cameras[1]."``.
-
-    Kept for readers not yet ported to :class:`FieldReader`, which checks ranges and finiteness too."""
-    field = f"{where}{key}"
-    if not isinstance(mapping, dict):
-        raise FileFormatError(path, where.rstrip(".") or field, f"must be an object, got {describe(mapping)}")
-    if key not in mapping:
-        raise FileFormatError(path, field, "missing")
-    value = mapping[key]
-    if kinds is not object and (isinstance(value, bool) or not isinstance(value, kinds)):
-        raise FileFormatError(path, field, f"expected {getattr(kinds, '__name__', kinds)}, got {describe(value)}")
-    if isinstance(value, float) and not np.isfinite(value):
-        raise FileFormatError(path, field, f"must be a finite number, got {value!r}")
-    return value

@@ -57,8 +57,8 @@ from pathlib import Path
 import numpy as np
 
 from puppetcam import FileFormatError
-from puppetcam.fileio import (FieldReader, atomic_write_bytes, clean_stale_temp_files, parse_json, read_bytes,
-                              read_json, read_toml)
+from puppetcam.fields import FieldReader
+from puppetcam.fileio import atomic_write_bytes, clean_stale_temp_files, parse_json, read_bytes, read_json, read_toml
 
 
 def _refused(match, call, *args, **kwargs):

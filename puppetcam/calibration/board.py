@@ -17,7 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..fileio import FieldReader, atomic_write_bytes, atomic_write_json, read_versioned_json
+from ..fields import FieldReader
+from ..fileio import atomic_write_bytes, atomic_write_json, read_versioned_json
 
 BOARD_FORMAT = "puppetcam.board"
 BOARD_VERSION = 1

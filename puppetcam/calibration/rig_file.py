@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fileio import FieldReader, atomic_write_json, describe, read_json
+from ..fields import FieldReader, describe
+from ..fileio import atomic_write_json, read_json
 from ..model.camera import Intrinsics
 from ..model.views import Rig
 from .board import BoardSpec

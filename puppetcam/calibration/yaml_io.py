@@ -25,7 +25,8 @@ import cv2
 import numpy as np
 
 from .. import FileFormatError
-from ..fileio import FieldReader, atomic_write_text, describe, read_text
+from ..fields import FieldReader, describe
+from ..fileio import atomic_write_text, read_text
 from ..model.camera import Intrinsics
 from . import cvyaml
 from .board import BoardSpec

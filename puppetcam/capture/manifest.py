@@ -8,14 +8,14 @@ raises :class:`~puppetcam.FileFormatError` naming the file and the field (``came
 from __future__ import annotations
 
 import json
-import math
+import re
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 import numpy as np
 
-from .. import FileFormatError
-from ..fileio import read_json, require_field
+from ..fields import REQUIRED, FieldReader, describe
+from ..fileio import read_json
 
 SESSION_FORMAT = "puppetcam.session"
 SESSION_VERSION = 1
@@ -130,35 +130,15 @@ def dumps_manifest(document):
 
 
 # -- reading ------------------------------------------------------------------------------------------------------
+_TEXT = re.compile(r"[^\x00]*")  # free text: anything but NUL
+
+
 def read_manifest(path):
     """The manifest's JSON object, its format and version checked. FileFormatError names the file (and the line
     of broken JSON) for anything that is not a manifest: too large, not UTF-8, not JSON, nested too deeply."""
     path = Path(path)
-    try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise FileFormatError(path, "", "no such session manifest") from None
-    if size > MAX_MANIFEST_BYTES:
-        raise FileFormatError(path, "", f"is {size / 2**20:.0f} MB, more than a manifest can be "
-                                        f"({MAX_MANIFEST_BYTES // 2**20} MB)")
-    try:
-        doc = read_json(path, what="session manifest")
-    except FileFormatError:
-        raise
-    except RecursionError:
-        raise FileFormatError(path, "", "not a session manifest (JSON nested too deeply)") from None
-    except ValueError as exc:  # e.g. an integer too long to convert (Python's 4300-digit limit)
-        raise FileFormatError(path, "", f"not valid JSON: {str(exc)[:80]}") from None
-    if not isinstance(doc, dict):
-        raise FileFormatError(path, "", f"expected a JSON object, got {type(doc).__name__}")
-    fmt = doc.get("format")
-    if fmt != SESSION_FORMAT:
-        raise FileFormatError(path, "format", f"expected {SESSION_FORMAT!r}, got {_show(fmt)}")
-    version = doc.get("version")
-    if isinstance(version, bool) or not isinstance(version, int) or version != SESSION_VERSION:
-        newer = " (written by a newer puppetcam: upgrade)" if _is_int(version) and version > SESSION_VERSION else ""
-        raise FileFormatError(path, "version", f"unsupported version {_show(version)} (this puppetcam reads "
-                                               f"version {SESSION_VERSION}){newer}")
+    doc = read_json(path, what="session manifest", max_bytes=MAX_MANIFEST_BYTES)
+    FieldReader(path).header(doc, SESSION_FORMAT, SESSION_VERSION, what="session manifest")
     return doc
 
 
@@ -166,160 +146,71 @@ def parse_manifest(path, doc):
     """A :class:`Session` from the manifest ``doc`` (read from ``path`` by :func:`read_manifest`)."""
     path = Path(path)
     folder = path.parent
-    f = _Fields(path)
-    fps = f.number(doc, "fps", "", lo=0.0, hi=MAX_FPS, open_lo=True)
-    sets = f.integer(doc, "sets", "", lo=0, hi=MAX_MANIFEST_BYTES)
-    complete = f.boolean(doc, "complete", "", default=False)
-    recovered = f.boolean(doc, "recovered", "", default=False)
-    codec = f.text(doc, "codec", "", default="")
-    created = f.text(doc, "created_utc", "", default="")
-    raw_cams = require_field(path, doc, "cameras", list)
-    if not raw_cams:
-        raise FileFormatError(path, "cameras", "no cameras")
-    if len(raw_cams) > MAX_CAMERAS:
-        raise FileFormatError(path, "cameras", f"{len(raw_cams)} cameras, more than {MAX_CAMERAS}")
-    cameras = [_camera(f, folder, cam, i, sets) for i, cam in enumerate(raw_cams)]
+    r = FieldReader(path)
+    fps = r.number(doc, "fps", positive=True, hi=MAX_FPS)
+    sets = r.integer(doc, "sets", lo=0, hi=MAX_MANIFEST_BYTES)
+    complete = r.boolean(doc, "complete", default=False)
+    recovered = r.boolean(doc, "recovered", default=False)
+    codec = _text(r, doc, "codec", "", default="")
+    created = _text(r, doc, "created_utc", "", default="")
+    raw_cams = r.list(doc, "cameras", min_len=1, max_len=MAX_CAMERAS)
+    cameras = [_camera(r, folder, cam, f"cameras[{i}]", sets) for i, cam in enumerate(raw_cams)]
     ids = [c.camera_id for c in cameras]
     if len(set(ids)) != len(ids):
-        raise FileFormatError(path, "cameras", f"camera ids repeat: {ids}")
+        raise r.fail("cameras", f"camera ids repeat: {ids}")
     return Session(folder=folder, fps=fps, codec=codec, complete=complete, created_utc=created,
                    cameras=tuple(cameras), recovered=recovered)
 
 
-def _camera(f, folder, cam, i, sets):
-    where = f"cameras[{i}]."
-    if not isinstance(cam, dict):
-        raise FileFormatError(f.path, f"cameras[{i}]", f"expected an object, got {_show(cam)}")
-    cid = f.text(cam, "id", where, nonempty=True)
-    if not cid.isprintable() or len(cid) > 64:
-        raise FileFormatError(f.path, f"{where}id", f"expected a short printable name, got {_show(cid)}")
-    video = f.filename(cam, "video", where)
-    calib = f.filename(cam, "calibration", where, nullable=True)
-    f.filename(cam, "timestamps_file", where, nullable=True)
-    state = f.text(cam, "state", where, default="ok")
-    if state not in CAMERA_STATES:
-        raise FileFormatError(f.path, f"{where}state", f"expected one of {CAMERA_STATES}, got {_show(state)}")
+def _camera(r, folder, cam, where, sets):
+    r.object(cam, None, where)
+    cid = _text(r, cam, "id", where, nonempty=True, max_len=64)
+    if not cid.isprintable():
+        raise r.fail(r.name(where, "id"), f"must be a short printable name, got {describe(cid)}")
+    video = _filename(r, cam, "video", where)
+    calib = _filename(r, cam, "calibration", where, default=None)
+    _filename(r, cam, "timestamps_file", where, default=None)
+    state = r.string(cam, "state", where, default="ok", choices=CAMERA_STATES)
     for key in ("frames", "dropped", "reconnects"):
-        f.integer(cam, key, where, lo=0, hi=MAX_MANIFEST_BYTES, default=0)
-    f.number(cam, "source_fps", where, lo=0.0, hi=1e6, nullable=True, default=None)
-    f.text(cam, "source_fourcc", where, default="")
+        r.integer(cam, key, where, lo=0, hi=MAX_MANIFEST_BYTES, default=0)
+    r.number(cam, "source_fps", where, lo=0.0, hi=1e6, default=None)
+    _text(r, cam, "source_fourcc", where, default="")
     return SessionCamera(
         camera_id=cid, video=folder / video,
-        width=f.integer(cam, "width", where, lo=1, hi=MAX_SIZE_PX),
-        height=f.integer(cam, "height", where, lo=1, hi=MAX_SIZE_PX),
-        fps=f.number(cam, "fps", where, lo=0.0, hi=MAX_FPS, open_lo=True),
-        source=f.text(cam, "source", where, default=""),
+        width=r.integer(cam, "width", where, lo=1, hi=MAX_SIZE_PX),
+        height=r.integer(cam, "height", where, lo=1, hi=MAX_SIZE_PX),
+        fps=r.number(cam, "fps", where, positive=True, hi=MAX_FPS),
+        source=_text(r, cam, "source", where, default=""),
         calibration=None if calib is None else folder / calib,
-        timestamps_s=f.timestamps(cam, where, sets),
-        state=state, reason=f.text(cam, "reason", where, default=""),
+        timestamps_s=_timestamps(r, cam, where, sets),
+        state=state, reason=_text(r, cam, "reason", where, default=""),
     )
 
 
-_MISSING = object()
+def _text(r, doc, key, where, *, default=REQUIRED, nonempty=False, max_len=MAX_TEXT):
+    return r.string(doc, key, where, default=default, nonempty=nonempty, max_len=max_len, pattern=_TEXT,
+                    hint="text without NUL characters")
 
 
-def _is_int(value):
-    return isinstance(value, int) and not isinstance(value, bool)
+def _filename(r, doc, key, where, *, default=REQUIRED):
+    """A file inside the session folder, as a relative path (no drive, no root, no ``..``)."""
+    value = r.string(doc, key, where, default=default, nonempty=True, max_len=MAX_TEXT, pattern=_TEXT,
+                     hint="a file name")
+    if value is None:
+        return None
+    for pure in (PurePosixPath(value), PureWindowsPath(value)):
+        if pure.is_absolute() or pure.anchor or ".." in pure.parts or value.strip() in (".", ""):
+            raise r.fail(r.name(where, key), f"must name a file inside the session folder, got {describe(value)}")
+    return value
 
 
-def _show(value):
-    """A value for a message: short, one line."""
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-class _Fields:
-    """Typed, range-checked fields of one manifest; every failure is a FileFormatError naming the field."""
-
-    def __init__(self, path):
-        self.path = path
-
-    def _get(self, mapping, key, where, default):
-        if key in mapping:
-            return mapping[key]
-        if default is _MISSING:
-            raise FileFormatError(self.path, f"{where}{key}", "missing")
-        return default
-
-    def _bad(self, where, key, problem):
-        return FileFormatError(self.path, f"{where}{key}", problem)
-
-    def integer(self, mapping, key, where, *, lo, hi, default=_MISSING):
-        value = self._get(mapping, key, where, default)
-        if value is default and default is not _MISSING:
-            return value
-        if not _is_int(value):
-            raise self._bad(where, key, f"expected a whole number, got {_show(value)}")
-        if not lo <= value <= hi:
-            raise self._bad(where, key, f"must be between {lo} and {hi}, got {_show(value)}")
-        return int(value)
-
-    def number(self, mapping, key, where, *, lo, hi, open_lo=False, nullable=False, default=_MISSING):
-        value = self._get(mapping, key, where, default)
-        if (value is default and default is not _MISSING) or (value is None and nullable):
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self._bad(where, key, f"expected a number, got {_show(value)}")
-        try:
-            value = float(value)
-        except OverflowError:
-            raise self._bad(where, key, f"number too large: {_show(value)}") from None
-        if not math.isfinite(value):
-            raise self._bad(where, key, f"must be finite, got {value}")
-        if value < lo or (open_lo and value == lo) or value > hi:
-            low = f"> {lo:g}" if open_lo else f">= {lo:g}"
-            raise self._bad(where, key, f"must be {low} and <= {hi:g}, got {value:g}")
-        return value
-
-    def boolean(self, mapping, key, where, *, default=_MISSING):
-        value = self._get(mapping, key, where, default)
-        if not isinstance(value, bool):
-            raise self._bad(where, key, f"expected true or false, got {_show(value)}")
-        return value
-
-    def text(self, mapping, key, where, *, default=_MISSING, nonempty=False):
-        value = self._get(mapping, key, where, default)
-        if not isinstance(value, str):
-            raise self._bad(where, key, f"expected a string, got {_show(value)}")
-        if nonempty and not value:
-            raise self._bad(where, key, "must not be empty")
-        if len(value) > MAX_TEXT or "\x00" in value:
-            raise self._bad(where, key, f"not a plausible text ({len(value)} characters)")
-        return value
-
-    def filename(self, mapping, key, where, *, nullable=False):
-        """A file inside the session folder, as a relative path (no drive, no root, no ``..``)."""
-        value = self._get(mapping, key, where, None if nullable else _MISSING)
-        if value is None and nullable:
-            return None
-        if not isinstance(value, str) or not value or len(value) > MAX_TEXT or "\x00" in value:
-            raise self._bad(where, key, f"expected a file name, got {_show(value)}")
-        for pure in (PurePosixPath(value), PureWindowsPath(value)):
-            if pure.is_absolute() or pure.anchor or ".." in pure.parts or value.strip() in (".", ""):
-                raise self._bad(where, key, f"must name a file inside the session folder, got {_show(value)}")
-        return value
-
-    def timestamps(self, cam, where, sets):
-        key = "timestamps_s"
-        stamps = self._get(cam, key, where, _MISSING)
-        if not isinstance(stamps, list):
-            raise self._bad(where, key, f"expected a list of numbers or null, got {_show(stamps)}")
-        if len(stamps) != sets:
-            raise self._bad(where, key, f"has {len(stamps)} entries, 'sets' is {sets}")
-        out = np.full(len(stamps), math.nan)
-        last = -math.inf
-        for k, t in enumerate(stamps):
-            if t is None:
-                continue
-            if isinstance(t, bool) or not isinstance(t, (int, float)):
-                raise self._bad(where, f"{key}[{k}]", f"expected a number or null, got {_show(t)}")
-            try:
-                t = float(t)
-            except OverflowError:
-                raise self._bad(where, f"{key}[{k}]", "number too large") from None
-            if not math.isfinite(t) or abs(t) > MAX_TIME_S:
-                raise self._bad(where, f"{key}[{k}]", f"must be a finite time within {MAX_TIME_S:g} s, got {t}")
-            if t < last:
-                raise self._bad(where, f"{key}[{k}]", f"goes back in time ({t:g} s after {last:g} s)")
-            out[k] = last = t
-        return out
+def _timestamps(r, cam, where, sets):
+    """timestamps_s: ``sets`` times (null where the camera had no frame), never going back: shape (sets,)."""
+    out = r.array(cam, "timestamps_s", where, shape=(sets,), nullable=True, lo=-MAX_TIME_S, hi=MAX_TIME_S)
+    present = np.flatnonzero(np.isfinite(out))
+    back = np.flatnonzero(np.diff(out[present]) < 0)
+    if back.size:
+        k, previous = present[back[0] + 1], present[back[0]]
+        raise r.fail(f"{r.name(where, 'timestamps_s')}[{k}]",
+                     f"goes back in time ({out[k]:g} s after {out[previous]:g} s)")
+    return out

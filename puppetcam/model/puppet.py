@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fileio import FieldReader, describe, read_toml
+from ..fields import FieldReader, describe
+from ..fileio import read_toml
 from .rotations import _check_sequence
 
 FORMAT = "puppetcam.puppet"

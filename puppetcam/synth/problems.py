@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..calibration.sanity import read_intrinsics
-from ..fileio import FieldReader, atomic_write_text, read_json
+from ..fields import FieldReader
+from ..fileio import atomic_write_text, read_json
 from ..model.camera import Intrinsics
 from ..model.kinematics import Pose, Skeleton, angles_from_pose, pose_from_angles
 from ..model.puppet import Puppet

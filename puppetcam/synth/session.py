@@ -23,7 +23,8 @@ from ..capture.frames import Frame, SourceProperties
 from ..capture.multi import FrameSet
 from ..capture.recorder import SessionWriter
 from ..capture.session import MANIFEST_NAME, dumps_manifest
-from ..fileio import FieldReader, atomic_write_json, atomic_write_text, read_json
+from ..fields import FieldReader
+from ..fileio import atomic_write_json, atomic_write_text, read_json
 from ..model.camera import Intrinsics
 from ..model.kinematics import angles_from_pose
 from ..model.puppet import Puppet

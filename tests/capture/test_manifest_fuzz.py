@@ -185,7 +185,7 @@ def test_out_of_range_fields_are_named(session, edit, field):
     (b'{"format": "puppetcam.session", "version": 1, "fps": 3', "truncated"),
     (b'{"format": "puppetcam.session", "version": 1, "sets": ' + b"9" * 5000 + b"}", "too large"),
     (b"[" * 100000 + b"]" * 100000, "nested more than"),
-    (b"[]", "expected a JSON object"),
+    (b"[]", "not a session manifest"),
 ])
 def test_unreadable_manifests_name_the_file(session, data, problem):
     folder, _ = session
