@@ -110,7 +110,7 @@ def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto
     N = len(puppet.joints)
     # joint rotations, the root's combined with its placement: the root node is the pelvis in the world
     q_wxyz = np.array(samples.q_wxyz)
-    from ..timeline import quat
+    from ..model import batch_rotations as quat
 
     q_wxyz[:, 0] = quat.multiply(samples.root_q_wxyz, samples.q_wxyz[:, 0])
     q_xyzw = _continuous(quat.normalise(q_wxyz))[..., [1, 2, 3, 0]].astype(np.float32)

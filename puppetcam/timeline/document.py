@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model.kinematics import Pose, Skeleton
 from ..model.puppet import Puppet
-from . import quat
+from ..model import batch_rotations as quat
 from .interpolate import evaluate, key_arrays
 from .keyframe import Keyframe
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import quat
+from ..model import batch_rotations as quat
 
 
 @dataclass(frozen=True)

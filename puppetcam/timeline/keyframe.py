@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.kinematics import Pose
-from . import quat
+from ..model import batch_rotations as quat
 
 INTERPOLATIONS = ("stepped", "linear", "smooth")
 MAX_TIME_S = 1e6

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from puppetcam.timeline import quat
+from puppetcam.model import batch_rotations as quat
 
 
 def read(path):

@@ -94,7 +94,7 @@ def to_matrix(q):
 
 def from_matrix(R):
     """Unit quaternions with w >= 0 of rotation matrices: (..., 3, 3) -> (..., 4)."""
-    from ..model.rotations import quaternion_wxyz_from_matrix
+    from .rotations import quaternion_wxyz_from_matrix
 
     R = np.asarray(R, dtype=float)
     flat = R.reshape(-1, 3, 3)
