@@ -234,15 +234,19 @@ class FieldReader:
         out = np.array(flat, dtype=float)
         return out.reshape([d if d is not None else (s if s is not None else 0) for d, s in zip(dims, shape)])
 
-    def rotation(self, doc, key=None, where="", *, tol=1e-6):
-        """A 3x3 rotation matrix (orthonormal within ``tol``, determinant +1)."""
+    def rotation(self, doc, key=None, where="", *, default=REQUIRED):
+        """A 3x3 rotation matrix, checked by :func:`puppetcam.model.rotations.check_rotation_matrix`."""
+        # (imported here: the model package's own readers import this module)
+        from .model.rotations import check_rotation_matrix
+
         field = self.name(where, key)
-        R = self.array(doc, key, where, shape=(3, 3), lo=-2.0, hi=2.0)  # (a rotation's entries lie in [-1, 1])
-        err = float(np.abs(R.T @ R - np.eye(3)).max())
-        if err > tol or np.linalg.det(R) < 0:
-            raise self.fail(field, f"is not a rotation matrix (orthonormality error {err:.2g}, determinant "
-                                   f"{np.linalg.det(R):.3g})")
-        return R
+        R = self.array(doc, key, where, shape=(3, 3), lo=-2.0, hi=2.0, default=default)  # (entries lie in [-1, 1])
+        if R is default:
+            return default
+        try:
+            return check_rotation_matrix(R, name=field)
+        except ValueError as exc:  # its message starts with the name, which the FileFormatError puts first
+            raise self.fail(field, str(exc).removeprefix(field).lstrip()) from None
 
     # --- documents -------------------------------------------------------------------------------------------
     def header(self, doc, fmt, versions, *, what=""):

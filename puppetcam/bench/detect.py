@@ -35,7 +35,7 @@ from ..synth.problems import look_at, pinhole
 from ..synth.raster import Raster
 from ..synth.render import Hand, render_figure
 from ..model.kinematics import Skeleton, pose_from_angles, rest_pose
-from ..model.rotations import axis_angle_matrix
+from ..model.rotations import matrix_from_axis_angle
 
 KEYS = ("ms_per_frame_640x480", "ms_per_frame_1280x720", "median_centroid_error_px", "p95_centroid_error_px",
         "recall", "false_positive_rate", "wrong_joint")
@@ -97,7 +97,7 @@ def scenes(puppet: Puppet, config: DetectBenchConfig, width, height, focal_px, r
             joint = skel.forward(pose.R_local)[1][puppet.marker_joints[int(rng.integers(len(hues)))]]
             axis = rng.normal(size=3)
             hand = Hand(joint + rng.normal(0.0, 0.04, 3) + np.array([0.0, 0.0, 0.03]),
-                        axis_angle_matrix(axis / np.linalg.norm(axis), rng.uniform(0, 2 * np.pi)))
+                        matrix_from_axis_angle(axis / np.linalg.norm(axis), rng.uniform(0, 2 * np.pi)))
         truth = render_figure(raster, puppet, pose, view, camera, hand=hand, background_rgb=background)
         yield degrade(raster.colour, rng, _jitter(rng, look)), truth, n // config.frames_per_camera
 

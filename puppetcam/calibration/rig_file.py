@@ -27,6 +27,7 @@ import numpy as np
 from ..fields import FieldReader, describe
 from ..fileio import atomic_write_json, read_json
 from ..model.camera import Intrinsics
+from ..model.rotations import check_rotation_matrix
 from ..model.views import Rig
 from .board import BoardSpec
 from .sanity import read_intrinsics
@@ -51,12 +52,8 @@ class RigCamera:
     observations: int = 0
 
     def __post_init__(self):
-        R = np.array(self.R_cam_from_rig, dtype=float)
+        R = check_rotation_matrix(self.R_cam_from_rig, name=f"{self.camera_id}: R_cam_from_rig")
         t = np.array(self.t_cam_from_rig, dtype=float).ravel()
-        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-            raise ValueError(f"{self.camera_id}: R_cam_from_rig must be a finite 3x3 matrix")
-        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-            raise ValueError(f"{self.camera_id}: R_cam_from_rig is not a rotation matrix")
         if t.shape != (3,) or not np.all(np.isfinite(t)):
             raise ValueError(f"{self.camera_id}: t_cam_from_rig must be 3 finite numbers")
         if not isinstance(self.intrinsics, Intrinsics):

@@ -36,6 +36,7 @@ import numpy as np
 
 from .. import __version__
 from ..fileio import atomic_write_bytes, atomic_write_text
+from ..model.batch_rotations import concatenate_quaternions, normalise_quaternions, smooth_quaternion_trajectory
 from ..timeline import Timeline
 from .common import DEFAULT_FPS, check_finite, check_fps, check_frames, export_scale
 
@@ -54,15 +55,6 @@ class GltfAsset:
 
 def _pad4(data: bytes, fill=b"\0"):
     return data + fill * (-len(data) % 4)
-
-
-def _continuous(q):
-    """Flip signs so consecutive quaternions (F, ..., 4) have a positive dot product."""
-    q = np.array(q, dtype=float)
-    for f in range(1, q.shape[0]):
-        flip = np.sum(q[f] * q[f - 1], axis=-1) < 0
-        q[f][flip] *= -1.0
-    return q
 
 
 def _choose(timeline: Timeline, sampling):
@@ -110,10 +102,8 @@ def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto
     N = len(puppet.joints)
     # joint rotations, the root's combined with its placement: the root node is the pelvis in the world
     q_wxyz = np.array(samples.q_wxyz)
-    from ..model import batch_rotations as quat
-
-    q_wxyz[:, 0] = quat.multiply(samples.root_q_wxyz, samples.q_wxyz[:, 0])
-    q_xyzw = _continuous(quat.normalise(q_wxyz))[..., [1, 2, 3, 0]].astype(np.float32)
+    q_wxyz[:, 0] = concatenate_quaternions(samples.root_q_wxyz, samples.q_wxyz[:, 0])
+    q_xyzw = smooth_quaternion_trajectory(normalise_quaternions(q_wxyz))[..., [1, 2, 3, 0]].astype(np.float32)
     with np.errstate(over="ignore"):  # too large for float32: refused by name just below
         root_t = (samples.root_t_m * scale).astype(np.float32)
         offsets = (np.array([j.offset_m for j in puppet.joints], dtype=float) * scale).astype(np.float32)

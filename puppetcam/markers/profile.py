@@ -32,7 +32,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import FileFormatError
 from ..fields import FieldReader
 from ..fileio import atomic_write_json, read_json
 from .image import check_image
@@ -317,9 +316,9 @@ def load_positions(path):
     """Clicked marker positions: a JSON object joint -> [x, y] (or {"points": {...}})."""
     path = Path(path)
     doc = read_json(path, what="positions file", max_bytes=MAX_PROFILE_BYTES)
+    r = FieldReader(path)
     if isinstance(doc, dict) and isinstance(doc.get("points"), dict):
         doc = doc["points"]
-    if not isinstance(doc, dict) or not doc:
-        raise FileFormatError(path, "", "expected an object of joint name -> [x, y]")
-    r = FieldReader(path)
+    if not r.object(doc, None, "positions"):
+        raise r.fail("positions", "must map joint names to [x, y], got an empty object")
     return {k: tuple(r.array(doc, k, shape=(2,), lo=-1e6, hi=1e6)) for k in doc}

@@ -1,15 +1,18 @@
-"""Batched unit-quaternion arithmetic for interpolation on the rotation group.
+"""Rotation helpers over stacks of rotations: the batch twins of :mod:`puppetcam.model.rotations`.
 
 Quaternions are ``q_wxyz`` (scalar first), as everywhere in puppetcam; every function broadcasts over the
-leading axes: ``q`` has shape (..., 4). Rotation vectors (axis times angle, radians) have shape (..., 3).
+leading axes: ``q`` has shape (..., 4). Compact axis-angles (rotation vectors, axis times angle, radians) have
+shape (..., 3), rotation matrices (..., 3, 3). The timeline interpolates with these on the rotation group.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .rotations import quaternion_from_matrix
 
-def multiply(a, b):
+
+def concatenate_quaternions(a, b):
     """Hamilton product ``a * b`` (rotate by b, then by a): shapes (..., 4), (..., 4) -> (..., 4)."""
     aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
     bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
@@ -19,14 +22,15 @@ def multiply(a, b):
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
-def conjugate(q):
-    """Inverse of a unit quaternion: shape (..., 4)."""
+def conjugate_quaternions(q):
+    """Inverse of unit quaternions: shape (..., 4)."""
     q = np.asarray(q, dtype=float)
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def log(q):
-    """Rotation vector of unit quaternions (angle in [0, 2*pi) as given; pass shortest-arc ones for [0, pi]).
+def compact_axis_angles_from_quaternions(q):
+    """Rotation vectors of unit quaternions (the logarithm map; angle in [0, 2*pi) as given: pass shortest-arc
+    ones for [0, pi]).
 
     q : (..., 4) -> (..., 3)
     """
@@ -36,12 +40,13 @@ def log(q):
     angle = 2.0 * np.arctan2(s, q[..., 0])
     # angle / s -> 2 / w as s -> 0
     with np.errstate(invalid="ignore", divide="ignore"):
-        factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0 / np.where(q[..., 0] == 0, 1.0, q[..., 0]))
+        factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0),
+                          2.0 / np.where(q[..., 0] == 0, 1.0, q[..., 0]))
     return v * factor[..., None]
 
 
-def exp(omega):
-    """Unit quaternion of rotation vectors: (..., 3) -> (..., 4)."""
+def quaternions_from_compact_axis_angles(omega):
+    """Unit quaternions of rotation vectors (the exponential map): (..., 3) -> (..., 4)."""
     omega = np.asarray(omega, dtype=float)
     theta = np.linalg.norm(omega, axis=-1)
     half = 0.5 * theta
@@ -50,53 +55,77 @@ def exp(omega):
     return np.concatenate([np.cos(half)[..., None], omega * k[..., None]], axis=-1)
 
 
-def same_hemisphere(q, reference):
-    """``q`` with its sign flipped where it lies more than 90 degrees (in 4D) from ``reference``: the shortest arc."""
+def pick_closest_quaternions(q, reference):
+    """``q`` with its sign flipped where it lies more than 90 degrees (in 4D) from ``reference``: the shortest arc.
+
+    q : (..., 4); reference : broadcastable to it -> (..., 4)
+    """
     q = np.asarray(q, dtype=float)
     d = np.sum(q * reference, axis=-1, keepdims=True)
     return np.where(d < 0.0, -q, q)
 
 
-def relative(a, b):
-    """Shortest-arc rotation vector taking a to b in a's body frame, ``log(a^-1 b)``: (..., 4) x2 -> (..., 3)."""
-    d = multiply(conjugate(a), b)
-    d = np.where(d[..., :1] < 0.0, -d, d)
-    return log(d)
+def smooth_quaternion_trajectory(q):
+    """Signs flipped so consecutive quaternions along the first axis have a positive dot product (a sampled
+    curve whose components a player interpolates takes the short way): (F, ..., 4) -> (F, ..., 4), a copy."""
+    q = np.array(q, dtype=float)
+    for f in range(1, q.shape[0]):
+        q[f] = pick_closest_quaternions(q[f], q[f - 1])
+    return q
 
 
-def slerp(a, b, u):
+def compact_axis_angles_between_quaternions(a, b):
+    """Shortest-arc rotation vectors taking a to b in a's body frame, ``log(a^-1 b)``: (..., 4) x2 -> (..., 3)."""
+    return compact_axis_angles_from_quaternions(canonical_quaternions(
+        concatenate_quaternions(conjugate_quaternions(a), b)))
+
+
+def quaternion_slerp_batch(a, b, u):
     """Spherical linear interpolation along the shortest arc, ``a * exp(u * log(a^-1 b))``.
 
     a, b : (..., 4); u : broadcastable to the leading shape (0 gives a, 1 gives b) -> (..., 4)
     """
     u = np.asarray(u, dtype=float)
-    return normalise(multiply(a, exp(relative(a, b) * u[..., None])))
+    step = quaternions_from_compact_axis_angles(compact_axis_angles_between_quaternions(a, b) * u[..., None])
+    return normalise_quaternions(concatenate_quaternions(a, step))
 
 
-def normalise(q):
+def normalise_quaternions(q):
+    """Quaternions scaled to unit norm: (..., 4) -> (..., 4)."""
     q = np.asarray(q, dtype=float)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
-def canonical(q):
-    """The sign with w >= 0 (q and -q are the same rotation)."""
+def canonical_quaternions(q):
+    """The sign with w >= 0 (q and -q are the same rotation): (..., 4) -> (..., 4)."""
     q = np.asarray(q, dtype=float)
     return np.where(q[..., :1] < 0.0, -q, q)
 
 
-def to_matrix(q):
-    """Rotation matrices of (not necessarily unit) quaternions: (..., 4) -> (..., 3, 3)."""
-    w, x, y, z = np.moveaxis(normalise(q), -1, 0)
+def matrices_from_quaternions(q):
+    """Rotation matrices of (not necessarily unit) quaternions ``q_wxyz``: (..., 4) -> (..., 3, 3)."""
+    w, x, y, z = np.moveaxis(normalise_quaternions(q), -1, 0)
     return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
                      np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
                      np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
 
 
-def from_matrix(R):
-    """Unit quaternions with w >= 0 of rotation matrices: (..., 3, 3) -> (..., 4)."""
-    from .rotations import quaternion_wxyz_from_matrix
-
+def quaternions_from_matrices(R):
+    """Unit quaternions ``q_wxyz`` with w >= 0 of rotation matrices: (..., 3, 3) -> (..., 4)."""
     R = np.asarray(R, dtype=float)
     flat = R.reshape(-1, 3, 3)
-    out = np.array([quaternion_wxyz_from_matrix(m) for m in flat]).reshape(R.shape[:-2] + (4,))
+    return np.array([quaternion_from_matrix(m) for m in flat]).reshape(R.shape[:-2] + (4,))
+
+
+def matrices_from_angles(axis, angles):
+    """Rotations by ``angles`` about one coordinate axis (0 x, 1 y, 2 z): (F,) -> (F, 3, 3)."""
+    angles = np.asarray(angles, dtype=float)
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.zeros((len(angles), 3, 3))
+    a, b = [(1, 2), (2, 0), (0, 1)][axis]
+    out[:, axis, axis] = 1.0
+    out[:, a, a] = c
+    out[:, b, b] = c
+    out[:, a, b] = -s
+    out[:, b, a] = s
     return out

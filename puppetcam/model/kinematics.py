@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from .puppet import Puppet
-from .rotations import axis_angle_matrix, cross, euler_from_matrix, matrix_from_euler
+from .rotations import matrix_from_axis_angle, cross, euler_from_matrix, matrix_from_euler
 
 
 @njit(cache=True, nogil=True)
@@ -84,7 +84,7 @@ def pose_from_angles(puppet: Puppet, angles) -> Pose:
             R[i] = matrix_from_euler(j.euler, angles[k:k + 3])
         elif j.dof == "hinge":
             hinge[i] = angles[k]
-            R[i] = axis_angle_matrix(j.axis, angles[k])
+            R[i] = matrix_from_axis_angle(j.axis, angles[k])
         k += j.n_dof
     return Pose(R, hinge)
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..fields import FieldReader, describe
 from ..fileio import read_toml
-from .rotations import _check_sequence
+from .rotations import check_euler_sequence
 
 FORMAT = "puppetcam.puppet"
 VERSION = 1
@@ -199,7 +199,7 @@ def _joint(r, entry, n, index):
     elif dof == "ball":
         euler = r.string(entry, "euler", where, default="ZXY")
         with r.checking(f"{where}.euler"):
-            _check_sequence(euler)
+            check_euler_sequence(euler)
         limits[:] = r.array(entry, "limits_deg", where, shape=(3, 2), lo=-MAX_ANGLE_DEG, hi=MAX_ANGLE_DEG,
                             default=np.array([[-180.0, 180.0]] * 3))
         sigma[:] = r.array(entry, "sigma_deg", where, shape=(3,), lo=0, hi=MAX_ANGLE_DEG, default=np.full(3, 60.0))

@@ -1,8 +1,11 @@
-"""Rotation helpers: exponential map, axis-angle, Euler angles and quaternions.
+"""Rotation helpers on single rotations, named for what they take and give (``matrix_from_quaternion``), and the
+checks every boundary that takes a rotation uses (:func:`check_rotation_matrix`, :func:`check_unit_quaternions`).
+Their twins over stacks of rotations are in :mod:`puppetcam.model.batch_rotations`.
 
 Conventions, stated once: rotation matrices act on column vectors (``p_parent = R @ p_child``);
-quaternions are ``q_wxyz`` (scalar first, unit norm); Euler sequences are *intrinsic* and written
-in upper case, e.g. ``"ZXY"`` means ``R = Rz(a) @ Rx(b) @ Ry(c)``. Angles are radians.
+quaternions are ``q_wxyz`` (scalar first, unit norm); a *compact axis-angle* is the rotation vector, axis times
+angle, shape (3,); Euler sequences are *intrinsic* and written in upper case, e.g. ``"ZXY"`` means
+``R = Rz(a) @ Rx(b) @ Ry(c)``. Angles are radians.
 """
 
 from __future__ import annotations
@@ -12,10 +15,59 @@ import math
 import numpy as np
 
 _AXES = {"X": 0, "Y": 1, "Z": 2}
+# How far from orthonormal (max |R^T R - I|) a rotation matrix and from 1 a unit quaternion's norm may be: far
+# above float64 round-off after long products of rotations, far below any real mistake (a scale, a shear)
+ROTATION_TOL = 1e-6
+QUATERNION_TOL = 1e-6
 
 
-def skew(v):
-    """Cross-product matrix: ``skew(v) @ w == np.cross(v, w)``.
+def _first_bad(mask):
+    """Index (a tuple, or ``()`` for a scalar) of the first True in ``mask``."""
+    return tuple(int(i) for i in np.unravel_index(int(np.argmax(mask)), mask.shape)) if mask.ndim else ()
+
+
+def check_rotation_matrix(R, *, name, stacked=False, tol=ROTATION_TOL):
+    """``R`` as a new float64 array, or ValueError naming ``name`` and what is wrong.
+
+    R : ndarray, shape (3, 3), or (N, 3, 3) with ``stacked=True``; finite, orthonormal within ``tol``
+    (max |R^T R - I|) and of determinant +1 (a reflection is refused).
+    """
+    R = np.array(R, dtype=float)
+    if R.shape[-2:] != (3, 3) or R.ndim != (3 if stacked else 2):
+        raise ValueError(f"{name} must have shape {'(N, 3, 3)' if stacked else '(3, 3)'}, got {R.shape}")
+    finite = np.isfinite(R)
+    if not finite.all():
+        bad = _first_bad(~finite)
+        raise ValueError(f"{name} must be finite, got {R[bad]} at {list(bad)}")
+    err = np.abs(np.einsum("...ji,...jk->...ik", R, R) - np.eye(3)).max(axis=(-2, -1))
+    if np.any(err > tol):
+        at = f" (matrix {_first_bad(err > tol)[0]})" if stacked else ""
+        raise ValueError(f"{name} is not a rotation matrix: orthonormality error {err.max():.2g} > {tol:g}{at}")
+    det = np.linalg.det(R)
+    if np.any(det < 0):
+        at = f" (matrix {_first_bad(det < 0)[0]})" if stacked else ""
+        raise ValueError(f"{name} is not a rotation matrix: determinant {det.min():.3g}, a reflection{at}")
+    return R
+
+
+def check_unit_quaternions(q, *, name, tol=QUATERNION_TOL):
+    """``q`` as a new float64 array, or ValueError naming ``name`` and what is wrong.
+
+    q : ndarray, shape (..., 4), (w, x, y, z) quaternions, finite, of norm 1 within ``tol``.
+    """
+    q = np.array(q, dtype=float)
+    if q.ndim < 1 or q.shape[-1] != 4:
+        raise ValueError(f"{name} must have shape (..., 4) (w, x, y, z), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} must be finite")
+    err = np.abs(np.linalg.norm(q, axis=-1) - 1.0)
+    if np.any(err > tol):
+        raise ValueError(f"{name} must hold unit quaternions (w, x, y, z); norm error {err.max():.3g}")
+    return q
+
+
+def cross_product_matrix(v):
+    """Cross-product matrix: ``cross_product_matrix(v) @ w == np.cross(v, w)``.
 
     v : ndarray, shape (3,)  ->  ndarray, shape (3, 3)
     """
@@ -32,8 +84,9 @@ def cross(a, b):
     return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
 
 
-def exp_so3(omega):
-    """Rotation matrix of the rotation vector ``omega`` (axis times angle), by Rodrigues' formula.
+def matrix_from_compact_axis_angle(omega):
+    """Rotation matrix of the rotation vector ``omega`` (axis times angle), by Rodrigues' formula (the exponential
+    map of SO(3); the solver's jitted kernels have their own copy).
 
     omega : ndarray, shape (3,)  ->  ndarray, shape (3, 3)
     """
@@ -52,13 +105,14 @@ def exp_so3(omega):
                      [-s * y + c * x * z, s * x + c * y * z, 1.0 - c * (x * x + y * y)]])
 
 
-def axis_angle_matrix(axis, angle):
+def matrix_from_axis_angle(axis, angle):
     """Rotation by ``angle`` about the unit vector ``axis``: shape (3,), float -> shape (3, 3)."""
-    return exp_so3(np.asarray(axis, dtype=float) * angle)
+    return matrix_from_compact_axis_angle(np.asarray(axis, dtype=float) * angle)
 
 
-def log_so3(R):
-    """Rotation vector of a rotation matrix (inverse of :func:`exp_so3`), angle in [0, pi].
+def compact_axis_angle_from_matrix(R):
+    """Rotation vector of a rotation matrix (inverse of :func:`matrix_from_compact_axis_angle`, the logarithm map),
+    angle in [0, pi].
 
     R : ndarray, shape (3, 3)  ->  ndarray, shape (3,)
     """
@@ -79,7 +133,7 @@ def log_so3(R):
     return w * (theta / (2.0 * math.sin(theta)))
 
 
-def rotation_between(a, b):
+def matrix_from_two_vectors(a, b):
     """Smallest rotation taking direction ``a`` onto direction ``b``: shape (3,), (3,) -> (3, 3)."""
     a = np.asarray(a, dtype=float) / np.linalg.norm(a)
     b = np.asarray(b, dtype=float) / np.linalg.norm(b)
@@ -91,20 +145,22 @@ def rotation_between(a, b):
             return np.eye(3)
         # opposite: half a turn about any axis perpendicular to a
         perp = cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
-        return axis_angle_matrix(perp / np.linalg.norm(perp), math.pi)
-    return axis_angle_matrix(v / s, math.atan2(s, c))
+        return matrix_from_axis_angle(perp / np.linalg.norm(perp), math.pi)
+    return matrix_from_axis_angle(v / s, math.atan2(s, c))
 
 
-def _basic(axis_index, angle):
+def matrix_from_angle(axis, angle):
+    """Rotation by ``angle`` about one coordinate axis (0 x, 1 y, 2 z): int, float -> shape (3, 3)."""
     c, s = math.cos(angle), math.sin(angle)
-    if axis_index == 0:
+    if axis == 0:
         return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-    if axis_index == 1:
+    if axis == 1:
         return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _check_sequence(seq):
+def check_euler_sequence(seq):
+    """ValueError unless ``seq`` is three distinct upper-case axes such as ``"ZXY"``."""
     if not (isinstance(seq, str) and len(seq) == 3 and all(ch in _AXES for ch in seq)
             and seq[0] != seq[1] and seq[1] != seq[2] and len(set(seq)) == 3):
         raise ValueError(f"euler sequence must be three distinct axes such as 'ZXY', got {seq!r}")
@@ -112,10 +168,10 @@ def _check_sequence(seq):
 
 def matrix_from_euler(seq, angles):
     """``R = R_seq[0](a0) @ R_seq[1](a1) @ R_seq[2](a2)`` (intrinsic): str, shape (3,) -> (3, 3)."""
-    _check_sequence(seq)
+    check_euler_sequence(seq)
     R = np.eye(3)
     for ch, a in zip(seq, angles):
-        R = R @ _basic(_AXES[ch], float(a))
+        R = R @ matrix_from_angle(_AXES[ch], float(a))
     return R
 
 
@@ -126,7 +182,7 @@ def euler_from_matrix(seq, R):
     twin (a0 + pi, pi - a1, a2 + pi), angles wrapped to (-pi, pi]. At gimbal lock both rows are equal
     splits of the locked angle.
     """
-    _check_sequence(seq)
+    check_euler_sequence(seq)
     i, j, k = (_AXES[ch] for ch in seq)
     # sign of the permutation (i, j, k): +1 for cyclic orders XYZ, YZX, ZXY
     sign = 1.0 if (j - i) % 3 == 1 else -1.0
@@ -149,8 +205,8 @@ def wrap_angle(angle):
     return -((-np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi)
 
 
-def quaternion_wxyz_from_matrix(R):
-    """Unit quaternion (w, x, y, z) with w >= 0 of a rotation matrix: shape (3, 3) -> (4,)."""
+def quaternion_from_matrix(R):
+    """Unit quaternion ``q_wxyz`` (scalar first) with w >= 0 of a rotation matrix: shape (3, 3) -> (4,)."""
     R = np.asarray(R, dtype=float)
     tr = np.trace(R)
     if tr > 0.0:
@@ -169,12 +225,14 @@ def quaternion_wxyz_from_matrix(R):
     return q if q[0] >= 0 else -q
 
 
-def matrix_from_quaternion_wxyz(q):
-    """Rotation matrix of a (not necessarily unit) quaternion (w, x, y, z): shape (4,) -> (3, 3)."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+def matrix_from_quaternion(q):
+    """Rotation matrix of a (not necessarily unit) quaternion ``q_wxyz`` (scalar first): shape (4,) -> (3, 3)."""
+    from .batch_rotations import matrices_from_quaternions  # (the one formula; that module imports this one)
+
+    q = np.asarray(q, dtype=float)
+    if q.shape != (4,):
+        raise ValueError(f"q must have shape (4,), got {q.shape}")
+    return matrices_from_quaternions(q)
 
 
 def mean_rotation(Rs):

@@ -19,6 +19,7 @@ from ..capture.device import DeviceMode
 from ..markers import ColourProfile
 from ..model.camera import Intrinsics
 from ..model.puppet import Puppet, load_puppet, puppet_from_dict
+from ..model.rotations import check_rotation_matrix
 from ..timeline import R_WORLD_FROM_CAMERA_DEFAULT, Timeline
 
 SOURCE_KINDS = ("session", "video", "images", "device")
@@ -59,12 +60,10 @@ class CameraEntry:
         if (self.R_cam_from_rig is None) != (self.t_cam_from_rig is None):
             raise ValueError(f"{self.camera_id}: give both R_cam_from_rig and t_cam_from_rig, or neither")
         if self.R_cam_from_rig is not None:
-            R = np.array(self.R_cam_from_rig, dtype=float)
+            R = check_rotation_matrix(self.R_cam_from_rig, name=f"{self.camera_id}: R_cam_from_rig")
             t = np.array(self.t_cam_from_rig, dtype=float)
-            if R.shape != (3, 3) or t.shape != (3,) or not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))):
-                raise ValueError(f"{self.camera_id}: R_cam_from_rig must be finite (3, 3) and t_cam_from_rig (3,)")
-            if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-                raise ValueError(f"{self.camera_id}: R_cam_from_rig is not a rotation matrix")
+            if t.shape != (3,) or not np.all(np.isfinite(t)):
+                raise ValueError(f"{self.camera_id}: t_cam_from_rig must be 3 finite numbers, got shape {t.shape}")
             R.setflags(write=False)
             t.setflags(write=False)
             object.__setattr__(self, "R_cam_from_rig", R)
@@ -114,13 +113,11 @@ class WorldFrame:
     t_world_from_cam: np.ndarray = None
 
     def __post_init__(self):
-        R = np.array(R_WORLD_FROM_CAMERA_DEFAULT if self.R_world_from_cam is None else self.R_world_from_cam,
-                     dtype=float)
+        R = check_rotation_matrix(R_WORLD_FROM_CAMERA_DEFAULT if self.R_world_from_cam is None
+                                  else self.R_world_from_cam, name="R_world_from_cam")
         t = np.zeros(3) if self.t_world_from_cam is None else np.array(self.t_world_from_cam, dtype=float)
-        if R.shape != (3, 3) or t.shape != (3,) or not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))):
-            raise ValueError("R_world_from_cam must be finite (3, 3) and t_world_from_cam (3,)")
-        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-            raise ValueError("R_world_from_cam is not a rotation matrix")
+        if t.shape != (3,) or not np.all(np.isfinite(t)):
+            raise ValueError(f"t_world_from_cam must be 3 finite numbers, got shape {t.shape}")
         R.setflags(write=False)
         t.setflags(write=False)
         object.__setattr__(self, "R_world_from_cam", R)

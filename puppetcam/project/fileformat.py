@@ -163,10 +163,6 @@ def project_from_document(doc, *, path="<document>") -> Project:
     """The :class:`Project` of a parsed project document (versions 1 to 3); FileFormatError names the file and
     the field."""
     r = FieldReader(path)
-    if isinstance(doc, dict) and doc.get("format") == FORMAT and isinstance(doc.get("version"), int) \
-            and not isinstance(doc.get("version"), bool) and doc["version"] > VERSION:
-        raise r.fail("version", f"the file is version {doc['version']}, written by a newer puppetcam; this one reads "
-                                f"versions up to {VERSION}: upgrade puppetcam to open it")
     r.header(doc, FORMAT, READS, what="puppetcam project")
     name = r.string(doc, "name", default="", max_len=1000)
     puppet_doc = r.object(doc, "puppet")
@@ -176,8 +172,7 @@ def project_from_document(doc, *, path="<document>") -> Project:
     w = r.object(doc, "world", default={})
     with r.checking("world"):
         world = WorldFrame(r.string(w, "reference_camera", "world", default=None),
-                           r.rotation(w, "R_world_from_cam", "world") if w.get("R_world_from_cam") is not None
-                           else None,
+                           r.rotation(w, "R_world_from_cam", "world", default=None),
                            r.array(w, "t_world_from_cam", "world", shape=(3,), lo=-1e6, hi=1e6, default=None))
     fps = r.number(doc, "fps", default=DEFAULT_FPS)
     if not 0 < fps <= MAX_FPS:

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from ..model.kinematics import Skeleton
-from ..model.rotations import log_so3
+from ..model.rotations import compact_axis_angle_from_matrix
 from . import kernel_init
 from .limits import violations
 
@@ -226,7 +226,7 @@ def ray_sphere(ray, centre, radius):
 
 def implausibility(skel, R_local, hinge):
     """Limit violation (radians) plus a weak pull toward the rest pose in prior sigmas, to break ties."""
-    angle = np.array([np.linalg.norm(log_so3(R)) for R in R_local])
+    angle = np.array([np.linalg.norm(compact_axis_angle_from_matrix(R)) for R in R_local])
     spread = np.bincount(skel.dof_joint, weights=skel.dof_sigma, minlength=len(angle)) / np.maximum(skel.dof_count, 1)
     prior = np.sum(np.divide(angle, spread, out=np.zeros_like(angle), where=skel.dof_count > 0) ** 2)
     return float(violations(skel, R_local, hinge).sum()) + PRIOR_WEIGHT * prior

@@ -19,6 +19,8 @@ from ..model.kinematics import _matmul3, _matvec3, forward
 MIN_DEPTH = 1e-6  # a marker at or behind the camera makes a candidate state invalid
 
 
+# A jitted copy of puppetcam.model.rotations.matrix_from_compact_axis_angle, written into ``out``: compiled code
+# cannot call the numpy one, and the LM loop runs it for every ball joint at every step.
 @njit(cache=True, nogil=True)
 def _exp_so3(x, y, z, out):
     theta2 = x * x + y * y + z * z

@@ -33,6 +33,7 @@ def _frame(a, b):
     return F
 
 
+# A jitted copy of puppetcam.model.rotations.matrix_from_two_vectors, for the compiled cold start.
 @njit(cache=True, nogil=True)
 def _rotation_between(a, b):
     """Smallest rotation taking unit a onto unit b."""

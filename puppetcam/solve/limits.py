@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ..model.kinematics import Skeleton
-from ..model.rotations import axis_angle_matrix, euler_from_matrix, wrap_angle
+from ..model.rotations import matrix_from_axis_angle, euler_from_matrix, wrap_angle
 from .state import State
 
 TWO_PI = 2.0 * math.pi
@@ -40,7 +40,7 @@ def wrap_hinges(skel: Skeleton, state: State):
         wrapped = centre + float(wrap_angle(theta - centre))
         if _interval_distance(wrapped, lo, hi) < _interval_distance(theta, lo, hi) - 1e-12:
             state.hinge[i] = wrapped
-            state.R_local[i] = axis_angle_matrix(j.axis, wrapped)
+            state.R_local[i] = matrix_from_axis_angle(j.axis, wrapped)
 
 
 def joint_violation(joint, R_local, hinge_angle):
@@ -81,7 +81,7 @@ def canonicalise(skel: Skeleton, state: State):
         if abs(bone @ jh.axis) > 1e-6:
             continue  # the flip would move the joints: not a canonicalisation
         before = joint_violation(joints[b], state.R_local[b], 0.0) + joint_violation(jh, None, state.hinge[h])
-        R_b = state.R_local[b] @ axis_angle_matrix(bone, math.pi)
+        R_b = state.R_local[b] @ matrix_from_axis_angle(bone, math.pi)
         theta = -state.hinge[h]
         lo, hi = jh.limits[0]
         centre = 0.5 * (lo + hi)
@@ -90,6 +90,6 @@ def canonicalise(skel: Skeleton, state: State):
         if after < before - 1e-12:
             state.R_local[b] = R_b
             state.hinge[h] = theta
-            state.R_local[h] = axis_angle_matrix(jh.axis, theta)
+            state.R_local[h] = matrix_from_axis_angle(jh.axis, theta)
             flipped.append(int(h))
     return flipped

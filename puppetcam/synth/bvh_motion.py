@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import FileFormatError
+from ..model.batch_rotations import matrices_from_angles
 
 _AXES = {"Xrotation": 0, "Yrotation": 1, "Zrotation": 2}
 _POS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
@@ -57,7 +58,7 @@ class BvhMotion:
                 if ch in _POS:
                     local_t[:, _POS[ch]] += v
                 else:
-                    local_R = local_R @ _axis_rotations(_AXES[ch], np.radians(v))
+                    local_R = local_R @ matrices_from_angles(_AXES[ch], np.radians(v))
             p = self.parent[j]
             if p < 0:
                 R[:, j], P[:, j] = local_R, local_t
@@ -65,18 +66,6 @@ class BvhMotion:
                 R[:, j] = R[:, p] @ local_R
                 P[:, j] = P[:, p] + np.einsum("fab,fb->fa", R[:, p], local_t)
         return R, P
-
-
-def _axis_rotations(axis, angles):
-    c, s = np.cos(angles), np.sin(angles)
-    out = np.zeros((len(angles), 3, 3))
-    a, b = [(1, 2), (2, 0), (0, 1)][axis]
-    out[:, axis, axis] = 1.0
-    out[:, a, a] = c
-    out[:, b, b] = c
-    out[:, a, b] = -s
-    out[:, b, a] = s
-    return out
 
 
 def load_bvh(path):

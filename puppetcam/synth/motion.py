@@ -13,7 +13,7 @@ import numpy as np
 
 from ..model.kinematics import Skeleton, angles_from_pose, pose_from_angles, rest_pose
 from ..model.puppet import Puppet
-from ..model.rotations import axis_angle_matrix
+from ..model.rotations import matrix_from_axis_angle
 from .render import Hand
 
 
@@ -73,7 +73,7 @@ def keyframe_motion(puppet: Puppet, rng, *, keys=5, hold_s=0.5, move_s=0.35, fps
     for k in range(keys):
         for _ in range(hold_n):
             poses.append(pose_from_angles(puppet, angles[k]))
-            Rs.append(axis_angle_matrix(np.array([0.0, 1.0, 0.0]), yaw[k]))
+            Rs.append(matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), yaw[k]))
             hands.append(None)
         if k + 1 == keys:
             break
@@ -83,12 +83,12 @@ def keyframe_motion(puppet: Puppet, rng, *, keys=5, hold_s=0.5, move_s=0.35, fps
             a = (1 - s) * angles[k] + s * angles[k + 1]
             pose = pose_from_angles(puppet, a)
             poses.append(pose)
-            Rs.append(axis_angle_matrix(np.array([0.0, 1.0, 0.0]), (1 - s) * yaw[k] + s * yaw[k + 1]))
+            Rs.append(matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), (1 - s) * yaw[k] + s * yaw[k + 1]))
             if hand:
                 joint = skel.forward(pose.R_local)[1][target_joint]
                 reach = np.sin(np.pi * (f + 1) / (move_n + 1))  # comes in, then leaves
                 centre = joint + np.array([0.06, 0.02, 0.05]) + (1 - reach) * away
-                R = axis_angle_matrix(np.array([0.0, 1.0, 0.0]), np.radians(200.0))
+                R = matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), np.radians(200.0))
                 hands.append(Hand(centre, R))
             else:
                 hands.append(None)

@@ -121,11 +121,11 @@ def make_problem(puppet: Puppet, rng: np.random.Generator, *, n_cameras=2, noise
 def perturb(puppet: Puppet, problem: SyntheticProblem, rng, *, joint_deg=5.0, view_deg=2.0, view_t_frac=0.03):
     """The warm start of the benchmark: truth with each joint turned by ``joint_deg`` about a random axis and
     each view by ``view_deg`` and moved by ``view_t_frac`` of the figure's height. Returns (pose, views)."""
-    from ..model.rotations import axis_angle_matrix
+    from ..model.rotations import matrix_from_axis_angle
 
     def rand_rot(deg):
         axis = rng.normal(size=3)
-        return axis_angle_matrix(axis / np.linalg.norm(axis), math.radians(deg))
+        return matrix_from_axis_angle(axis / np.linalg.norm(axis), math.radians(deg))
 
     R = np.array(problem.pose.R_local)
     hinge = np.array(problem.pose.hinge_angle)
@@ -134,7 +134,7 @@ def perturb(puppet: Puppet, problem: SyntheticProblem, rng, *, joint_deg=5.0, vi
             R[i] = R[i] @ rand_rot(joint_deg)
         elif j.dof == "hinge":
             hinge[i] += math.radians(joint_deg) * rng.choice([-1.0, 1.0])
-            R[i] = axis_angle_matrix(j.axis, hinge[i])
+            R[i] = matrix_from_axis_angle(j.axis, hinge[i])
     views = []
     for v in problem.views:
         d = rng.normal(size=3)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..model.kinematics import Pose, angles_from_pose, pose_from_angles
 from ..model.puppet import Puppet
-from ..model.rotations import axis_angle_matrix
+from ..model.rotations import matrix_from_axis_angle
 from .bvh_motion import BvhMotion
 from .motion import PuppetMotion, clip_to_limits
 
@@ -144,7 +144,7 @@ def raw_limb_poses(puppet: Puppet, at, limbs, bend=None):
                 # signed: a limb bent against its hinge (a hyperextended knee) gets a negative angle
                 ang = float(np.arctan2(np.dot(lo, side), np.dot(lo, u)))
                 hinge[child] = ang
-                R_local[child] = axis_angle_matrix(axis, ang)
+                R_local[child] = matrix_from_axis_angle(axis, ang)
             elif joint.dof == "hinge" and puppet.children(child):
                 axis = joint.axis
                 b0 = np.cross(axis, c0)
@@ -158,7 +158,7 @@ def raw_limb_poses(puppet: Puppet, at, limbs, bend=None):
                 R_local[i] = _frame_from(upper, perp) @ _frame_from(c0, b0).T
                 ang = float(np.arccos(np.clip(np.dot(u, lo), -1.0, 1.0)))
                 hinge[child] = ang
-                R_local[child] = axis_angle_matrix(axis, ang)
+                R_local[child] = matrix_from_axis_angle(axis, ang)
             else:
                 R_local[i] = _frame_from(upper, np.array([0.0, 0.0, 1.0])) @ _frame_from(c0, np.array([0.0, 0.0, 1.0])).T
         poses.append(Pose(R_local, hinge))

@@ -19,7 +19,7 @@ import numpy as np
 from ..markers.profile import hue_of_hex
 from ..model.kinematics import Pose, Skeleton, angles_from_pose, pose_from_angles
 from ..model.puppet import Puppet
-from ..model.rotations import axis_angle_matrix
+from ..model.rotations import matrix_from_axis_angle
 from .disturb import Degradation, clutter_background, degrade, random_degradation
 from .motion import PuppetMotion, clip_to_limits, keyframe_motion
 from .problems import look_at, pinhole, random_pose
@@ -156,7 +156,7 @@ def _random_motion(puppet, frames, rng, fps):
         angles = angles_from_pose(puppet, random_pose(puppet, rng, scale=0.8))
         poses.append(pose_from_angles(puppet, clip_to_limits(puppet, angles)))
         yaw, pitch = math.radians(rng.uniform(-60, 60)), math.radians(rng.uniform(-15, 15))
-        Rs.append(axis_angle_matrix(np.array([0.0, 1.0, 0.0]), yaw) @ axis_angle_matrix(np.array([1.0, 0, 0]), pitch))
+        Rs.append(matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), yaw) @ matrix_from_axis_angle(np.array([1.0, 0, 0]), pitch))
         ts.append(rng.normal(0.0, 0.02, 3))
     return PuppetMotion(tuple(poses), np.array(Rs), np.array(ts), fps, (None,) * frames, "random")
 
@@ -175,7 +175,7 @@ def _real_motion(puppet, frames, rng, fps):
         # face the cameras (+z) on average, with a random turn, and stand at the origin
         fwd = clip.R_world_from_root[:, :, 2].mean(axis=0)
         yaw = -math.atan2(fwd[0], fwd[2]) + math.radians(rng.uniform(-30, 30))
-        R = axis_angle_matrix(np.array([0.0, 1.0, 0.0]), yaw)
+        R = matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), yaw)
         parts.append((clip.poses, R @ clip.R_world_from_root,
                       (clip.t_world_from_root - clip.t_world_from_root.mean(axis=0)) @ R.T))
         total += clip.frames

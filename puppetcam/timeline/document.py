@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model.kinematics import Pose, Skeleton
 from ..model.puppet import Puppet
-from ..model import batch_rotations as quat
+from ..model.batch_rotations import matrices_from_quaternions
 from .interpolate import evaluate, key_arrays
 from .keyframe import Keyframe
 
@@ -80,15 +80,15 @@ class Samples:
     @property
     def R_local(self):
         """(F, N, 3, 3)."""
-        return quat.to_matrix(self.q_wxyz)
+        return matrices_from_quaternions(self.q_wxyz)
 
     @property
     def R_world_from_root(self):
         """(F, 3, 3)."""
-        return quat.to_matrix(self.root_q_wxyz)
+        return matrices_from_quaternions(self.root_q_wxyz)
 
     def pose(self, f) -> Pose:
-        return Pose(quat.to_matrix(self.q_wxyz[f]), np.array(self.hinge_rad[f]))
+        return Pose(matrices_from_quaternions(self.q_wxyz[f]), np.array(self.hinge_rad[f]))
 
     def joint_world(self, puppet: Puppet, *, scale=1.0):
         """World positions and orientations of every joint in every frame.

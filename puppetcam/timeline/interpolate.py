@@ -20,7 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import batch_rotations as quat
+from ..model.batch_rotations import (canonical_quaternions, compact_axis_angles_between_quaternions,
+                                     concatenate_quaternions, quaternion_slerp_batch,
+                                     quaternions_from_compact_axis_angles)
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,7 @@ def _slopes(times, q, values):
     if K < 2:
         return omega, slope
     dt = np.diff(times)
-    seg_w = quat.relative(q[:-1], q[1:]) / dt[:, None, None]  # (K-1, N+1, 3)
+    seg_w = compact_axis_angles_between_quaternions(q[:-1], q[1:]) / dt[:, None, None]  # (K-1, N+1, 3)
     seg_v = np.diff(values, axis=0) / dt[:, None]
     omega[0], omega[-1] = seg_w[0], seg_w[-1]
     slope[0], slope[-1] = seg_v[0], seg_v[-1]
@@ -93,7 +95,7 @@ def evaluate(keys: KeyArrays, t):
     if lin.any():
         i = seg[lin]
         u = (t[lin] - times[i]) / (times[i + 1] - times[i])
-        out_q[lin] = quat.slerp(q[i], q[i + 1], u[:, None])
+        out_q[lin] = quaternion_slerp_batch(q[i], q[i + 1], u[:, None])
         out_v[lin] = values[i] + u[:, None] * (values[i + 1] - values[i])
     smooth = moving & (modes[seg] == 2)
     if smooth.any():
@@ -102,17 +104,21 @@ def evaluate(keys: KeyArrays, t):
         h = times[i + 1] - times[i]
         u = (t[smooth] - times[i]) / h
         # Bezier control points a third of the way along each end's tangent
-        c1 = quat.multiply(q[i], quat.exp(omega[i] * (h / 3.0)[:, None, None]))
-        c2 = quat.multiply(q[i + 1], quat.exp(-omega[i + 1] * (h / 3.0)[:, None, None]))
+        third = (h / 3.0)[:, None, None]
+        c1 = concatenate_quaternions(q[i], quaternions_from_compact_axis_angles(omega[i] * third))
+        c2 = concatenate_quaternions(q[i + 1], quaternions_from_compact_axis_angles(-omega[i + 1] * third))
         uu = u[:, None]
-        a, b, c = quat.slerp(q[i], c1, uu), quat.slerp(c1, c2, uu), quat.slerp(c2, q[i + 1], uu)
-        out_q[smooth] = quat.slerp(quat.slerp(a, b, uu), quat.slerp(b, c, uu), uu)
+        # de Casteljau on the sphere
+        a, b, c = (quaternion_slerp_batch(q[i], c1, uu), quaternion_slerp_batch(c1, c2, uu),
+                   quaternion_slerp_batch(c2, q[i + 1], uu))
+        out_q[smooth] = quaternion_slerp_batch(quaternion_slerp_batch(a, b, uu), quaternion_slerp_batch(b, c, uu),
+                                               uu)
         u2, u3 = u * u, u * u * u
         h00, h10, h01, h11 = 2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, -2 * u3 + 3 * u2, u3 - u2
         out_v[smooth] = (h00[:, None] * values[i] + (h10 * h)[:, None] * slope[i]
                          + h01[:, None] * values[i + 1] + (h11 * h)[:, None] * slope[i + 1])
     H = len(keys.hinge_joints)
     if H and moving.any():
-        out_q[np.ix_(moving, keys.hinge_joints)] = quat.canonical(
-            quat.exp(keys.hinge_axes[None] * out_v[moving][:, :H, None]))
+        out_q[np.ix_(moving, keys.hinge_joints)] = canonical_quaternions(
+            quaternions_from_compact_axis_angles(keys.hinge_axes[None] * out_v[moving][:, :H, None]))
     return out_q, out_v

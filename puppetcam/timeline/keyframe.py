@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.kinematics import Pose
-from ..model import batch_rotations as quat
+from ..model.batch_rotations import matrices_from_quaternions, quaternions_from_matrices
+from ..model.rotations import check_unit_quaternions
 
 INTERPOLATIONS = ("stepped", "linear", "smooth")
 MAX_TIME_S = 1e6
@@ -41,14 +42,6 @@ def _frozen(a, shape, name):
         raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
     arr.setflags(write=False)
     return arr
-
-
-def _check_unit(q, name):
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"{name} must be finite")
-    err = np.abs(np.linalg.norm(q, axis=-1) - 1.0)
-    if np.any(err > 1e-6):
-        raise ValueError(f"{name} must hold unit quaternions (w, x, y, z); norm error {err.max():.3g}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,7 +85,7 @@ class Keyframe:
         if q.ndim != 2 or q.shape[1] != 4 or q.shape[0] < 1:
             raise ValueError(f"q_wxyz must have shape (N, 4), got {q.shape}")
         n = q.shape[0]
-        _check_unit(q, "q_wxyz")
+        q = check_unit_quaternions(q, name="q_wxyz")
         q.setflags(write=False)
         object.__setattr__(self, "q_wxyz", q)
         hinge = _frozen(self.hinge_rad, (n,), "hinge_rad")
@@ -101,8 +94,8 @@ class Keyframe:
             raise ValueError(f"hinge_rad must be finite angles of at most {MAX_HINGE_RAD:g} rad in size; joint {bad} "
                              f"has {float(hinge[bad])!r}")
         object.__setattr__(self, "hinge_rad", hinge)
-        rq = _frozen(self.root_q_wxyz, (4,), "root_q_wxyz")
-        _check_unit(rq, "root_q_wxyz")
+        rq = check_unit_quaternions(_frozen(self.root_q_wxyz, (4,), "root_q_wxyz"), name="root_q_wxyz")
+        rq.setflags(write=False)
         object.__setattr__(self, "root_q_wxyz", rq)
         rt = _frozen(self.root_t_m, (3,), "root_t_m")
         if not np.all(np.isfinite(rt)):
@@ -130,12 +123,12 @@ class Keyframe:
     @property
     def pose(self) -> Pose:
         """The key's internal pose (rotation matrices from the quaternions)."""
-        return Pose(quat.to_matrix(self.q_wxyz), np.array(self.hinge_rad))
+        return Pose(matrices_from_quaternions(self.q_wxyz), np.array(self.hinge_rad))
 
     @property
     def R_world_from_root(self):
         """ndarray, shape (3, 3)."""
-        return quat.to_matrix(self.root_q_wxyz)
+        return matrices_from_quaternions(self.root_q_wxyz)
 
     def replace(self, **changes):
         """A copy with some fields changed (validated like a new key)."""
@@ -169,8 +162,9 @@ def keyframe_from_pose(time_s, pose: Pose, *, R_world_from_root=None, t_world_fr
     if R_root.shape != (3, 3):
         raise ValueError(f"R_world_from_root must have shape (3, 3), got {R_root.shape}")
     R_local = np.asarray(pose.R_local, dtype=float)
-    return Keyframe(time_s, quat.from_matrix(R_local), np.asarray(pose.hinge_angle, dtype=float),
-                    quat.from_matrix(R_root), t_root, interpolation, tuple(source_frames), rms_px, joint_std_deg)
+    return Keyframe(time_s, quaternions_from_matrices(R_local), np.asarray(pose.hinge_angle, dtype=float),
+                    quaternions_from_matrices(R_root), t_root, interpolation, tuple(source_frames), rms_px,
+                    joint_std_deg)
 
 
 def root_placement_from_view(view, *, R_world_from_cam=None, t_world_from_cam=None):

@@ -76,7 +76,9 @@ def test_rig_needs_shared_views_and_a_charuco_board():
 @pytest.mark.parametrize("edit,field", [
     (lambda d: d.update(version=3), "version"),
     (lambda d: d["cameras"][1].update(R_cam_from_rig=[[1, 0, 0], [0, 1, 0], [0, 0, 2]]),
-     r"cameras\[1\].*not a rotation"),
+     r"rig\.json: cameras\[1\]\.R_cam_from_rig: is not a rotation matrix: orthonormality error"),
+    (lambda d: d["cameras"][0].update(R_cam_from_rig=[[0, 1, 0], [1, 0, 0], [0, 0, 1]]),
+     r"rig\.json: cameras\[0\]\.R_cam_from_rig: is not a rotation matrix: determinant -1, a reflection"),
     (lambda d: d["cameras"][0].pop("K"), r"cameras\[0\].K: missing"),
     (lambda d: d.update(reference="camX"), "reference"),
     (lambda d: d.update(units="mm"), "units"),

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from puppetcam.model.rotations import axis_angle_matrix
+from puppetcam.model.rotations import matrix_from_axis_angle
 from puppetcam.synth.problems import random_pose
 from puppetcam.timeline import Timeline, keyframe_from_pose
 
@@ -11,8 +11,8 @@ def export_timeline(puppet, rng, modes=("smooth", "linear", "stepped", "smooth",
     """Five keys over 2 s, the figure walking forward and turning about the vertical; big joint rotations."""
     keys = []
     for n, mode in enumerate(modes):
-        yaw = axis_angle_matrix(np.array([0.0, 1.0, 0.0]), 0.9 * n - 1.0)
-        tilt = axis_angle_matrix(np.array([1.0, 0.0, 0.0]), 0.3 * np.sin(n))
+        yaw = matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.9 * n - 1.0)
+        tilt = matrix_from_axis_angle(np.array([1.0, 0.0, 0.0]), 0.3 * np.sin(n))
         keys.append(keyframe_from_pose(0.5 * n, random_pose(puppet, rng), R_world_from_root=yaw @ tilt,
                                        t_world_from_root=[0.05 * n, 0.16 + 0.01 * n, 0.1 * n], interpolation=mode))
     return Timeline(puppet, keys)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from puppetcam.model import batch_rotations as quat
+from puppetcam.model.batch_rotations import matrices_from_quaternions, quaternion_slerp_batch
 
 
 def read(path):
@@ -53,7 +53,7 @@ def _sample(times, values, interpolation, t, rotation):
     a, b = values[k], values[k + 1]
     if rotation:  # glTF stores x, y, z, w
         wa, wb = a[:, [3, 0, 1, 2]], b[:, [3, 0, 1, 2]]
-        return quat.slerp(wa, wb, u)[:, [1, 2, 3, 0]]
+        return quaternion_slerp_batch(wa, wb, u)[:, [1, 2, 3, 0]]
     return a + u[:, None] * (b - a)
 
 
@@ -72,7 +72,7 @@ def node_world_positions(doc, buffer, t):
         v = _sample(times, values, s["interpolation"], t, kind == "rotation")
         (Q if kind == "rotation" else T)[:, node] = v
     parent = {c: p for p, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
-    R = quat.to_matrix(Q[..., [3, 0, 1, 2]])
+    R = matrices_from_quaternions(Q[..., [3, 0, 1, 2]])
     R_world = np.empty_like(R)
     p_world = np.empty((F, n, 3))
     for i in range(n):  # parents are listed first by puppetcam

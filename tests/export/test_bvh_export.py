@@ -3,7 +3,7 @@ import pytest
 
 from puppetcam.export.bvh import bvh_document, euler_tracks, format_bvh, write_bvh
 from puppetcam.export.common import export_scale
-from puppetcam.model.rotations import axis_angle_matrix, matrix_from_euler
+from puppetcam.model.rotations import matrix_from_axis_angle, matrix_from_euler
 from export_helpers import export_timeline, fk_world_positions
 
 bvhio = pytest.importorskip("bvhio", reason="bvhio (the third-party BVH reader) is in the test extras")
@@ -47,7 +47,7 @@ def test_bvhio_reads_the_joint_positions_of_puppetcams_kinematics(tmp_path, pupp
 def test_euler_tracks_are_continuous_and_exact():
     # a joint spinning a full turn and a half about a tilted axis: no 360-degree jumps between frames
     axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
-    R = np.array([axis_angle_matrix(axis, a) for a in np.linspace(0, 3 * np.pi, 200)])
+    R = np.array([matrix_from_axis_angle(axis, a) for a in np.linspace(0, 3 * np.pi, 200)])
     e = euler_tracks(R)
     assert np.abs(np.diff(e, axis=0)).max() < 0.2
     for f in range(0, 200, 17):

@@ -77,10 +77,10 @@ def _calibration_seeds(folder, puppet):
 def _rig_seeds(folder, puppet):
     from puppetcam.calibration.board import BoardSpec
     from puppetcam.calibration.rig_file import RigCalibration, RigCamera, save_rig
-    from puppetcam.model.rotations import axis_angle_matrix
+    from puppetcam.model.rotations import matrix_from_axis_angle
     from puppetcam.synth.problems import pinhole
 
-    R = axis_angle_matrix(np.array([0.0, 1.0, 0.0]), 0.6)
+    R = matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.6)
     cams = (RigCamera("cam0", np.eye(3), np.zeros(3), pinhole(640, 480, 600.0), 0.3, 20),
             RigCamera("cam1", R, np.array([-0.4, 0.0, 0.12]), pinhole(1280, 720, 900.0), 0.41, 18))
     save_rig(folder / "seed_rig.json", RigCalibration("cam0", cams, 0.35, 20, BoardSpec()))
@@ -129,7 +129,7 @@ def _profile_seeds(folder, puppet):
 
 def _project_seeds(folder, puppet):
     from puppetcam.markers import default_profile
-    from puppetcam.model.rotations import axis_angle_matrix
+    from puppetcam.model.rotations import matrix_from_axis_angle
     from puppetcam.project import CameraEntry, Project, SourceEntry, save_project
     from puppetcam.synth.problems import pinhole, random_pose
     from puppetcam.timeline import Timeline, keyframe_from_pose
@@ -141,7 +141,7 @@ def _project_seeds(folder, puppet):
                                joint_std_deg=rng.uniform(0, 4, len(puppet.joints)) if n else None)
             for n in range(3)]
     cams = [CameraEntry("cam0", pinhole(640, 480, 610.0), calibration_file="cam0.yaml"),
-            CameraEntry("cam1", pinhole(640, 480, 600.0), axis_angle_matrix(np.array([0.0, 1.0, 0.0]), 0.7),
+            CameraEntry("cam1", pinhole(640, 480, 600.0), matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.7),
                         np.array([0.4, 0.0, 0.1]))]
     project = Project.for_puppet(puppet, name="fuzz", cameras=cams, rig_reference="cam0",
                                  sources=[SourceEntry("video", "cam1.avi", "cam1")], timeline=Timeline(puppet, keys),

@@ -50,8 +50,8 @@ def test_marker_jacobian_matches_finite_differences(puppet, rng):
     h = 1e-6
     for d, (joint, axis) in enumerate(zip(sk.dof_joint, sk.dof_axis)):
         plus, minus = np.array(pose.R_local), np.array(pose.R_local)
-        from puppetcam.model.rotations import axis_angle_matrix
-        plus[joint] = pose.R_local[joint] @ axis_angle_matrix(axis, h)
-        minus[joint] = pose.R_local[joint] @ axis_angle_matrix(axis, -h)
+        from puppetcam.model.rotations import matrix_from_axis_angle
+        plus[joint] = pose.R_local[joint] @ matrix_from_axis_angle(axis, h)
+        minus[joint] = pose.R_local[joint] @ matrix_from_axis_angle(axis, -h)
         numeric = (sk.marker_positions(plus) - sk.marker_positions(minus)) / (2 * h)
         np.testing.assert_allclose(J[:, d], numeric, atol=1e-8)

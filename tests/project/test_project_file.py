@@ -175,6 +175,10 @@ CORRUPTIONS = {
     "a bad camera": (lambda d: d["cameras"][1].update(K=[[0, 0, 0], [0, 0, 0], [0, 0, 1]]), "cameras[1]",
                      "focal"),
     "no timeline": (lambda d: d.pop("timeline"), "timeline", "missing"),
+    "a reflected camera": (lambda d: d["cameras"][1].update(R_cam_from_rig=[[1, 0, 0], [0, 1, 0], [0, 0, -1]]),
+                           "cameras[1].R_cam_from_rig", "is not a rotation matrix: determinant -1, a reflection"),
+    "a sheared world frame": (lambda d: d["world"].update(R_world_from_cam=[[1, 0.5, 0], [0, -1, 0], [0, 0, -1]]),
+                              "world.R_world_from_cam", "is not a rotation matrix: orthonormality error"),
 }
 
 

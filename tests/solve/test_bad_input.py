@@ -76,7 +76,7 @@ def test_garbage_points_fail_without_nan(puppet, rng):
 
 
 def test_bad_rig_is_rejected():
-    with pytest.raises(ValueError, match="proper rotation"):
+    with pytest.raises(ValueError, match="R_cam_from_rig is not a rotation matrix"):
         Rig(np.full((2, 3, 3), 2.0), np.zeros((2, 3)))
     with pytest.raises(ValueError, match=r"\(C, 3, 3\)"):
         Rig(np.eye(3), np.zeros(3))

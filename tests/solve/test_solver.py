@@ -7,7 +7,7 @@ import pytest
 
 from puppetcam.model import pose_from_angles
 from puppetcam.model.kinematics import Pose
-from puppetcam.model.rotations import axis_angle_matrix
+from puppetcam.model.rotations import matrix_from_axis_angle
 from puppetcam.model.views import Rig
 from puppetcam.solve import SolverOptions, limit_violation_deg, solve
 from puppetcam.synth.problems import make_problem, perturb
@@ -105,7 +105,7 @@ def test_two_pi_correction(puppet, rng):
     R = np.array(pr.pose.R_local)
     hinge = np.array(pr.pose.hinge_angle)
     hinge[knee] += 2 * math.pi + 0.05
-    R[knee] = axis_angle_matrix(puppet.joints[knee].axis, hinge[knee])
+    R[knee] = matrix_from_axis_angle(puppet.joints[knee].axis, hinge[knee])
     result = solve(puppet, pr.points_px, pr.cameras, start=(Pose(R, hinge), pr.views),
                    options=SolverOptions(cold_fallback=False))
     lo, hi = puppet.joints[knee].limits[0]
@@ -120,9 +120,9 @@ def test_elbow_canonicalisation(puppet, rng):
     R = np.array(pr.pose.R_local)
     hinge = np.array(pr.pose.hinge_angle)
     bone = puppet.joints[elbow].offset_m / np.linalg.norm(puppet.joints[elbow].offset_m)
-    R[shoulder] = R[shoulder] @ axis_angle_matrix(bone, math.pi)
+    R[shoulder] = R[shoulder] @ matrix_from_axis_angle(bone, math.pi)
     hinge[elbow] = -hinge[elbow]
-    R[elbow] = axis_angle_matrix(puppet.joints[elbow].axis, hinge[elbow])
+    R[elbow] = matrix_from_axis_angle(puppet.joints[elbow].axis, hinge[elbow])
     mirrored = Pose(R, hinge)
     assert joint_error_pct(puppet, mirrored, pr.pose) < 1e-9  # identical joint positions
     assert limit_violation_deg(puppet, mirrored)[elbow] > 0

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from puppetcam.model.kinematics import pose_from_angles
-from puppetcam.model.rotations import axis_angle_matrix, matrix_from_euler
+from puppetcam.model.rotations import matrix_from_axis_angle, matrix_from_euler
 from puppetcam.timeline import Timeline, keyframe_from_pose
 from timeline_helpers import angle_between, random_timeline
 
@@ -14,7 +14,7 @@ def _two_keys(puppet, mode, angle_deg=120.0):
     b[:3] = np.radians([40.0, -70.0, 20.0])  # l_shoulder (ZXY)
     b[3] = np.radians(100.0)  # l_elbow hinge
     R0 = np.eye(3)
-    R1 = axis_angle_matrix(np.array([0.0, 1.0, 0.0]), np.radians(angle_deg))
+    R1 = matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), np.radians(angle_deg))
     k0 = keyframe_from_pose(1.0, pose_from_angles(puppet, a), R_world_from_root=R0, t_world_from_root=[0, 0, 0],
                             interpolation=mode)
     k1 = keyframe_from_pose(3.0, pose_from_angles(puppet, b), R_world_from_root=R1, t_world_from_root=[1, 2, 3],
@@ -27,7 +27,7 @@ def test_midpoint_is_the_slerp_midpoint(puppet, mode):
     tl = _two_keys(puppet, mode)
     pose, R_root, t_root = tl.pose_at(2.0)
     # root: halfway along the 120 degree turn about y, not a blend of matrices or Euler angles
-    assert np.allclose(R_root, axis_angle_matrix(np.array([0.0, 1.0, 0.0]), np.radians(60.0)), atol=1e-12)
+    assert np.allclose(R_root, matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), np.radians(60.0)), atol=1e-12)
     assert np.allclose(t_root, [0.5, 1.0, 1.5], atol=1e-12)
     # ball joint: equal geodesic distance to both keys, half the total
     R_a, R_b = tl[0].pose.R_local[3], tl[1].pose.R_local[3]
@@ -37,7 +37,7 @@ def test_midpoint_is_the_slerp_midpoint(puppet, mode):
     # hinge: its angle halfway and its rotation about its own axis
     i = puppet.index("l_elbow")
     assert pose.hinge_angle[i] == pytest.approx(np.radians(50.0))
-    assert np.allclose(pose.R_local[i], axis_angle_matrix(puppet.joints[i].axis, np.radians(50.0)), atol=1e-12)
+    assert np.allclose(pose.R_local[i], matrix_from_axis_angle(puppet.joints[i].axis, np.radians(50.0)), atol=1e-12)
 
 
 def test_euler_blending_would_differ(puppet):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from puppetcam.model import Skeleton, View
-from puppetcam.model.rotations import axis_angle_matrix
+from puppetcam.model.rotations import matrix_from_axis_angle
 from puppetcam.synth.problems import look_at, random_pose
 from puppetcam.timeline import Timeline, keyframe_from_solve
 
@@ -13,7 +13,7 @@ def test_key_from_a_solve_places_the_root_in_the_y_up_world(puppet, rng):
     pose = random_pose(puppet, rng)
     # the figure 1 m in front of a level camera, turned 30 degrees about the vertical
     cam = look_at([0.0, 0.1, 1.0], [0.0, 0.1, 0.0])
-    R_turn = axis_angle_matrix(np.array([0.0, 1.0, 0.0]), np.radians(30))
+    R_turn = matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), np.radians(30))
     view = View(cam.R_cam_from_root @ R_turn, cam.t_cam_from_root)
     result = SimpleNamespace(pose=pose, views=(view, None), rms_px=0.4, message="ok",
                              joint_std_deg=np.linspace(0, 2, len(puppet.joints)))

@@ -2,14 +2,14 @@
 
 import numpy as np
 
-from puppetcam.model.rotations import axis_angle_matrix
+from puppetcam.model.rotations import matrix_from_axis_angle
 from puppetcam.synth.problems import random_pose
 from puppetcam.timeline import Timeline, keyframe_from_pose
 
 
 def random_key(puppet, rng, time_s, interpolation="smooth"):
     axis = rng.normal(size=3)
-    R_root = axis_angle_matrix(axis / np.linalg.norm(axis), rng.uniform(0, np.pi))
+    R_root = matrix_from_axis_angle(axis / np.linalg.norm(axis), rng.uniform(0, np.pi))
     return keyframe_from_pose(time_s, random_pose(puppet, rng, scale=0.8), R_world_from_root=R_root,
                               t_world_from_root=rng.normal(0, 0.2, 3), interpolation=interpolation,
                               source_frames=(int(time_s * 30),), rms_px=float(rng.uniform(0.1, 1.0)),
