@@ -27,8 +27,7 @@ import numpy as np
 from ..fields import FieldReader, describe
 from ..fileio import atomic_write_json, read_json
 from ..model.camera import Intrinsics
-from ..model.rotations import check_rotation_matrix
-from ..model.views import Rig
+from ..model.views import Rig, checked_transform
 from .board import BoardSpec
 from .sanity import read_intrinsics
 
@@ -52,14 +51,10 @@ class RigCamera:
     observations: int = 0
 
     def __post_init__(self):
-        R = check_rotation_matrix(self.R_cam_from_rig, name=f"{self.camera_id}: R_cam_from_rig")
-        t = np.array(self.t_cam_from_rig, dtype=float).ravel()
-        if t.shape != (3,) or not np.all(np.isfinite(t)):
-            raise ValueError(f"{self.camera_id}: t_cam_from_rig must be 3 finite numbers")
+        R, t = checked_transform(self.R_cam_from_rig, np.ravel(self.t_cam_from_rig),
+                                 R_name=f"{self.camera_id}: R_cam_from_rig", t_name=f"{self.camera_id}: t_cam_from_rig")
         if not isinstance(self.intrinsics, Intrinsics):
             raise ValueError(f"{self.camera_id}: intrinsics must be an Intrinsics")
-        R.setflags(write=False)
-        t.setflags(write=False)
         object.__setattr__(self, "R_cam_from_rig", R)
         object.__setattr__(self, "t_cam_from_rig", t)
 

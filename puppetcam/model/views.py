@@ -15,13 +15,19 @@ def _frozen(a):
     return a
 
 
-def _finite_vectors(t, name, shape):
-    """``t`` as a frozen float array of ``shape``, or ValueError naming ``name``."""
-    t = _frozen(t)
+def checked_transform(R, t, *, R_name, t_name, stacked=False):
+    """(R, t) as read-only float64 arrays, or ValueError naming the field: R a rotation matrix (3, 3), or
+    (C, 3, 3) with ``stacked`` (:func:`~puppetcam.model.rotations.check_rotation_matrix`); t finite, (3,) or
+    (C, 3)."""
+    R = check_rotation_matrix(R, name=R_name, stacked=stacked)
+    t = np.array(t, dtype=float)
+    shape = R.shape[:-1]
     if t.shape != shape or not np.all(np.isfinite(t)):
-        raise ValueError(f"{name} must be finite numbers of shape {shape}, got {t.shape}"
-                         + ("" if t.shape != shape else " with a non-finite value"))
-    return t
+        raise ValueError(f"{t_name} must be finite numbers of shape {shape}, got {t.shape}"
+                         + (" with a non-finite value" if t.shape == shape else ""))
+    R.setflags(write=False)
+    t.setflags(write=False)
+    return R, t
 
 
 @dataclass(frozen=True)
@@ -35,10 +41,10 @@ class View:
     t_cam_from_root: np.ndarray
 
     def __post_init__(self):
-        R = check_rotation_matrix(self.R_cam_from_root, name="R_cam_from_root")
-        R.setflags(write=False)
+        R, t = checked_transform(self.R_cam_from_root, self.t_cam_from_root, R_name="R_cam_from_root",
+                                 t_name="t_cam_from_root")
         object.__setattr__(self, "R_cam_from_root", R)
-        object.__setattr__(self, "t_cam_from_root", _finite_vectors(self.t_cam_from_root, "t_cam_from_root", (3,)))
+        object.__setattr__(self, "t_cam_from_root", t)
 
 
 @dataclass(frozen=True)
@@ -57,9 +63,7 @@ class Rig:
         if R.ndim != 3 or R.shape[1:] != (3, 3) or t.shape != (R.shape[0], 3):
             raise ValueError(f"a rig needs R_cam_from_rig (C, 3, 3) and t_cam_from_rig (C, 3), "
                              f"got {R.shape} and {t.shape}")
-        R = check_rotation_matrix(R, name="R_cam_from_rig", stacked=True)
-        R.setflags(write=False)
-        t = _finite_vectors(t, "t_cam_from_rig", R.shape[:1] + (3,))
+        R, t = checked_transform(R, t, R_name="R_cam_from_rig", t_name="t_cam_from_rig", stacked=True)
         object.__setattr__(self, "R_cam_from_rig", R)
         object.__setattr__(self, "t_cam_from_rig", t)
 

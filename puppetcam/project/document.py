@@ -19,7 +19,7 @@ from ..capture.device import DeviceMode
 from ..markers import ColourProfile
 from ..model.camera import Intrinsics
 from ..model.puppet import Puppet, load_puppet, puppet_from_dict
-from ..model.rotations import check_rotation_matrix
+from ..model.views import checked_transform
 from ..timeline import R_WORLD_FROM_CAMERA_DEFAULT, Timeline
 
 SOURCE_KINDS = ("session", "video", "images", "device")
@@ -60,12 +60,9 @@ class CameraEntry:
         if (self.R_cam_from_rig is None) != (self.t_cam_from_rig is None):
             raise ValueError(f"{self.camera_id}: give both R_cam_from_rig and t_cam_from_rig, or neither")
         if self.R_cam_from_rig is not None:
-            R = check_rotation_matrix(self.R_cam_from_rig, name=f"{self.camera_id}: R_cam_from_rig")
-            t = np.array(self.t_cam_from_rig, dtype=float)
-            if t.shape != (3,) or not np.all(np.isfinite(t)):
-                raise ValueError(f"{self.camera_id}: t_cam_from_rig must be 3 finite numbers, got shape {t.shape}")
-            R.setflags(write=False)
-            t.setflags(write=False)
+            R, t = checked_transform(self.R_cam_from_rig, self.t_cam_from_rig,
+                                     R_name=f"{self.camera_id}: R_cam_from_rig",
+                                     t_name=f"{self.camera_id}: t_cam_from_rig")
             object.__setattr__(self, "R_cam_from_rig", R)
             object.__setattr__(self, "t_cam_from_rig", t)
 
@@ -113,13 +110,10 @@ class WorldFrame:
     t_world_from_cam: np.ndarray = None
 
     def __post_init__(self):
-        R = check_rotation_matrix(R_WORLD_FROM_CAMERA_DEFAULT if self.R_world_from_cam is None
-                                  else self.R_world_from_cam, name="R_world_from_cam")
-        t = np.zeros(3) if self.t_world_from_cam is None else np.array(self.t_world_from_cam, dtype=float)
-        if t.shape != (3,) or not np.all(np.isfinite(t)):
-            raise ValueError(f"t_world_from_cam must be 3 finite numbers, got shape {t.shape}")
-        R.setflags(write=False)
-        t.setflags(write=False)
+        R, t = checked_transform(R_WORLD_FROM_CAMERA_DEFAULT if self.R_world_from_cam is None
+                                 else self.R_world_from_cam,
+                                 np.zeros(3) if self.t_world_from_cam is None else self.t_world_from_cam,
+                                 R_name="R_world_from_cam", t_name="t_world_from_cam")
         object.__setattr__(self, "R_world_from_cam", R)
         object.__setattr__(self, "t_world_from_cam", t)
 
