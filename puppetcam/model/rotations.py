@@ -19,11 +19,18 @@ _AXES = {"X": 0, "Y": 1, "Z": 2}
 # above float64 round-off after long products of rotations, far below any real mistake (a scale, a shear)
 ROTATION_TOL = 1e-6
 QUATERNION_TOL = 1e-6
+_EYE = np.eye(3)
 
 
 def _first_bad(mask):
     """Index (a tuple, or ``()`` for a scalar) of the first True in ``mask``."""
     return tuple(int(i) for i in np.unravel_index(int(np.argmax(mask)), mask.shape)) if mask.ndim else ()
+
+
+def _det3(R):
+    """Determinant of one 3x3 matrix, in scalars (np.linalg.det costs more than a View's whole check)."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def check_rotation_matrix(R, *, name, stacked=False, tol=ROTATION_TOL):
@@ -35,18 +42,20 @@ def check_rotation_matrix(R, *, name, stacked=False, tol=ROTATION_TOL):
     R = np.array(R, dtype=float)
     if R.shape[-2:] != (3, 3) or R.ndim != (3 if stacked else 2):
         raise ValueError(f"{name} must have shape {'(N, 3, 3)' if stacked else '(3, 3)'}, got {R.shape}")
-    finite = np.isfinite(R)
-    if not finite.all():
-        bad = _first_bad(~finite)
-        raise ValueError(f"{name} must be finite, got {R[bad]} at {list(bad)}")
-    err = np.abs(np.einsum("...ji,...jk->...ik", R, R) - np.eye(3)).max(axis=(-2, -1))
-    if np.any(err > tol):
-        at = f" (matrix {_first_bad(err > tol)[0]})" if stacked else ""
-        raise ValueError(f"{name} is not a rotation matrix: orthonormality error {err.max():.2g} > {tol:g}{at}")
-    det = np.linalg.det(R)
-    if np.any(det < 0):
-        at = f" (matrix {_first_bad(det < 0)[0]})" if stacked else ""
-        raise ValueError(f"{name} is not a rotation matrix: determinant {det.min():.3g}, a reflection{at}")
+    # one matrix in scalars: a View is made for every camera of every solve, and array reductions cost 2-3 us each
+    err = np.abs(np.swapaxes(R, -1, -2) @ R - _EYE).reshape(-1, 9).max(axis=1) if stacked \
+        else float(np.abs(R.T @ R - _EYE).max())
+    if not (err <= tol).all() if stacked else not err <= tol:  # (NaN and inf fail here too)
+        finite = np.isfinite(R)
+        if not finite.all():
+            bad = _first_bad(~finite)
+            raise ValueError(f"{name} must be finite, got {R[bad]} at {list(bad)}")
+        at = f" (matrix {int(np.argmax(err > tol))})" if stacked else ""
+        raise ValueError(f"{name} is not a rotation matrix: orthonormality error {np.max(err):.2g} > {tol:g}{at}")
+    det = np.linalg.det(R) if stacked else _det3(R)
+    if (det < 0).any() if stacked else det < 0:
+        at = f" (matrix {int(np.argmax(det < 0))})" if stacked else ""
+        raise ValueError(f"{name} is not a rotation matrix: determinant {np.min(det):.3g}, a reflection{at}")
     return R
 
 

@@ -22,7 +22,7 @@ def checked_transform(R, t, *, R_name, t_name, stacked=False):
     R = check_rotation_matrix(R, name=R_name, stacked=stacked)
     t = np.array(t, dtype=float)
     shape = R.shape[:-1]
-    if t.shape != shape or not np.all(np.isfinite(t)):
+    if t.shape != shape or not np.isfinite(t).all():
         raise ValueError(f"{t_name} must be finite numbers of shape {shape}, got {t.shape}"
                          + (" with a non-finite value" if t.shape == shape else ""))
     R.setflags(write=False)
