@@ -6,20 +6,18 @@ paints the joints and bones through one.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from PyQt6.QtCore import QPointF, Qt
 from PyQt6.QtGui import QPen
 
+from puppetcam.model.rotations import matrix_from_angle
+
 
 def orbit_matrix(yaw, pitch):
     """View rotation: turn the world by ``yaw`` about y, then tilt by ``pitch`` about x (radians)."""
-    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-    R_yaw = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    R_pitch = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
-    return R_pitch @ R_yaw
+    return matrix_from_angle(0, pitch) @ matrix_from_angle(1, yaw)
 
 
 @dataclass(frozen=True)
