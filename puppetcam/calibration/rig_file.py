@@ -24,9 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fileio import FieldReader, atomic_write_json, describe, read_json
+from ..fields import FieldReader, describe
+from ..fileio import atomic_write_json, read_json
 from ..model.camera import Intrinsics
-from ..model.views import Rig
+from ..model.views import Rig, checked_transform
 from .board import BoardSpec
 from .sanity import read_intrinsics
 
@@ -50,18 +51,10 @@ class RigCamera:
     observations: int = 0
 
     def __post_init__(self):
-        R = np.array(self.R_cam_from_rig, dtype=float)
-        t = np.array(self.t_cam_from_rig, dtype=float).ravel()
-        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-            raise ValueError(f"{self.camera_id}: R_cam_from_rig must be a finite 3x3 matrix")
-        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-            raise ValueError(f"{self.camera_id}: R_cam_from_rig is not a rotation matrix")
-        if t.shape != (3,) or not np.all(np.isfinite(t)):
-            raise ValueError(f"{self.camera_id}: t_cam_from_rig must be 3 finite numbers")
+        R, t = checked_transform(self.R_cam_from_rig, np.ravel(self.t_cam_from_rig),
+                                 R_name=f"{self.camera_id}: R_cam_from_rig", t_name=f"{self.camera_id}: t_cam_from_rig")
         if not isinstance(self.intrinsics, Intrinsics):
             raise ValueError(f"{self.camera_id}: intrinsics must be an Intrinsics")
-        R.setflags(write=False)
-        t.setflags(write=False)
         object.__setattr__(self, "R_cam_from_rig", R)
         object.__setattr__(self, "t_cam_from_rig", t)
 
