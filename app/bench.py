@@ -172,7 +172,7 @@ def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
     """The report (a dict) of one benchmark run. isolate : solver in its own process (the app's default)."""
     from PyQt6.QtWidgets import QApplication
 
-    from puppetcam.cli.demo import SAMPLES_DIR
+    from puppetcam.data import sample_session
 
     from .camera_view import CameraView
     from .document import Document
@@ -184,7 +184,7 @@ def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
     app = QApplication.instance() or timed_application_class()(sys.argv[:1])
     if not hasattr(app, "meter"):
         raise RuntimeError("the benchmark needs its own QApplication (run it as `puppetcam bench app`)")
-    walk = Path(session) if session else SAMPLES_DIR / "walk"
+    walk = Path(session) if session else sample_session("walk")
     spec = SourceSpec(paths=(str(walk / "cam0.avi"), str(walk / "cam1.avi")),
                       calibrations=(str(walk / "cam0.calib.yaml"), str(walk / "cam1.calib.yaml")))
     from PyQt6.QtCore import Qt, QTimer

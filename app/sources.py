@@ -9,7 +9,7 @@ from puppetcam.capture import DeviceMode, MultiCapture, source_from_spec
 from puppetcam.calibration.yaml_io import load_intrinsics
 from puppetcam.capture.session import MANIFEST_NAME, load_session
 from puppetcam.model import Intrinsics
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import SAMPLES_DIR
 from puppetcam.project import SourceEntry
 from puppetcam.project.document import resolve_source
 from puppetcam.pipeline import open_sources
@@ -51,7 +51,7 @@ class SourceSpec:
 
     @classmethod
     def sample(cls, name=DEFAULT_SAMPLE):
-        """A bundled sample session (sample_videos/NAME)."""
+        """A bundled sample session (sample_videos/NAME, see :mod:`puppetcam.data`)."""
         return cls(paths=(str(SAMPLES_DIR / name),))
 
     @property

@@ -19,7 +19,7 @@ from PyQt6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QF
                              QVBoxLayout, QWidget)
 
 from puppetcam.capture import DeviceMode, DeviceSource, list_cameras
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import SAMPLES_DIR
 
 from .source_checks import check_calibrations, check_session, check_videos
 from .sources import SourceSpec

@@ -12,12 +12,13 @@ import numpy as np
 
 from puppetcam.capture.session import open_session
 from puppetcam.markers import MarkerDetector, default_profile
+from puppetcam.data import sample_session
 from puppetcam.model import default_puppet
 from puppetcam.synth.session import load_truth
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "images" / "markers_detect.png"
-SESSION = ROOT / "sample_videos" / "keyframes"
+SESSION = sample_session("keyframes")
 SET, CAMERA = 20, 0  # a move: the hand is in the picture
 
 

@@ -98,9 +98,9 @@ def _replay(args):
     from pathlib import Path
 
     from ..bench import replay as bench
-    from .demo import SAMPLES_DIR
+    from ..data import sample_session
 
-    session = Path(args.sample) if Path(args.sample).is_dir() else SAMPLES_DIR / args.sample
+    session = Path(args.sample) if Path(args.sample).is_dir() else sample_session(args.sample)
     if not (session / "truth.json").is_file():
         raise FileNotFoundError(f"{session}: no session with ground truth (truth.json) there")
     report = bench.run(load_puppet(args.puppet or default_puppet_path()), session)

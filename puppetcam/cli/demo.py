@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 from types import SimpleNamespace
 
-SAMPLES_DIR = Path(__file__).resolve().parents[2] / "sample_videos"
 KEYS = {"keyframes": "holds", "walk": "every"}  # held poses make keys; the walk is motion capture
 
 
@@ -30,13 +29,10 @@ def _run(args):
 
 def run_sample(sample, *, out="out/demo", quiet=False):
     """Replay bundled sample ``sample`` into the folder ``out``; returns the exit code."""
+    from ..data import sample_session
     from . import replay
 
-    session = SAMPLES_DIR / sample
-    if not (session / "session.json").is_file():
-        raise FileNotFoundError(f"{session}: the bundled sample is not there; the samples live in the checkout's "
-                                "sample_videos/ (install with 'pip install -e .' from the checkout, or regenerate "
-                                "them with 'puppetcam synth --samples')")
+    session = sample_session(sample)
     opts = SimpleNamespace(sources=[str(session)], out=out, keys=KEYS[sample], nth=10, calibration=None,
                            colours=None, puppet=None, overlay=True, fps=30.0, height_m=None, quiet=quiet)
     print(f"replaying the bundled sample '{sample}' ({session})")

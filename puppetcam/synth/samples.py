@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..data import SAMPLES_DIR
 from ..model.puppet import Puppet
 from .bvh_motion import load_bvh
 from .motion import keyframe_motion
@@ -24,7 +25,7 @@ logger = logging.getLogger(__name__)
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_BVH = REPO.parent / "shared" / "motion" / "cmu_02_01_walk.bvh"
-SAMPLES = {"keyframes": 401, "walk": 402}  # name -> seed
+SAMPLES = {"keyframes": 401, "walk": 402}  # name -> seed (the names of puppetcam.data.SAMPLE_SESSIONS)
 
 
 def make_sample(name, puppet: Puppet, out_root, calib_root, *, bvh_path=DEFAULT_BVH):
@@ -43,7 +44,7 @@ def make_sample(name, puppet: Puppet, out_root, calib_root, *, bvh_path=DEFAULT_
                                overwrite=True)
 
 
-def make_samples(puppet: Puppet, out_root=REPO / "sample_videos", calib_root=REPO / "calib" / "samples", *,
+def make_samples(puppet: Puppet, out_root=SAMPLES_DIR, calib_root=REPO / "calib" / "samples", *,
                  bvh_path=DEFAULT_BVH):
     """Render every sample; returns their folders."""
     return [make_sample(name, puppet, out_root, calib_root, bvh_path=bvh_path) for name in SAMPLES]

@@ -13,14 +13,14 @@ def compiled_kernels():
     on a fresh checkout the first compilation takes longer than the tests' waits for a frame."""
     import cv2
 
-    from puppetcam.cli.demo import SAMPLES_DIR
+    from puppetcam.data import sample_session
     from puppetcam.markers import MarkerDetector, default_profile
     from puppetcam.model import default_puppet
     from puppetcam.pipeline import Tracker, open_sources
 
     puppet = default_puppet()
-    _, cams, _ = open_sources([SAMPLES_DIR / "keyframes"])
+    _, cams, _ = open_sources([sample_session("keyframes")])
     tracker = Tracker(puppet, cams, MarkerDetector(default_profile(puppet), puppet.marker_names), lock_rig_after=1)
-    caps = [cv2.VideoCapture(str(SAMPLES_DIR / "keyframes" / f"cam{c}.avi")) for c in range(2)]
+    caps = [cv2.VideoCapture(str(sample_session("keyframes") / f"cam{c}.avi")) for c in range(2)]
     for _ in range(3):  # cold, warm, and locked-rig solves
         tracker.step([cap.read()[1] for cap in caps])

@@ -15,11 +15,11 @@ from app.worker import CaptureWorker
 from app_helpers import make_window, wait_for_fit
 from puppetcam.calibration.yaml_io import load_intrinsics
 from puppetcam.capture import FaultySource, MultiCapture, VideoFileSource
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import sample_session
 from puppetcam.markers import default_profile
 from puppetcam.model import default_puppet
 
-SESSION = SAMPLES_DIR / "keyframes"
+SESSION = sample_session("keyframes")
 
 
 def faulty_opener(fault="fail"):

@@ -79,11 +79,11 @@ def test_loading_a_colour_profile_file_and_refusing_bad_ones(qtbot, tmp_path):
 def test_the_cameras_calibration_files_are_recorded_when_saving(qtbot, tmp_path):
     from app.calibration_files import load_camera_calibration
     from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
-    from puppetcam.cli.demo import SAMPLES_DIR
+    from puppetcam.data import sample_session
 
     window = make_window(qtbot, tmp_path)
     wait_for_fit(qtbot, window)
-    cam1 = load_intrinsics(SAMPLES_DIR / "keyframes" / "cam1.calib.yaml")
+    cam1 = load_intrinsics(sample_session("keyframes") / "cam1.calib.yaml")
     K = cam1.K.copy()
     K[0, 0] *= 1.02
     path = tmp_path / "cam1.yaml"

@@ -9,7 +9,7 @@ import pytest
 from app.sources import SourceSpec
 from app_helpers import make_window, wait_for_fit
 from puppetcam.capture import DeviceMode
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import sample_session
 from puppetcam.model import default_puppet
 from puppetcam.project import Project, SourceEntry, save_project, write_autosave
 from puppetcam.project.document import resolve_source
@@ -20,8 +20,8 @@ def layout(tmp_path, monkeypatch):
     """proj/shot.puppetcam with its recording in proj/recordings/take1 (the keyframes sample), and the app started
     from elsewhere/, which has recordings/take1 too: the walk sample."""
     proj, elsewhere = tmp_path / "proj", tmp_path / "elsewhere"
-    shutil.copytree(SAMPLES_DIR / "keyframes", proj / "recordings" / "take1")
-    shutil.copytree(SAMPLES_DIR / "walk", elsewhere / "recordings" / "take1")
+    shutil.copytree(sample_session("keyframes"), proj / "recordings" / "take1")
+    shutil.copytree(sample_session("walk"), elsewhere / "recordings" / "take1")
     monkeypatch.chdir(elsewhere)
     return proj, elsewhere
 
@@ -91,7 +91,7 @@ def test_resolve_source_joins_only_relative_recordings_to_the_project_folder(tmp
 
 
 def test_from_entries_without_a_project_file_keeps_the_paths_as_given(tmp_path, monkeypatch):
-    shutil.copytree(SAMPLES_DIR / "keyframes", tmp_path / "take1")
+    shutil.copytree(sample_session("keyframes"), tmp_path / "take1")
     monkeypatch.chdir(tmp_path)
     entries = [SourceEntry("session", "take1")]
     assert SourceSpec.from_entries(entries).paths == ("take1",)

@@ -13,11 +13,11 @@ from app.sources import SourceSpec
 from app.sources_dialog import SourcesDialog, open_sources_dialog
 from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
 from puppetcam.capture import CameraInfo, DeviceMode
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import sample_session
 from app_helpers import make_window, wait_for_fit
 
 ROOT = Path(__file__).resolve().parents[2]
-VIDEOS = [SAMPLES_DIR / "keyframes" / f"cam{c}.avi" for c in range(2)]
+VIDEOS = [sample_session("keyframes") / f"cam{c}.avi" for c in range(2)]
 CALIBS = [ROOT / "calib" / "samples" / f"keyframes_cam{c}.yaml" for c in range(2)]
 CAMERAS = (CameraInfo(0, "/dev/video0", "Left cam", 0), CameraInfo(1, "/dev/video1", "Left cam", 1),
            CameraInfo(2, "/dev/video2", "Right cam", 0))
@@ -122,7 +122,7 @@ def test_a_session_or_a_bundled_sample_is_opened(qtbot, tmp_path):
     dialog.sample_box.setCurrentIndex(dialog.sample_box.findText("walk"))
     dialog._pick_sample(dialog.sample_box.currentIndex())
     dialog.accept()
-    assert window.spec == SourceSpec(paths=(str(SAMPLES_DIR / "walk"),)) and window.spec.is_session
+    assert window.spec == SourceSpec(paths=(str(sample_session("walk")),)) and window.spec.is_session
     assert window.worker.isRunning()
 
 
@@ -192,7 +192,7 @@ def test_a_mistake_is_reported_naming_the_file_and_the_capture_goes_on(qtbot, tm
     window = make_window(qtbot, tmp_path)
     worker, spec = window.worker, window.spec
     dialog = _dialog(window)
-    assert dialog.session_edit.text() == str(SAMPLES_DIR / "keyframes")  # it starts from what is playing
+    assert dialog.session_edit.text() == str(sample_session("keyframes"))  # it starts from what is playing
     expected = mistake(dialog, tmp_path)
     dialog.accept()
     assert window.answers.warnings, "nothing was reported"

@@ -11,7 +11,7 @@ from app.colour_calibration import ColourCalibrationDialog, calibrate_colours, i
 from app.calibration_files import load_camera_calibration
 from app_helpers import make_window, mouse, wait_for_fit, wheel
 from puppetcam.calibration.yaml_io import load_intrinsics, save_intrinsics
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import sample_session
 from puppetcam.markers import MarkerDetector, default_profile, load_profile
 
 
@@ -220,7 +220,7 @@ def test_loading_a_camera_calibration_restarts_with_it(qtbot, tmp_path):
     window = make_window(qtbot, tmp_path)
     wait_for_fit(qtbot, window)
     old_worker = window.worker
-    cam1 = load_intrinsics(SAMPLES_DIR / "keyframes" / "cam1.calib.yaml")
+    cam1 = load_intrinsics(sample_session("keyframes") / "cam1.calib.yaml")
     K = cam1.K.copy()
     K[0, 0] *= 1.01
     K[1, 1] *= 1.01
@@ -236,7 +236,7 @@ def test_loading_a_camera_calibration_restarts_with_it(qtbot, tmp_path):
         assert p is not None and np.allclose(p.cameras[1].K, K) and not p.fit.failed
     qtbot.waitUntil(restarted, timeout=15000)
     assert np.allclose(window.packet.cameras[0].K,
-                       load_intrinsics(SAMPLES_DIR / "keyframes" / "cam0.calib.yaml").K)
+                       load_intrinsics(sample_session("keyframes") / "cam0.calib.yaml").K)
 
 
 @pytest.mark.parametrize("content", [None, "not: [a calibration", "%YAML:1.0\n---\nfoo: 1\n"])
@@ -257,7 +257,7 @@ def test_a_bad_calibration_file_is_reported_and_the_capture_goes_on(qtbot, tmp_p
 def test_a_calibration_for_another_image_size_is_refused(qtbot, tmp_path):
     window = make_window(qtbot, tmp_path)
     wait_for_fit(qtbot, window)
-    cam0 = load_intrinsics(SAMPLES_DIR / "keyframes" / "cam0.calib.yaml")
+    cam0 = load_intrinsics(sample_session("keyframes") / "cam0.calib.yaml")
     path = tmp_path / "hd.yaml"
     save_intrinsics(path, dataclasses.replace(cam0, width=1280, height=720))
     worker = window.worker

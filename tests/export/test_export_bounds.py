@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from puppetcam.cli import main
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import sample_session
 from puppetcam.export.bvh import bvh_document, write_bvh
 from puppetcam.export.common import MAX_EXPORT_FRAMES, check_fps, check_frames, check_height_m
 from puppetcam.export.gltf import write_gltf
@@ -182,7 +182,7 @@ def test_cli_export_of_too_many_frames_says_what_to_change(tmp_path, puppet, rng
 @pytest.mark.parametrize("option, value", [("--fps", "1e7"), ("--height-m", "1e308"), ("--fps", "inf")])
 def test_cli_replay_refuses_an_option_out_of_bounds_before_any_work(tmp_path, capsys, option, value):
     out = tmp_path / "replay"
-    assert main(["replay", str(SAMPLES_DIR / "keyframes"), "--out", str(out), "--quiet", option, value]) == 2
+    assert main(["replay", str(sample_session("keyframes")), "--out", str(out), "--quiet", option, value]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{option} must be" in err
     assert not out.exists()

@@ -128,9 +128,9 @@ def test_bench_replay_reports_the_figures(held_session, tmp_path, capsys):
 
 
 def test_demo_needs_its_samples(monkeypatch, tmp_path, capsys, held_session):
-    from puppetcam.cli import demo
+    from puppetcam import data
 
-    monkeypatch.setattr(demo, "SAMPLES_DIR", tmp_path)
+    monkeypatch.setattr(data, "SAMPLES_DIR", tmp_path)
     assert main(["demo", "--out", str(tmp_path / "o")]) == 2
     assert "bundled sample is not there" in capsys.readouterr().err
     shutil.copytree(held_session, tmp_path / "keyframes")
@@ -140,9 +140,9 @@ def test_demo_needs_its_samples(monkeypatch, tmp_path, capsys, held_session):
 
 def test_holds_of_the_bundled_sample(puppet):
     """The demo's session: one key per pose the (synthetic) animator held, each inside its hold."""
-    from puppetcam.cli.demo import SAMPLES_DIR
+    from puppetcam.data import sample_session
 
-    session = SAMPLES_DIR / "keyframes"
+    session = sample_session("keyframes")
     truth = load_truth(session / "truth.json")
     angles = np.array(truth["angles_rad"])
     still = np.r_[False, np.all(np.abs(np.diff(angles, axis=0)) < 1e-9, axis=1)]
@@ -163,9 +163,9 @@ def test_holds_of_the_bundled_sample(puppet):
 def test_every_frame_of_the_bundled_samples_matches_its_truth(puppet, name):
     """Frame by frame, not only on average: a limb left on the wrong side for a few frames (a hand over a
     marker, the fit recovered cold and tracked on from the mirror twin) is a few percent of the height off."""
-    from puppetcam.cli.demo import SAMPLES_DIR
+    from puppetcam.data import sample_session
 
-    session = SAMPLES_DIR / name
+    session = sample_session(name)
     truth = load_truth(session / "truth.json")
     skel = Skeleton(puppet)
     errors = {}

@@ -1,0 +1,88 @@
+"""Bundled sample data by name, the way ``skimage.data`` gives its images: the synthetic sample sessions.
+
+The sessions live in ``sample_videos/`` at the top of the checkout (about 6.5 MB, not inside the package), so
+they are there for an editable install (``pip install -e .``, as the README installs) and for the tests; a
+wheel installed elsewhere has none, and :func:`sample_session` says so. ``puppetcam synth --samples``
+regenerates them.
+
+Examples
+--------
+>>> from puppetcam.data import sample_session, sample_sessions
+>>> sample_sessions()
+('keyframes', 'walk')
+>>> sample_session("keyframes").name
+'keyframes'
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+# the checkout's folder (this file is puppetcam/data.py); read at call time, so a test can point it elsewhere
+SAMPLES_DIR = Path(__file__).resolve().parents[1] / "sample_videos"
+
+# name -> what it shows (sample_videos/README.md has the details; puppetcam.synth.samples renders them)
+SAMPLE_SESSIONS = {
+    "keyframes": "2 cameras, 90 frames: four held poses with short eased moves (key with keys='holds')",
+    "walk": "2 cameras, 86 frames: the CMU walk on the spot (motion capture: keys='every')",
+}
+
+
+def sample_sessions() -> tuple[str, ...]:
+    """The names of the bundled sample sessions.
+
+    Returns
+    -------
+    tuple of str
+        The names :func:`sample_session` takes, sorted.
+
+    Examples
+    --------
+    >>> from puppetcam.data import sample_sessions
+    >>> sample_sessions()
+    ('keyframes', 'walk')
+    """
+    return tuple(sorted(SAMPLE_SESSIONS))
+
+
+def sample_session(name: str = "keyframes") -> Path:
+    """The folder of a bundled sample session, ready for :func:`puppetcam.replay`.
+
+    Parameters
+    ----------
+    name : str, default "keyframes"
+        One of :func:`sample_sessions`: ``"keyframes"`` (held poses) or ``"walk"`` (motion capture).
+
+    Returns
+    -------
+    pathlib.Path
+        The session folder (``session.json``, one video and one calibration YAML per camera, ``truth.json``).
+
+    Raises
+    ------
+    ValueError
+        ``name`` is not a bundled sample (the message names the known ones).
+    FileNotFoundError
+        The samples are not where the checkout keeps them (an install that is not editable).
+
+    Examples
+    --------
+    >>> from puppetcam.data import sample_session
+    >>> session = sample_session("keyframes")
+    >>> sorted(p.name for p in session.iterdir())
+    ['cam0.avi', 'cam0.calib.yaml', 'cam1.avi', 'cam1.calib.yaml', 'session.json', 'truth.json']
+    >>> sample_session("dance")
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown sample session 'dance'; the bundled ones are keyframes, walk
+    """
+    from .capture.manifest import MANIFEST_NAME  # here: importing puppetcam.data stays cheap
+
+    if name not in SAMPLE_SESSIONS:
+        raise ValueError(f"unknown sample session {name!r}; the bundled ones are {', '.join(sample_sessions())}")
+    session = Path(SAMPLES_DIR) / name
+    if not (session / MANIFEST_NAME).is_file():
+        raise FileNotFoundError(f"{session}: the bundled sample is not there; the samples live in the checkout's "
+                                "sample_videos/ (install with 'pip install -e .' from the checkout, or regenerate "
+                                "them with 'puppetcam synth --samples')")
+    return session
