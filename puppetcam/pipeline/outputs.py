@@ -12,7 +12,7 @@ from ..export.gltf import write_gltf
 from ..export.plot import fit_plot, write_png
 from ..export.tables import write_json
 from ..fileio import atomic_write_text
-from ..project import CameraEntry, Project, SourceEntry, save_project
+from ..project import save_project
 from .replay import ReplayReport
 
 
@@ -36,21 +36,7 @@ def write_outputs(report: ReplayReport, out_dir, *, name="animation", fps=30.0, 
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    puppet = report.timeline.puppet
-    if report.is_session:
-        sources = [SourceEntry("session", str(report.paths[0].resolve()))]
-    else:
-        sources = [SourceEntry("images" if p.is_dir() else "video", str(p.resolve()), cid)
-                   for p, cid in zip(report.paths, report.camera_ids)]
-    profiles = dict(zip(report.camera_ids, report.profiles))
-    if len({id(p) for p in profiles.values()}) <= 1:  # one profile (or none) for every camera
-        shared, own = next(iter(profiles.values()), None), {}
-    else:
-        shared, own = None, {cid: p for cid, p in profiles.items() if p is not None}
-    project = Project.for_puppet(
-        puppet, name=name, timeline=report.timeline, sources=sources,
-        cameras=[CameraEntry(cid, cam) for cid, cam in zip(report.camera_ids, report.cameras)],
-        colour_profile=shared, camera_colour_profiles=own)
+    project = report.to_project(name=name)
     paths = {"project": out / f"{name}.puppetcam"}
     save_project(paths["project"], project)
     paths["frames"] = out / "frames.csv"

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +23,7 @@ from ..markers.detector import MarkerDetector
 from ..markers.profile import default_profile
 from ..model.camera import default_intrinsics, scale_intrinsics
 from ..model.puppet import Puppet
+from ..project import CameraEntry, Project, SourceEntry
 from ..timeline import Timeline
 from .keys import key_selector
 from .framefit import FrameFit
@@ -100,14 +103,83 @@ class ReplayReport:
         lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
+    def to_project(self, *, name: str = "animation", fps: float | None = None) -> Project:
+        """The replay as a :class:`~puppetcam.project.Project`: the puppet, the timeline, every camera with the
+        intrinsics it was tracked with, the sources (absolute paths) and the colour profiles.
 
-def open_sources(paths, *, calibrations=None):
+        Parameters
+        ----------
+        name : str, default "animation"
+            The project's name.
+        fps : float, optional
+            The project's frame rate (default: :data:`puppetcam.project.DEFAULT_FPS`).
+
+        Returns
+        -------
+        Project
+            A new project; :func:`puppetcam.save_project` writes it.
+
+        Examples
+        --------
+        >>> import puppetcam
+        >>> report = puppetcam.replay(puppetcam.data.sample_session("keyframes"), puppetcam.default_puppet())
+        >>> project = report.to_project(name="take1")
+        >>> [c.camera_id for c in project.cameras], [s.kind for s in project.sources], len(project.timeline)
+        (['cam0', 'cam1'], ['session'], 4)
+        """
+        if self.is_session:
+            sources = [SourceEntry("session", str(self.paths[0].resolve()))]
+        else:
+            sources = [SourceEntry("images" if p.is_dir() else "video", str(p.resolve()), cid)
+                       for p, cid in zip(self.paths, self.camera_ids)]
+        profiles = dict(zip(self.camera_ids, self.profiles))
+        if len({id(p) for p in profiles.values()}) <= 1:  # one profile (or none) for every camera
+            shared, own = next(iter(profiles.values()), None), {}
+        else:
+            shared, own = None, {cid: p for cid, p in profiles.items() if p is not None}
+        extra = {} if fps is None else {"fps": fps}
+        return Project.for_puppet(
+            self.timeline.puppet, name=name, timeline=self.timeline, sources=sources,
+            cameras=[CameraEntry(cid, cam) for cid, cam in zip(self.camera_ids, self.cameras)],
+            colour_profile=shared, camera_colour_profiles=own, **extra)
+
+
+PathLike = str | os.PathLike
+
+
+def as_paths(paths, *, name="paths", allow_none=False):
+    """``paths`` as a list: one ``str``/``os.PathLike`` is one path (never a string's characters), else a
+    sequence of them. Entries become :class:`~pathlib.Path` (None stays None where ``allow_none``).
+    ValueError names ``name`` and the entry that is not a path."""
+    if isinstance(paths, (str, os.PathLike)):
+        return [Path(paths)]
+    try:
+        items = list(paths)
+    except TypeError:
+        raise ValueError(f"{name} must be a path (str or os.PathLike) or a list of paths, got "
+                         f"{type(paths).__name__}") from None
+    out = []
+    for i, p in enumerate(items):
+        if p is None and allow_none:
+            out.append(None)
+        elif isinstance(p, (str, os.PathLike)):
+            out.append(Path(p))
+        else:
+            raise ValueError(f"{name}[{i}] must be a path (str or os.PathLike), got {type(p).__name__}")
+    return out
+
+
+def open_sources(paths: PathLike | Sequence[PathLike], *,
+                 calibrations: PathLike | Sequence[PathLike | None] | None = None):
     """A (not yet open) MultiCapture and each camera's Intrinsics for a session folder or a list of videos.
 
-    paths : one session folder (with session.json), or one video file / image folder per camera
-    calibrations : per camera, an intrinsics YAML path or None (default: the session's, else the 60 degree guess)
+    paths : one session folder (with session.json) or video, or a list: one video file / image folder per camera
+    calibrations : per camera, an intrinsics YAML path or None (default: the session's, else the 60 degree guess);
+        one path alone for a single camera
     """
-    paths = [Path(p) for p in paths]
+    paths = as_paths(paths)
+    if calibrations is not None:
+        calibrations = as_paths(calibrations, name="calibrations", allow_none=True)
     if not paths:
         raise ValueError("nothing to replay: give a session folder or one video per camera")
     if len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file():
@@ -157,18 +229,60 @@ def camera_profiles(profile, n_cameras, puppet: Puppet):
     return profiles
 
 
-def replay(paths, puppet: Puppet, *, keys="holds", nth=10, profile=None, calibrations=None, progress=None,
-           on_frame=None, tracker_options=None) -> ReplayReport:
-    """Replay ``paths`` (see :func:`open_sources`) and key it.
+def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = "holds", nth: int = 10,
+           profile=None, calibrations: PathLike | Sequence[PathLike | None] | None = None, progress=None,
+           on_frame: Callable | None = None, tracker_options: dict | None = None) -> ReplayReport:
+    """Replay a recording through the tracker and key it.
 
-    keys : "every" (motion capture), "nth" (every ``nth`` frame) or "holds" (one key per held pose)
-    profile : the marker colour profile, one for all cameras or a sequence of one per camera (cameras see hues
-        differently; None entries and the default: the puppet's own colours)
-    progress : a Progress bar (or anything with update(n)), advanced once per frame-set
-    on_frame : called with each FrameFit, the frame-set's images and the cameras' Intrinsics (for overlays);
-        keep nothing heavy
-    tracker_options : keyword options for :class:`Tracker`
+    Parameters
+    ----------
+    paths : str or os.PathLike, or a list of them
+        A session folder (``session.json`` inside, as ``puppetcam record`` writes) or one video, or a list of
+        one video file or image folder per camera. A string is one path, never iterated.
+    puppet : Puppet
+        The puppet seen (:func:`puppetcam.default_puppet`, or :func:`puppetcam.load_puppet` of its file).
+    keys : {"holds", "every", "nth"}, default "holds"
+        Which frames become keys: one per held pose, every frame (motion capture) or every ``nth`` frame.
+    nth : int, default 10
+        With ``keys="nth"``: every this many frames.
+    profile : ColourProfile or sequence of ColourProfile, optional
+        The marker colours, one for all cameras or one per camera (cameras see hues differently; None entries
+        and the default: the puppet's own colours).
+    calibrations : str or os.PathLike, or a list of them (None entries allowed), optional
+        Per camera an intrinsics YAML (:func:`puppetcam.load_calibration` reads them); default: the session's,
+        else a 60 degree field of view guess.
+    progress : object with ``update(n)``, optional
+        Advanced once per frame-set (a :class:`puppetcam.progress.Progress` bar).
+    on_frame : callable, optional
+        Called with each :class:`FrameFit`, the frame-set's images and the cameras' Intrinsics (for overlays);
+        keep nothing heavy.
+    tracker_options : dict, optional
+        Keyword options for :class:`Tracker`.
+
+    Returns
+    -------
+    ReplayReport
+        The timeline of keys, one :class:`FrameRow` per frame-set, the cameras; ``report.to_project()`` makes
+        the project file's contents.
+
+    Raises
+    ------
+    ValueError
+        A path that is not a path, calibrations or profiles that do not match the cameras, no frames.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> report = puppetcam.replay(puppetcam.data.sample_session("keyframes"), puppetcam.default_puppet())
+    >>> report.frames, len(report.timeline), report.failed_frames
+    (90, 4, 0)
+    >>> print(report.summary())
+    frames        90
+    keys          4
+    mean RMS px   0...
+    failed frames 0
     """
+    paths = as_paths(paths)
     multi, cams, camera_ids = open_sources(paths, calibrations=calibrations)
     profiles = camera_profiles(profile, len(camera_ids), puppet)
     detectors = [MarkerDetector(p or default_profile(puppet), puppet.marker_names) for p in profiles]
