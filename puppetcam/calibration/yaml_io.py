@@ -140,12 +140,34 @@ def calibration_from_text(text, path="<text>"):
     )
 
 
-def load_calibration(path):
-    """Read an intrinsics YAML (ours or OpenCV's) into a :class:`CalibrationFile`; FileFormatError names the
-    file and the field (or line) that is wrong.
+def load_calibration(path: str | os.PathLike) -> CalibrationFile:
+    """Read a camera's intrinsics YAML (ours, as ``puppetcam calibrate`` writes it, or OpenCV's FileStorage).
 
     The file is parsed by :mod:`.cvyaml`, never by ``cv2.FileStorage`` (whose parser a malformed file can make
     corrupt memory), and every number is checked (:mod:`.sanity`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The YAML file (``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``).
+
+    Returns
+    -------
+    CalibrationFile
+        ``intrinsics`` (an Intrinsics), and what the file says of the calibration: ``rms_px``, ``board``,
+        ``camera_name``, ``views``.
+
+    Raises
+    ------
+    puppetcam.FileFormatError
+        The file is missing or malformed; the message names the file and the field (or line).
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> calib = puppetcam.load_calibration(puppetcam.data.sample_session("keyframes") / "cam0.calib.yaml")
+    >>> calib.camera_name, calib.intrinsics.width, calib.intrinsics.height, float(calib.intrinsics.K[0, 0])
+    ('synthetic cam0', 640, 480, 600.0)
     """
     path = Path(path)
     if not os.path.lexists(path):

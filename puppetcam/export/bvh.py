@@ -19,6 +19,7 @@ joint, the channel and the time, before anything is written; the options are bou
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,11 +150,41 @@ def format_bvh(doc: BvhDocument) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_bvh(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
-    """Sample ``timeline`` at ``fps`` and write it as BVH (atomically). Returns the number of frames.
+def write_bvh(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAULT_FPS,
+              height_m: float | None = None) -> int:
+    """Sample ``timeline`` at ``fps`` and write it as BVH (atomically).
 
-    ValueError, before anything is written, for an fps, height_m or frame count out of bounds
-    (:mod:`puppetcam.export.common`) or a value that is not finite."""
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.bvh`` file to write (replaced when it exists).
+    timeline : Timeline
+        The keys (``ReplayReport.timeline``, ``Project.timeline``).
+    fps : float, default 30
+        Frames per second of the motion.
+    height_m : float, optional
+        Scale the figure to this standing height in metres (default: the puppet's own size).
+
+    Returns
+    -------
+    int
+        The number of frames written.
+
+    Raises
+    ------
+    ValueError
+        Before anything is written, for an fps, height_m or frame count out of bounds
+        (:mod:`puppetcam.export.common`) or a value that is not finite.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> report = puppetcam.replay(puppetcam.data.sample_session("keyframes"), puppetcam.default_puppet())
+    >>> puppetcam.export.write_bvh("keyframes.bvh", report.timeline, fps=24, height_m=1.8)
+    60
+    >>> open("keyframes.bvh").readline().strip()
+    'HIERARCHY'
+    """
     fps, scale = check_export(timeline, fps=fps, height_m=height_m, kind="bvh")
     doc = bvh_document(timeline.puppet, sample_for_export(timeline, fps), scale=scale)
     atomic_write_text(path, format_bvh(doc))

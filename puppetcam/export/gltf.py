@@ -27,6 +27,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import os
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -187,12 +188,50 @@ def glb_bytes(asset: GltfAsset) -> bytes:
             + struct.pack("<II", len(binary), 0x004E4942) + binary)
 
 
-def write_gltf(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None, sampling="auto", embed=True):
-    """Write ``timeline`` as ``.glb`` or ``.gltf`` (buffer embedded as base64, or with ``embed=False`` in
-    ``NAME.bin`` beside it). Atomic; returns the list of files written.
+def write_gltf(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAULT_FPS,
+               height_m: float | None = None, sampling: str = "auto", embed: bool = True) -> list[Path]:
+    """Write ``timeline`` as a glTF 2.0 skinned animation, atomically.
 
-    ValueError, before anything is written, for an fps, height_m or sample count out of bounds
-    (:mod:`puppetcam.export.common`) or a value float32 cannot hold."""
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Ending in ``.glb`` (binary) or ``.gltf`` (JSON).
+    timeline : Timeline
+        The keys to export.
+    fps : float, default 30
+        The sampling rate where the animation is sampled (see ``sampling``).
+    height_m : float, optional
+        Scale the figure to this standing height in metres (default: the puppet's own size).
+    sampling : {"auto", "keys", "sampled"}, default "auto"
+        Store the keys with glTF's own interpolation where it reproduces them, or samples at ``fps``
+        (see :func:`gltf_asset`).
+    embed : bool, default True
+        For ``.gltf``: the buffer embedded as base64, or (False) in ``NAME.bin`` beside it.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    ValueError
+        Before anything is written, for a suffix other than .gltf/.glb, an empty timeline, an fps, height_m or
+        sample count out of bounds (:mod:`puppetcam.export.common`) or a value float32 cannot hold.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> from puppetcam.model import rest_pose
+    >>> from puppetcam.timeline import keyframe_from_pose
+    >>> puppet = puppetcam.default_puppet()
+    >>> timeline = puppetcam.Timeline(puppet, [keyframe_from_pose(0.0, rest_pose(puppet)),
+    ...                                        keyframe_from_pose(1.0, rest_pose(puppet))])
+    >>> [p.name for p in puppetcam.export.write_gltf("rest.glb", timeline)]
+    ['rest.glb']
+    >>> [p.name for p in puppetcam.export.write_gltf("rest.gltf", timeline, embed=False)]
+    ['rest.gltf', 'rest.bin']
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".gltf", ".glb"):

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,19 +112,76 @@ def _table(timeline, fps, height_m, kind):
     return frame_table(timeline.puppet, sample_for_export(timeline, fps), scale=scale)
 
 
-def write_json(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
-    """Write the per-frame table as JSON (atomically); returns the number of frames.
+def write_json(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAULT_FPS,
+               height_m: float | None = None) -> int:
+    """Write the per-frame table (every degree of freedom and the root, sampled at ``fps``) as JSON, atomically.
 
-    ValueError, before anything is written, for an fps, height_m or frame count out of bounds
-    (:mod:`puppetcam.export.common`) or a value that is not finite."""
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    timeline : Timeline
+        The keys to sample.
+    fps : float, default 30
+        Rows per second.
+    height_m : float, optional
+        Scale positions to this standing height in metres (default: the puppet's own size).
+
+    Returns
+    -------
+    int
+        The number of frames written.
+
+    Raises
+    ------
+    ValueError
+        Before anything is written, for an fps, height_m or frame count out of bounds
+        (:mod:`puppetcam.export.common`) or a value that is not finite.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> from puppetcam.model import rest_pose
+    >>> from puppetcam.timeline import keyframe_from_pose
+    >>> puppet = puppetcam.default_puppet()
+    >>> timeline = puppetcam.Timeline(puppet, [keyframe_from_pose(0.0, rest_pose(puppet)),
+    ...                                        keyframe_from_pose(1.0, rest_pose(puppet))])
+    >>> puppetcam.export.write_json("rest.json", timeline, fps=10)
+    11
+    >>> import json
+    >>> table = json.load(open("rest.json"))
+    >>> table["format"], len(table["frames"])
+    ('puppetcam.frames', 11)
+    """
     table = _table(timeline, fps, height_m, "json")
     atomic_write_text(path, table_json(table))
     return len(table.times)
 
 
-def write_csv(path, timeline: Timeline, *, fps=DEFAULT_FPS, height_m=None):
-    """Write the per-frame table as CSV (atomically); returns the number of frames (ValueError as
-    :func:`write_json`)."""
+def write_csv(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAULT_FPS,
+              height_m: float | None = None) -> int:
+    """Write the per-frame table as CSV, atomically: one row per frame, the columns of :func:`column_names`.
+
+    Parameters and errors as :func:`write_json`.
+
+    Returns
+    -------
+    int
+        The number of frames written.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> from puppetcam.model import rest_pose
+    >>> from puppetcam.timeline import keyframe_from_pose
+    >>> puppet = puppetcam.default_puppet()
+    >>> timeline = puppetcam.Timeline(puppet, [keyframe_from_pose(0.0, rest_pose(puppet)),
+    ...                                        keyframe_from_pose(1.0, rest_pose(puppet))])
+    >>> puppetcam.export.write_csv("rest.csv", timeline, fps=10)
+    11
+    >>> open("rest.csv").readline().split(",")[:2]
+    ['frame', 'time_s']
+    """
     table = _table(timeline, fps, height_m, "csv")
     atomic_write_text(path, table_csv(table))
     return len(table.times)

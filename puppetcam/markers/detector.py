@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .choose import MarkerChooser
 from .image import check_image
@@ -216,16 +217,43 @@ class MarkerDetector:
                     bool(info[i, 4])) for i in group] for group in [members[k] for k in keep] + [[i] for i in streak]]
         return blobs, pieces
 
-    def detect(self, image, *, predicted_px=None, roi_margin_px=None, expected_radius_px=None, search_box=None):
-        """Detect the markers of ``image`` (H, W, 3) uint8 BGR.
+    def detect(self, image: np.ndarray, *, predicted_px: ArrayLike | None = None,
+               roi_margin_px: float | None = None, expected_radius_px: ArrayLike | None = None,
+               search_box: tuple[int, int, int, int] | None = None) -> Detection:
+        """Detect the markers of one image.
 
-        predicted_px : optional ndarray, shape (M, 2): where each marker is expected (NaN rows for unknown).
-        roi_margin_px : with predictions, search only the box around them grown by this many pixels.
-        expected_radius_px : optional ndarray, shape (M,): each marker's expected radius in pixels (NaN for
-            unknown); a blob far from it (under 0.7 or over 1.45 times) is not that marker.
-        search_box : optional (x0, y0, x1, y1) pixels: search this box (clipped to the image) instead of the one
-            around the predictions.
-        Returns a :class:`Detection`.
+        Parameters
+        ----------
+        image : ndarray, shape (H, W, 3), uint8
+            A BGR image (as OpenCV reads it).
+        predicted_px : array_like, shape (M, 2), optional
+            Where each marker is expected (NaN rows for unknown).
+        roi_margin_px : float, optional
+            With predictions, search only the box around them grown by this many pixels.
+        expected_radius_px : array_like, shape (M,), optional
+            Each marker's expected radius in pixels (NaN for unknown); a blob far from it (under 0.7 or over
+            1.45 times) is not that marker.
+        search_box : (x0, y0, x1, y1), optional
+            Pixels: search this box (clipped to the image) instead of the one around the predictions.
+
+        Returns
+        -------
+        Detection
+            ``points_px`` (M, 2) in ``marker_names`` order, NaN where a marker was not found, and each
+            marker's confidence, area and radius.
+
+        Examples
+        --------
+        >>> import cv2
+        >>> import puppetcam
+        >>> from puppetcam.markers import default_profile
+        >>> puppet = puppetcam.default_puppet()
+        >>> detector = puppetcam.MarkerDetector(default_profile(puppet), puppet.marker_names)
+        >>> video = cv2.VideoCapture(str(puppetcam.data.sample_session("keyframes") / "cam0.avi"))
+        >>> ok, image = video.read()
+        >>> detection = detector.detect(image)
+        >>> detection.points_px.shape, int((detection.confidence > 0).sum())
+        ((15, 2), 15)
         """
         check_image(image)
         if image.strides[2] != 1 or image.strides[1] != 3:  # a flipped or strided view: OpenCV wants rows

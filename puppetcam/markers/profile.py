@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -232,8 +233,34 @@ def _gates_v2(r, doc):
             "fill_min": r.number(doc, "fill_min", lo=0.0, hi=1.0)}
 
 
-def load_profile(path):
-    """Read a profile file; FileFormatError names the file and the field when it is malformed."""
+def load_profile(path: str | os.PathLike) -> ColourProfile:
+    """Read a marker colour profile (``puppetcam colours learn`` writes them; :func:`save_profile` too).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The profile's JSON file.
+
+    Returns
+    -------
+    ColourProfile
+        The hue of each marker colour and the detector's gates; ``puppetcam.replay(..., profile=...)`` and
+        :class:`~puppetcam.markers.MarkerDetector` take it.
+
+    Raises
+    ------
+    puppetcam.FileFormatError
+        The file is malformed; the message names the file and the field.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> from puppetcam.markers import default_profile, save_profile
+    >>> save_profile("mannequin.colours.json", default_profile(puppetcam.default_puppet()))
+    >>> profile = puppetcam.load_profile("mannequin.colours.json")
+    >>> len(profile.colours), profile.colours[0].hue_deg
+    (15, 18.281)
+    """
     path = Path(path)
     return profile_from_document(read_json(path, what="colour profile", max_bytes=MAX_PROFILE_BYTES), path=path)
 

@@ -95,9 +95,29 @@ class Intrinsics:
         return out.reshape(X.shape[:-1] + (2,))
 
 
-def default_intrinsics(width, height, *, hfov_deg=DEFAULT_HFOV_DEG):
-    """The uncalibrated guess: principal point at the image centre, focal length from a horizontal field of
-    view (60 degrees unless given), square pixels, no distortion."""
+def default_intrinsics(width: int, height: int, *, hfov_deg: float = DEFAULT_HFOV_DEG) -> Intrinsics:
+    """The uncalibrated guess for a camera: principal point at the image centre, focal length from a horizontal
+    field of view, square pixels, no distortion.
+
+    Parameters
+    ----------
+    width, height : int
+        The image size in pixels.
+    hfov_deg : float, default 60
+        The horizontal field of view in degrees (a webcam's is usually 55 to 78).
+
+    Returns
+    -------
+    Intrinsics
+        With ``calibrated`` False.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> cam = puppetcam.default_intrinsics(640, 480)
+    >>> round(float(cam.K[0, 0]), 1), cam.calibrated
+    (554.3, False)
+    """
     if not 1.0 < hfov_deg < 179.0:
         raise ValueError(f"hfov_deg must be between 1 and 179 degrees, got {hfov_deg}")
     f = 0.5 * width / math.tan(math.radians(hfov_deg) / 2.0)

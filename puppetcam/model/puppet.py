@@ -6,6 +6,7 @@ A :class:`Puppet` is an immutable value; the kinematics in :mod:`puppetcam.model
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from dataclasses import dataclass, field
@@ -134,8 +135,35 @@ class Puppet:
         return tuple(range(len(depth))), False
 
 
-def load_puppet(path):
-    """Read a puppet TOML file; :class:`puppetcam.FileFormatError` names the file and field when it is bad."""
+def load_puppet(path: str | os.PathLike) -> Puppet:
+    """Read a puppet definition file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A puppet TOML file (docs/puppet-format.md; ``calib/puppets/mannequin.toml`` is the bundled one).
+
+    Returns
+    -------
+    Puppet
+        Its joints (parents first), degrees of freedom, limits, prior sigmas and markers.
+
+    Raises
+    ------
+    puppetcam.FileFormatError
+        The file is malformed; the message names the file and the field.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> from puppetcam.model import default_puppet_path
+    >>> text = open(default_puppet_path()).read().replace("height_m = 0.30", "height_m = 0.45")
+    >>> open("tall.toml", "w").write(text) > 0
+    True
+    >>> puppet = puppetcam.load_puppet("tall.toml")
+    >>> puppet.height_m, len(puppet.joints), puppet.marker_names[:3]
+    (0.45, 15, ('pelvis', 'chest', 'head'))
+    """
     doc = read_toml(path, what="puppet file", max_bytes=MAX_FILE_BYTES)
     return puppet_from_dict(doc, source=str(path))
 
@@ -150,7 +178,21 @@ def default_puppet_path():
     raise FileNotFoundError("the bundled puppet calib/puppets/mannequin.toml is not installed")
 
 
-def default_puppet():
+def default_puppet() -> Puppet:
+    """The bundled puppet: a 30 cm artist's mannequin with 16 internal degrees of freedom and 15 markers.
+
+    Returns
+    -------
+    Puppet
+        ``calib/puppets/mannequin.toml`` (:func:`default_puppet_path`), read by :func:`load_puppet`.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> puppet = puppetcam.default_puppet()
+    >>> puppet.name, puppet.height_m, puppet.joint_names[:4]
+    ('mannequin-30cm', 0.3, ('pelvis', ...))
+    """
     return load_puppet(default_puppet_path())
 
 

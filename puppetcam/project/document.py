@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -283,8 +284,38 @@ class Project:
         return copy_
 
     @classmethod
-    def for_puppet(cls, puppet, **kwargs):
-        """A new project for a :class:`Puppet` or the path of a puppet file."""
+    def for_puppet(cls, puppet: Puppet | str | os.PathLike, **kwargs) -> Project:
+        """A new project for a puppet, holding only what it is given.
+
+        The puppet's definition is embedded in the project (the project opens where the puppet file is gone).
+        Cameras, sources and keys are empty unless passed: a project of a replay comes from
+        :meth:`puppetcam.ReplayReport.to_project`, which passes the cameras, their intrinsics, the sources and
+        the colour profiles.
+
+        Parameters
+        ----------
+        puppet : Puppet, or str or os.PathLike
+            The puppet, or the path of its TOML file (:func:`puppetcam.load_puppet` reads it).
+        **kwargs
+            The keyword options of :class:`Project`: ``name``, ``cameras`` (CameraEntry values),
+            ``rig_reference``, ``sources`` (SourceEntry values), ``world``, ``timeline``, ``fps``,
+            ``colour_profile``, ``camera_colour_profiles``.
+
+        Returns
+        -------
+        Project
+
+        Examples
+        --------
+        >>> import puppetcam
+        >>> from puppetcam.project import CameraEntry, SourceEntry
+        >>> project = puppetcam.Project.for_puppet(
+        ...     puppetcam.default_puppet(), name="take1", fps=24,
+        ...     cameras=[CameraEntry("cam0", puppetcam.default_intrinsics(640, 480))],
+        ...     sources=[SourceEntry("video", "take1_cam0.avi", "cam0")])
+        >>> project.puppet.name, [c.camera_id for c in project.cameras], len(project.timeline)
+        ('mannequin-30cm', ['cam0'], 0)
+        """
         if not isinstance(puppet, Puppet):
             puppet = load_puppet(puppet)
         return cls(definition_from_puppet(puppet), **kwargs)

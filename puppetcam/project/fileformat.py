@@ -145,9 +145,27 @@ def discard_autosave(project_path):
         pass
 
 
-def save_project(path, project: Project, *, remove_autosave=True):
-    """Write the project atomically (the old file stays intact until the new one is complete); then the autosave
-    beside it is stale and is removed."""
+def save_project(path: str | os.PathLike, project: Project, *, remove_autosave: bool = True) -> None:
+    """Write the project file atomically (the old file stays intact until the new one is complete).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The project file, by convention ending in ``.puppetcam`` (docs/project-format.md).
+    project : Project
+        What to write: :meth:`puppetcam.ReplayReport.to_project` or :meth:`Project.for_puppet` make one.
+    remove_autosave : bool, default True
+        Remove the autosave beside the file, which is stale once the project is saved.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> project = puppetcam.Project.for_puppet(puppetcam.default_puppet(), name="empty")
+    >>> puppetcam.save_project("empty.puppetcam", project)
+    >>> import json
+    >>> json.load(open("empty.puppetcam"))["format"]
+    'puppetcam.project'
+    """
     atomic_write_text(path, project_text(project))
     if remove_autosave:
         discard_autosave(path)
@@ -289,9 +307,43 @@ def _timeline(r, tdoc, puppet):
         return Timeline(puppet, keys)
 
 
-def load_project(path) -> Project:
-    """Read a project file; :class:`puppetcam.FileFormatError` names the file and the problem. Temporary files
-    left beside it by saves that were interrupted are removed."""
+def load_project(path: str | os.PathLike) -> Project:
+    """Read a project file.
+
+    Temporary files left beside it by saves that were interrupted are removed.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``.puppetcam`` file (docs/project-format.md), as :func:`save_project` writes it.
+
+    Returns
+    -------
+    Project
+        The puppet, cameras, sources, world frame, colour profiles and timeline of the file.
+
+    Raises
+    ------
+    puppetcam.FileFormatError
+        The file is malformed; the message names the file and the field.
+
+    Examples
+    --------
+    >>> import puppetcam
+    >>> from puppetcam.project import CameraEntry
+    >>> camera = CameraEntry("cam0", puppetcam.default_intrinsics(640, 480))
+    >>> project = puppetcam.Project.for_puppet(puppetcam.default_puppet(), name="take1", cameras=[camera])
+    >>> puppetcam.save_project("take1.puppetcam", project)
+    >>> again = puppetcam.load_project("take1.puppetcam")
+    >>> again.name, again.cameras[0].intrinsics.width, again.fps
+    ('take1', 640, 30.0)
+    >>> open("broken.puppetcam", "w").write("{")
+    1
+    >>> puppetcam.load_project("broken.puppetcam")
+    Traceback (most recent call last):
+    ...
+    puppetcam.FileFormatError: broken.puppetcam: line 1: ...
+    """
     path = Path(path)
     doc = read_json(path, what="project file", max_bytes=MAX_PROJECT_BYTES)
     clean_stale_temp_files(path)

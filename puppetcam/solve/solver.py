@@ -9,8 +9,10 @@ the cold start of :mod:`puppetcam.solve.cold`. One camera gives ranked hypothese
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..model.camera import Intrinsics
 from ..model.kinematics import Pose, rest_pose
@@ -89,16 +91,48 @@ def points_from_mapping(puppet: Puppet, per_camera):
     return out
 
 
-def solve(puppet: Puppet, points_px, cameras, *, rig: Rig | None = None, start=None,
-          options: SolverOptions | None = None) -> SolveResult:
+def solve(puppet: Puppet, points_px: ArrayLike, cameras: Sequence[Intrinsics], *, rig: Rig | None = None,
+          start=None, options: SolverOptions | None = None) -> SolveResult:
     """Fit ``puppet`` to marker points seen by one or more cameras.
 
-    points_px : (C, M, 2) pixels, rows in ``puppet.marker_names`` order, NaN where a marker is missing
-    cameras : C :class:`~puppetcam.model.camera.Intrinsics` (``default_intrinsics`` when uncalibrated)
-    rig : known relative camera poses (locked-rig mode: 6 root unknowns instead of 6 per camera)
-    start : a previous :class:`SolveResult` (or ``(pose, views)``) to warm-start from; ``"neutral"`` runs the
-        paper's plain method from the rest pose facing each camera (for comparison); None: the cold start
-    Returns a :class:`SolveResult`; bad input raises ValueError, a failed fit returns a falsy result.
+    Parameters
+    ----------
+    puppet : Puppet
+        The figure (:func:`puppetcam.default_puppet` or :func:`puppetcam.load_puppet`).
+    points_px : array_like, shape (C, M, 2)
+        Pixels per camera, rows in ``puppet.marker_names`` order, NaN where a marker is missing.
+    cameras : sequence of Intrinsics, length C
+        Each camera's intrinsics (:func:`puppetcam.default_intrinsics` when uncalibrated).
+    rig : Rig, optional
+        Known relative camera poses (locked-rig mode: 6 root unknowns instead of 6 per camera).
+    start : SolveResult or (Pose, views) or "neutral", optional
+        A previous result to warm-start from; ``"neutral"`` runs the paper's plain method from the rest pose
+        facing each camera (for comparison); None: the cold start.
+    options : SolverOptions, optional
+        The solver's settings.
+
+    Returns
+    -------
+    SolveResult
+        The pose, each camera's view and the fit's figures; falsy when the fit failed (``message`` says why).
+
+    Raises
+    ------
+    ValueError
+        Points, cameras or start of the wrong shape or kind.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import puppetcam
+    >>> from puppetcam.synth.problems import make_problem
+    >>> puppet = puppetcam.default_puppet()
+    >>> problem = make_problem(puppet, np.random.default_rng(1), n_cameras=2, noise_px=0.3)
+    >>> problem.points_px.shape
+    (2, 15, 2)
+    >>> result = puppetcam.solve(puppet, problem.points_px, problem.cameras)
+    >>> bool(result), result.rms_px < 1.0
+    (True, True)
     """
     options = options or SolverOptions()
     problem = build_problem(puppet, points_px, cameras, rig)

@@ -201,8 +201,34 @@ class Timeline:
         _check_sample_count(n, what)
         return start + np.arange(n) / fps
 
-    def sample(self, fps, *, start_s=None, end_s=None) -> Samples:
-        """The animation sampled at ``fps`` (see :meth:`sample_times`)."""
+    def sample(self, fps: float, *, start_s: float | None = None, end_s: float | None = None) -> Samples:
+        """The animation sampled at regular times.
+
+        Parameters
+        ----------
+        fps : float
+            Samples per second.
+        start_s, end_s : float, optional
+            The span in seconds (default: the first key to the last); see :meth:`sample_times`.
+
+        Returns
+        -------
+        Samples
+            ``times`` (F,), joint rotations ``q_wxyz`` (F, N, 4), ``hinge_rad`` (F, N), the root's
+            ``root_q_wxyz`` (F, 4) and ``root_t_m`` (F, 3).
+
+        Examples
+        --------
+        >>> import puppetcam
+        >>> from puppetcam.model import rest_pose
+        >>> from puppetcam.timeline import keyframe_from_pose
+        >>> puppet = puppetcam.default_puppet()
+        >>> timeline = puppetcam.Timeline(puppet, [keyframe_from_pose(0.0, rest_pose(puppet)),
+        ...                                        keyframe_from_pose(1.0, rest_pose(puppet))])
+        >>> samples = timeline.sample(30)
+        >>> len(samples), samples.q_wxyz.shape, float(samples.times[-1])
+        (31, (31, 15, 4), 1.0)
+        """
         s = self.evaluate(self.sample_times(fps, start_s=start_s, end_s=end_s))
         return Samples(s.times, s.q_wxyz, s.hinge_rad, s.root_q_wxyz, s.root_t_m, float(fps))
 
