@@ -179,10 +179,14 @@ def write_bvh(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAU
     Examples
     --------
     >>> import puppetcam
-    >>> report = puppetcam.replay(puppetcam.data.sample_session("keyframes"), puppetcam.default_puppet())
-    >>> puppetcam.export.write_bvh("keyframes.bvh", report.timeline, fps=24, height_m=1.8)
-    60
-    >>> open("keyframes.bvh").readline().strip()
+    >>> from puppetcam.model import rest_pose
+    >>> from puppetcam.timeline import keyframe_from_pose
+    >>> puppet = puppetcam.default_puppet()
+    >>> timeline = puppetcam.Timeline(puppet, [keyframe_from_pose(0.0, rest_pose(puppet)),
+    ...                                        keyframe_from_pose(2.0, rest_pose(puppet))])
+    >>> puppetcam.export.write_bvh("rest.bvh", timeline, fps=24, height_m=1.8)
+    49
+    >>> open("rest.bvh").readline().strip()
     'HIERARCHY'
     """
     fps, scale = check_export(timeline, fps=fps, height_m=height_m, kind="bvh")
