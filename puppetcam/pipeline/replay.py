@@ -147,7 +147,7 @@ class ReplayReport:
 PathLike = str | os.PathLike
 
 
-def as_paths(paths, *, name="paths", allow_none=False):
+def _as_paths(paths, *, name="paths", allow_none=False):
     """``paths`` as a list: one ``str``/``os.PathLike`` is one path (never a string's characters), else a
     sequence of them. Entries become :class:`~pathlib.Path` (None stays None where ``allow_none``).
     ValueError names ``name`` and the entry that is not a path."""
@@ -177,9 +177,9 @@ def open_sources(paths: PathLike | Sequence[PathLike], *,
     calibrations : per camera, an intrinsics YAML path or None (default: the session's, else the 60 degree guess);
         one path alone for a single camera
     """
-    paths = as_paths(paths)
+    paths = _as_paths(paths)
     if calibrations is not None:
-        calibrations = as_paths(calibrations, name="calibrations", allow_none=True)
+        calibrations = _as_paths(calibrations, name="calibrations", allow_none=True)
     if not paths:
         raise ValueError("nothing to replay: give a session folder or one video per camera")
     if len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file():
@@ -282,7 +282,7 @@ def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = 
     mean RMS px   0...
     failed frames 0
     """
-    paths = as_paths(paths)
+    paths = _as_paths(paths)
     multi, cams, camera_ids = open_sources(paths, calibrations=calibrations)
     profiles = camera_profiles(profile, len(camera_ids), puppet)
     detectors = [MarkerDetector(p or default_profile(puppet), puppet.marker_names) for p in profiles]
