@@ -8,6 +8,7 @@ from pathlib import Path
 from ..calibration.yaml_io import load_intrinsics
 from ..capture import DeviceMode, MultiCapture, source_from_spec
 from ..capture.session import MANIFEST_NAME, load_session
+from ..data import SAMPLES_DIR
 from ..model import Intrinsics
 from ..project import SourceEntry
 from ..project.document import resolve_source
@@ -50,8 +51,8 @@ class SourceSpec:
 
     @classmethod
     def sample(cls, name=DEFAULT_SAMPLE):
-        """A bundled sample session (sample_videos/NAME)."""
-        from ..cli.demo import SAMPLES_DIR  # here: the command line imports the pipeline
+        """A bundled sample session (sample_videos/NAME, see :mod:`puppetcam.data`); a wrong name is reported when
+        the capture opens it, not here."""
         return cls(paths=(str(SAMPLES_DIR / name),))
 
     @property

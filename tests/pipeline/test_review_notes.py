@@ -3,7 +3,7 @@
 import pytest
 
 from puppetcam.cli import main
-from puppetcam.cli.demo import SAMPLES_DIR
+from puppetcam.data import sample_session
 from puppetcam.model import default_puppet
 from puppetcam.pipeline import replay
 from puppetcam.pipeline.review import BAD, GOOD, WARN, assess, review_note
@@ -17,7 +17,7 @@ def puppet():
 @pytest.mark.parametrize("keys", ["nth", "holds"])
 def test_replayed_keys_carry_the_fit_checks_note(puppet, keys):
     fits = {}
-    report = replay([SAMPLES_DIR / "keyframes"], puppet, keys=keys, nth=5,
+    report = replay(sample_session("keyframes"), puppet, keys=keys, nth=5,
                     on_frame=lambda fit, images, cams: fits.setdefault(fit.index, fit))
     assert len(report.timeline)
     levels = []
