@@ -35,7 +35,7 @@ def test_the_replay_command_saves_the_notes(tmp_path, capsys):
     from puppetcam.project import load_project
 
     out = tmp_path / "out"
-    assert main(["replay", str(SAMPLES_DIR / "keyframes"), "--keys", "nth", "--nth", "5", "--out", str(out),
+    assert main(["replay", str(sample_session("keyframes")), "--keys", "nth", "--nth", "5", "--out", str(out),
                  "--quiet"]) == 0
     timeline = load_project(out / "animation.puppetcam").timeline
     flagged = [k for k in timeline if k.review]
