@@ -163,8 +163,8 @@ class MainWindow(QMainWindow):
             if hasattr(dock.widget(), "detach"):  # stop the old widgets listening to the old timeline
                 dock.widget().detach()
         self.view3d = View3D(project)
-        self.status_panel = StatusPanel(project.puppet)
         self.view_state = ViewState()  # a new project is looked at from its start
+        self.status_panel = StatusPanel(project.puppet, state=self.view_state)
         self.timeline = TimelineWidget(project.timeline, self.document.push, fps=project.fps, state=self.view_state)
         self.view3d_dock.setWidget(self.view3d)
         self.status_dock.setWidget(self.status_panel)
@@ -351,7 +351,7 @@ class MainWindow(QMainWindow):
     @property
     def hypothesis(self):
         """The one-camera alternative pose picked in the status panel (what Capture keys)."""
-        return self.status_panel.chosen
+        return self.view_state.hypothesis
 
     def _key_for(self, time_s, verb):
         """A Keyframe from the live fit, or None (after telling the user why) when it is not good enough."""

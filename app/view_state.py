@@ -1,4 +1,5 @@
-"""What the animator is looking at, apart from the project: the playhead, the selected keys, looping playback.
+"""What the animator is looking at, apart from the project: the playhead, the selected keys, looping playback and
+the alternative pose picked among a one-camera fit's hypotheses.
 
 A plain evented object (no Qt, :class:`puppetcam.events.Observable` like the project and its timeline): the
 timeline widget draws it and changes it through its setters, the window observes it (the 3D view follows the
@@ -15,7 +16,7 @@ from puppetcam.events import Observable
 
 @dataclass(frozen=True)
 class ViewChange:
-    """``attribute`` ("playhead", "selected" or "loop") changed from ``old`` to ``new``."""
+    """``attribute`` ("playhead", "selected", "loop" or "hypothesis") changed from ``old`` to ``new``."""
 
     attribute: str
     old: object
@@ -24,12 +25,13 @@ class ViewChange:
 
 class ViewState(Observable):
     """playhead : seconds, >= 0; selected : frozenset of key times (stable across edits, unlike indices);
-    loop : whether playback starts over at the last key."""
+    loop : whether playback starts over at the last key; hypothesis : index of the picked alternative pose of a
+    one-camera fit, 0 the best (what Capture keys; the alternatives view resets it to 0 when fewer are shown)."""
 
-    def __init__(self, *, playhead=0.0, selected=(), loop=True):
+    def __init__(self, *, playhead=0.0, selected=(), loop=True, hypothesis=0):
         super().__init__()
-        self._playhead, self._selected, self._loop = 0.0, frozenset(), True
-        self.playhead, self.selected, self.loop = playhead, selected, loop
+        self._playhead, self._selected, self._loop, self._hypothesis = 0.0, frozenset(), True, 0
+        self.playhead, self.selected, self.loop, self.hypothesis = playhead, selected, loop, hypothesis
 
     def _set(self, attribute, value):
         old = getattr(self, "_" + attribute)
@@ -65,3 +67,13 @@ class ViewState(Observable):
     @loop.setter
     def loop(self, on):
         self._set("loop", bool(on))
+
+    @property
+    def hypothesis(self):
+        return self._hypothesis
+
+    @hypothesis.setter
+    def hypothesis(self, k):
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"hypothesis must be an index >= 0, got {k!r}")
+        self._set("hypothesis", int(k))

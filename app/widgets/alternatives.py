@@ -19,6 +19,7 @@ from PyQt6.QtWidgets import QSizePolicy, QWidget
 
 from puppetcam.model import Skeleton
 
+from ..view_state import ViewState
 from .figure3d import Projection, draw_figure, orbit_matrix
 from .view3d import result_joints
 
@@ -64,16 +65,18 @@ def flipped_names(puppet, moved):
 
 class AlternativesView(QWidget):
     """Thumbnails of a SolveResult's hypotheses; ``picked(int)`` when the animator picks one (not when
-    :meth:`set_hypotheses` is called); :attr:`chosen` is the picked index."""
+    :meth:`set_hypotheses` is called); :attr:`chosen` is the picked index, kept in ``state.hypothesis`` (a
+    :class:`app.view_state.ViewState`, the window's, or one of its own) and redrawn when that changes."""
 
     picked = pyqtSignal(int)
 
-    def __init__(self, puppet, parent=None):
+    def __init__(self, puppet, parent=None, *, state=None):
         super().__init__(parent)
         self.puppet = puppet
+        self.state = state if state is not None else ViewState()
+        self.detach = self.state.subscribe(self._on_state_change)
         self.skeleton = Skeleton(puppet)
         self.parents = [j.parent for j in puppet.joints]
-        self.chosen = 0
         self.joints = []  # (N, 3) per hypothesis shown
         self.rms = []
         self.moved = []  # per hypothesis: the joints that differ from the best
@@ -109,7 +112,7 @@ class AlternativesView(QWidget):
             flips = "best" if k == 0 else (", ".join(flipped_names(self.puppet, moved)) if moved else "same joints")
             self.captions.append((f"{k + 1}: {r:.2f} px", flips))
         if self.chosen >= len(joints):
-            self.chosen = 0
+            self.state.hypothesis = 0
         self._frame()
         rows = math.ceil(len(joints) / COLUMNS) if joints else 0
         self.setFixedHeight(max(1, rows) * CELL_HEIGHT)
@@ -199,12 +202,19 @@ class AlternativesView(QWidget):
                    Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter, "camera")
 
     # --- picking -------------------------------------------------------------------------------------------------
+    @property
+    def chosen(self):
+        return self.state.hypothesis
+
+    def _on_state_change(self, change):
+        if change.attribute == "hypothesis":
+            self.update()
+
     def pick(self, k):
         """Pick hypothesis ``k`` as the animator would (emits ``picked``)."""
         if not 0 <= k < len(self.joints):
             return
-        self.chosen = k
-        self.update()
+        self.state.hypothesis = k
         self.picked.emit(k)
 
     def mousePressEvent(self, event):

@@ -21,7 +21,7 @@ class StatusPanel(QWidget):
 
     hypothesis_chosen = pyqtSignal(int)
 
-    def __init__(self, puppet, parent=None):
+    def __init__(self, puppet, parent=None, *, state=None):
         super().__init__(parent)
         self.puppet = puppet
         self.verdict = assess(None, puppet)
@@ -45,7 +45,7 @@ class StatusPanel(QWidget):
             for col in range(2):
                 self.joints.setItem(i, col, QTableWidgetItem("-"))
         self.alternatives_label = QLabel("alternative poses (one camera)")
-        self.alternatives = AlternativesView(puppet)
+        self.alternatives = AlternativesView(puppet, state=state)
         self.alternatives.picked.connect(self.hypothesis_chosen)
         for w in (self.summary, self.warning, self.cameras, QLabel("per-joint uncertainty"), self.joints,
                   self.alternatives_label, self.alternatives):
@@ -54,7 +54,7 @@ class StatusPanel(QWidget):
 
     @property
     def chosen(self):
-        """The picked hypothesis (what Capture keys)."""
+        """The picked hypothesis (what Capture keys; the view state's ``hypothesis``)."""
         return self.alternatives.chosen
 
     def show_packet(self, packet, *, fps=math.nan):

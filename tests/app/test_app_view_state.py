@@ -1,4 +1,4 @@
-"""The view state (playhead, selection, loop) is a plain evented object; the timeline widget and the window follow
+"""The view state (playhead, selection, loop, picked hypothesis) is a plain evented object; the timeline widget and the window follow
 it whoever changes it."""
 
 import pytest
@@ -21,6 +21,12 @@ def test_changes_are_sent_once_and_bad_values_refused():
             state.playhead = bad
     with pytest.raises(ValueError, match="selected"):
         state.selected = [float("inf")]
+    state.hypothesis = 2
+    assert seen[-1] == ViewChange("hypothesis", 0, 2)
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="hypothesis"):
+            state.hypothesis = bad
+    del seen[-1]
     stop()
     state.playhead = 3.0
     assert len(seen) == 3 and state.playhead == 3.0 and state.selected == {1.0, 2.0}

@@ -152,6 +152,9 @@ def test_clicking_or_keys_pick_and_capture_keys_the_pick(qtbot, tmp_path, proble
     qtbot.keyClick(view, Qt.Key.Key_Down)  # past the last one: stays on the last
     assert panel.chosen == min(2 + 1 + 4, len(view.joints) - 1)
     assert picked[:2] == [1, 2]
+    assert window.view_state.hypothesis == panel.chosen  # the pick lives in the window's view state
+    window.view_state.hypothesis = 1  # a script (or a shortcut elsewhere) picks: the panel shows it, Capture keys it
+    assert panel.chosen == 1 and window.hypothesis == 1
 
 
 def test_two_cameras_hide_the_alternatives(qtbot):
