@@ -160,6 +160,10 @@ def _session_seeds(folder, puppet, sets=6):
     return [json.dumps(doc, indent=2).encode("utf-8")]
 
 
+def _pose_prior_seeds(folder, puppet):
+    return [(ROOT / "puppetcam" / "model" / "data" / "pose_prior.json").read_bytes()]
+
+
 # --- loaders and the checks of what they load --------------------------------------------------------------------
 
 def _finite(*arrays):
@@ -296,6 +300,21 @@ def _load_session(path, puppet):
     return load_session(Path(path).parent)
 
 
+def _load_pose_prior(path, puppet):
+    from puppetcam.model.pose_prior import load_pose_prior
+
+    return load_pose_prior(path)
+
+
+def _check_pose_prior(prior, puppet):
+    assert math.isfinite(prior.ranking_weight_px) and prior.ranking_weight_px >= 0
+    for m in prior.limbs:
+        _finite(m.weights, m.means, m.covariances)
+        assert np.all(m.weights > 0) and abs(m.weights.sum() - 1) < 1e-3
+        assert np.all(np.linalg.eigvalsh(m.covariances) > 0), "covariance not positive definite"
+        assert np.all(np.isfinite(m.nll(m.means))), "density not finite at its own means"
+
+
 def _check_session(s, puppet):
     assert math.isfinite(s.fps) and s.fps > 0, "session fps"
     for cam in s.cameras:
@@ -351,6 +370,8 @@ FORMATS = {f.name: f for f in [
     Format("profile", "json", "profile.json", _profile_seeds, _load_profile, _check_profile, _cli_profile),
     Format("project", "json", "p.puppetcam", _project_seeds, _load_project, _check_project, _cli_project),
     Format("session", "json", "session.json", _session_seeds, _load_session, _check_session, _cli_session),
+    # pose prior: no command reads one by path (the solver reads the bundled file)
+    Format("pose_prior", "json", "pose_prior.json", _pose_prior_seeds, _load_pose_prior, _check_pose_prior),
 ]}
 OWNED = ("puppet", "calibration", "rig", "board", "problem", "truth")  # readers on the hardened layer
 
