@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.kinematics import Pose
+from ..model.pose_prior import PosePrior
 from ..model.views import Rig, View  # noqa: F401  (re-exported: solve results carry them)
 from .lm import LMSettings
 
@@ -21,6 +22,9 @@ class SolverOptions:
         latter in figure heights); with the joints' sigmas only their relative sizes matter
     cold_fallback : when a warm start fails, run the full cold start
     n_hypotheses : how many distinct poses a one-camera solve returns
+    pose_prior : how one-camera hypotheses are ranked besides the image and the limits: True, the bundled
+        prior learned from real motion when the puppet has its limbs (:func:`puppetcam.model.pose_prior.pose_prior_for`);
+        False, none; or a :class:`~puppetcam.model.pose_prior.PosePrior`
     """
 
     huber_px: float | None = None
@@ -31,6 +35,7 @@ class SolverOptions:
     n_hypotheses: int = 8
     lm: LMSettings = field(default_factory=LMSettings)
     warm_max_iterations: int = 30
+    pose_prior: object = True
 
     def __post_init__(self):
         if self.huber_px is not None and not self.huber_px > 0:
@@ -41,6 +46,8 @@ class SolverOptions:
         for name in ("n_hypotheses", "warm_max_iterations"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if not (self.pose_prior is True or self.pose_prior is False or isinstance(self.pose_prior, PosePrior)):
+            raise ValueError(f"pose_prior must be True, False or a PosePrior, got {self.pose_prior!r}")
         if not isinstance(self.lm, LMSettings):
             raise ValueError(f"lm must be an LMSettings, got {type(self.lm).__name__}")
 

@@ -4,8 +4,10 @@ From one view a limb marker lies on its image ray at a known distance from its p
 meets that sphere twice (limb pointing toward or away from the camera). For each torso candidate we
 enumerate both choices for every limb marker, score each limb by how far its joints fall outside their
 limits, polish the best combinations with the LM solver and keep the distinct results, ranked by
-reprojection error plus a limit penalty. Mirror twins fit the image equally well: the ranking is only a
-suggestion, which is why the app shows them side by side.
+reprojection error plus a limit penalty plus, when the puppet has the limbs of the pose prior learned from
+real motion (:mod:`puppetcam.model.pose_prior`), its negative log-likelihood at ``ranking_weight_px`` pixels
+per nat; the same prior helps pick which limb combinations are polished. Mirror twins fit the image equally
+well: the ranking is only a suggestion, which is why the app shows them side by side.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..model.kinematics import rest_pose
+from ..model.pose_prior import pose_prior_for
 from . import init
 from .fitter import failed_result
 from .state import State
@@ -23,6 +26,7 @@ from .state import State
 LIMB_OPTIONS_MAX = 16
 TORSO_CANDIDATES = 2
 LIMIT_PENALTY_PX_PER_RAD = 20.0
+FIT_GATE = 2.0  # see rank_distinct
 DISTINCT_FRACTION = 0.02  # poses whose markers all lie closer than this share of the height are the same
 
 
@@ -58,6 +62,11 @@ def _limb_options(puppet, limb, known, rays):
 def _start_states(fitter, R, t, n_starts):
     """Start states for one torso candidate (camera-from-root R, t), best-scored combinations first."""
     skel, problem, puppet = fitter.skel, fitter.problem, fitter.puppet
+    prior = pose_prior_for(puppet, fitter.options.pose_prior)
+    # per limb, radians of limit violation one nat of the prior is worth: the ranking's exchange rate
+    prior_rad = prior.ranking_weight_px / LIMIT_PENALTY_PX_PER_RAD if prior else 0.0
+    # a limb here starts below the torso-fixed ball joint: key the prior's limbs by their hinge
+    prior_limb = {idx[1]: k for k, idx in enumerate(prior.check_puppet(puppet))} if prior else {}
     _, origin = skel.forward(rest_pose(puppet).R_local)
     rigid_position = np.array(puppet.rigid_joints())
     known = {i: R @ origin[i] + t for i in range(len(puppet.joints)) if rigid_position[i]}
@@ -78,11 +87,12 @@ def _start_states(fitter, R, t, n_starts):
 
     per_limb = []
     for limb in _limbs(puppet, rigid_position):
-        scored = []
-        for opt in _limb_options(puppet, limb, known, rays):
-            R_local, hinge = init.pose_from_points(skel, points_of(opt))
-            scored.append((init.implausibility(skel, R_local, hinge), opt))
-        scored.sort(key=lambda s: s[0])
+        options = _limb_options(puppet, limb, known, rays)
+        poses = [init.pose_from_points(skel, points_of(opt)) for opt in options]
+        scores = np.array([init.implausibility(skel, R_local, hinge) for R_local, hinge in poses])
+        if limb[0] in prior_limb and options:
+            scores += prior_rad * prior.limb_nll(puppet, np.stack([R for R, _ in poses]))[:, prior_limb[limb[0]]]
+        scored = sorted(zip(scores.tolist(), options), key=lambda s: s[0])
         per_limb.append(scored)
     combos = sorted(itertools.product(*per_limb), key=lambda c: sum(s for s, _ in c))[:n_starts]
     for combo in combos:
@@ -120,16 +130,18 @@ def solve_single_view(fitter):
 
 
 def rank_distinct(fitter, results, *, keep_first=False):
-    """Successful results ranked by reprojection error plus a limit penalty, without near-duplicates (all
-    markers within 2 % of the height of a better one), at most ``n_hypotheses``. ``keep_first`` keeps
-    ``results[0]`` in front whatever its score."""
+    """Successful results ranked by :func:`ranking_scores`, without near-duplicates (all markers within 2 % of
+    the height of a better one), at most ``n_hypotheses``. ``keep_first`` keeps ``results[0]`` in front
+    whatever its score."""
     skel = fitter.skel
-
-    def key(r):
-        return r.rms_px + LIMIT_PENALTY_PX_PER_RAD * init.implausibility(skel, r.pose.R_local, r.pose.hinge_angle)
-
     head = list(results[:1]) if keep_first else []
-    rest = sorted(results[len(head):], key=key)
+    rest = list(results[len(head):])
+    scores = ranking_scores(fitter, rest, pose_prior_for(fitter.puppet, fitter.options.pose_prior))
+    # the prior ranks what the image cannot tell apart: a hypothesis fitting clearly worse than the best one
+    # (RMS over FIT_GATE times the best) comes after every one that fits, however plausible
+    rms = np.array([r.rms_px for r in rest])
+    worse = rms > FIT_GATE * rms.min() if len(rest) else rms.astype(bool)
+    rest = [rest[k] for k in np.lexsort((scores, worse))]
     # a hypothesis that does not fit the image is no alternative; keep the best one only if none fits
     ranked = [r for r in head + rest if r] or (head + rest)[:1]
     distinct = []
@@ -141,3 +153,18 @@ def rank_distinct(fitter, results, *, keep_first=False):
         if len(distinct) == fitter.options.n_hypotheses:
             break
     return distinct
+
+
+def ranking_scores(fitter, results, prior, *, prior_weight_px=None):
+    """What ranks one-view hypotheses (lower is better), in pixels, per result: ndarray, shape (len(results),).
+    RMS reprojection error, plus :data:`LIMIT_PENALTY_PX_PER_RAD` per radian of implausibility (limit
+    violation and a weak pull toward rest), plus ``prior_weight_px`` (default: the prior's
+    ``ranking_weight_px``) per nat of the prior's negative log-likelihood when ``prior`` is not None."""
+    skel = fitter.skel
+    scores = np.array([r.rms_px + LIMIT_PENALTY_PX_PER_RAD * init.implausibility(skel, r.pose.R_local,
+                                                                                 r.pose.hinge_angle)
+                       for r in results], dtype=float)
+    if prior is not None and len(results):
+        w = prior.ranking_weight_px if prior_weight_px is None else prior_weight_px
+        scores += w * prior.nll(fitter.puppet, np.stack([r.pose.R_local for r in results]))
+    return scores
