@@ -36,6 +36,21 @@ def register(sub):
     p.set_defaults(func=_solver)
 
     p = kinds.add_parser(
+        "single", help="one camera, one shot: how often the right configuration is ranked first / offered",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="One camera at a random azimuth, 640x480, 0.5 px noise, poses from the held-out real-motion "
+                    "clips (kick, punch, walk, bundled with puppetcam) and, beside them, uniform random poses "
+                    "within the limits; each solved with and without the pose prior learned from real motion. "
+                    "Right: every marker within 5%% of the figure's height of the truth in the pelvis frame. "
+                    "See puppetcam/bench/single.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--problems", "-n", type=int, default=200, help="problems per population")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the problem set")
+    p.add_argument("--noise-px", type=float, default=0.5, help="Gaussian pixel noise (standard deviation)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_single)
+
+    p = kinds.add_parser(
         "capture", help="decoding two videos in lockstep, capture-thread overhead, session writing",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Writes two webcam-like 640x480 test videos, then measures (best of --repeats runs) a bare "
@@ -145,6 +160,20 @@ def _solver(args):
     config = bench.BenchConfig(problems=args.problems, seed=args.seed, cameras=args.cameras,
                                noise_px=args.noise_px, missing=args.missing, scipy=not args.no_scipy)
     report = bench.run(puppet, config, progress=not args.quiet)
+    return show_report(bench, report, args.json)
+
+
+def _single(args):
+    from ..bench import single as bench
+    from ..model.puppet import default_puppet
+
+    if args.problems < 1:
+        raise ValueError(f"--problems must be at least 1, got {args.problems}")
+    if not args.noise_px >= 0:
+        raise ValueError(f"--noise-px must be >= 0, got {args.noise_px}")
+    # the prior and the held-out clips are for the bundled puppet's limbs: no --puppet here
+    report = bench.run(default_puppet(), problems=args.problems, seed=args.seed, noise_px=args.noise_px,
+                       progress=not args.quiet)
     return show_report(bench, report, args.json)
 
 

@@ -69,3 +69,18 @@ def test_three_torso_markers_place_one_camera(puppet, rng):
                   for h in result.hypotheses]
         found += min(errors) < 0.02
     assert found >= 4
+
+
+def test_the_pose_prior_puts_the_truth_first_more_often_on_held_out_real_poses(puppet):
+    """Real-motion poses of the held-out clips (bundled, so no ../shared needed), one camera each: ranked
+    with the prior learned from the other clips, the right configuration comes first more often."""
+    from puppetcam.bench.single import run_population
+    from puppetcam.model.pose_prior import default_pose_prior
+    from puppetcam.synth import prior_clips
+
+    frames = prior_clips.poses_of(prior_clips.held_out_motions(puppet))
+    poses = [frames[i] for i in np.random.default_rng(8).choice(len(frames), 24, replace=False)]
+    without = run_population(puppet, poses, False, seed=9)
+    with_prior = run_population(puppet, poses, default_pose_prior(), seed=9)
+    assert with_prior["ranked_first_right"] > without["ranked_first_right"]
+    assert with_prior["right_in_top4"] >= without["right_in_top4"]
