@@ -24,6 +24,7 @@ MODULES = [
     "puppetcam.project.fileformat",
     "puppetcam.model.puppet",
     "puppetcam.model.camera",
+    "puppetcam.model.pose_prior",
     "puppetcam.calibration.yaml_io",
 ]
 PAGES = ["docs/scripting.md", "docs/replay.md"]
