@@ -107,6 +107,9 @@ class PosePrior:
                 if parent is not None and (j.parent < 0 or puppet.joints[j.parent].name != parent):
                     raise ValueError(f"the pose prior needs {name!r} to hang from {parent!r} on puppet "
                                      f"{puppet.name!r}")
+                if parent is not None and not np.linalg.norm(j.offset_m) > 0:
+                    raise ValueError(f"the pose prior needs a bone from {parent!r} to {name!r}; on puppet "
+                                     f"{puppet.name!r} they are at the same point")
                 idx.append(puppet.index(name))
             out.append(tuple(idx))
         return tuple(out)
@@ -162,12 +165,13 @@ def mirrored(features, limb_names):
     return out
 
 
-def fit_pose_prior(puppet: Puppet, R_local, rng, *, components=8, mirror=True, reg=1e-3, limbs=LIMBS,
-                   ranking_weight_px=0.0, **meta):
+def fit_pose_prior(puppet: Puppet, R_local, rng, *, components=6, mirror=True, reg=0.01, limbs=LIMBS,
+                   ranking_weight_px=0.0, training_clips=(), held_out_clips=(), credits=()):
     """Fit the per-limb mixtures to training poses R_local (n, N, 3, 3) of ``puppet``.
 
     mirror : add every pose's mirror image (a kick with the left leg is as human as one with the right);
-    rng : numpy Generator seeding the EM; meta : training_clips, held_out_clips, credits.
+    rng : numpy Generator seeding the EM; reg : added to every covariance's diagonal; training_clips,
+    held_out_clips, credits : carried into the file.
     """
     shell = PosePrior(tuple(LimbMixture(tuple(n), np.ones(1), np.zeros((1, 6)), np.eye(6)[None]) for n in limbs),
                       ranking_weight_px)
@@ -180,7 +184,8 @@ def fit_pose_prior(puppet: Puppet, R_local, rng, *, components=8, mirror=True, r
         log.info("limb %s: %d components, mean log-likelihood %.3f after %d EM iterations", names[0],
                  components, ll, it)
         mixtures.append(LimbMixture(names, w, mu, cov))
-    return PosePrior(tuple(mixtures), float(ranking_weight_px), **meta)
+    return PosePrior(tuple(mixtures), float(ranking_weight_px), tuple(training_clips), tuple(held_out_clips),
+                     tuple(credits))
 
 
 # ---------------------------------------------------------------- file

@@ -85,19 +85,25 @@ def _start_states(fitter, R, t, n_starts):
                 pts[row_of[i]] = R.T @ (X - t)
         return pts
 
-    per_limb = []
+    per_limb = []  # per limb, per depth option: (limit score, limit + prior score, option)
     for limb in _limbs(puppet, rigid_position):
         options = _limb_options(puppet, limb, known, rays)
         poses = [init.pose_from_points(skel, points_of(opt)) for opt in options]
-        scores = np.array([init.implausibility(skel, R_local, hinge) for R_local, hinge in poses])
+        limits = np.array([init.implausibility(skel, R_local, hinge) for R_local, hinge in poses])
+        with_prior = limits.copy()
         if limb[0] in prior_limb and options:
-            scores += prior_rad * prior.limb_nll(puppet, np.stack([R for R, _ in poses]))[:, prior_limb[limb[0]]]
-        scored = sorted(zip(scores.tolist(), options), key=lambda s: s[0])
-        per_limb.append(scored)
-    combos = sorted(itertools.product(*per_limb), key=lambda c: sum(s for s, _ in c))[:n_starts]
+            with_prior += prior_rad * prior.limb_nll(puppet, np.stack([R for R, _ in poses]))[:, prior_limb[limb[0]]]
+        per_limb.append(list(zip(limits.tolist(), with_prior.tolist(), options)))
+    everything = list(itertools.product(*per_limb))
+    # the best combinations by the limits alone, then (with a prior) the best by limits and prior: a pose the
+    # prior finds unlikely is still polished, so the prior only ever adds candidates
+    combos = sorted(everything, key=lambda c: sum(s[0] for s in c))[:n_starts]
+    if prior is not None:
+        chosen = {id(c) for c in combos}
+        combos += [c for c in sorted(everything, key=lambda c: sum(s[1] for s in c))[:n_starts] if id(c) not in chosen]
     for combo in combos:
         merged = {}
-        for _, opt in combo:
+        for _, _, opt in combo:
             merged.update(opt)
         R_local, hinge = init.pose_from_points(skel, points_of(merged))
         Rb, tb = fitter.blocks_from_cameras(R[None], t[None])

@@ -185,3 +185,16 @@ def test_rebuilding_from_the_clips_gives_the_bundled_mixtures(prior, puppet):
         np.testing.assert_allclose(a.means, b.means, atol=1e-5)
         np.testing.assert_allclose(a.covariances, b.covariances, atol=1e-5)
     assert prior.training_clips == prior_clips.TRAINING
+
+
+def test_a_limb_without_a_bone_gets_no_prior(prior):
+    from puppetcam.model import default_puppet_path
+
+    doc = tomllib.loads(default_puppet_path().read_text())
+    for j in doc["joints"]:
+        if j["name"] == "r_ankle":
+            j["offset_m"] = [0.0, 0.0, 0.0]
+    flat = puppet_from_dict(doc, source="flat.toml")
+    assert pose_prior_for(flat) is None
+    with pytest.raises(ValueError, match="r_knee.*r_ankle.*same point"):
+        prior.check_puppet(flat)

@@ -16,7 +16,7 @@ from puppetcam.capture import CameraStatus
 from puppetcam.model import Skeleton, default_puppet
 from puppetcam.model.kinematics import pose_from_angles
 from puppetcam.pipeline import FrameFit
-from puppetcam.solve import solve
+from puppetcam.solve import SolverOptions, solve
 from puppetcam.synth.problems import look_at, pinhole, project_points
 from puppetcam.timeline import root_placement_from_view
 
@@ -41,7 +41,9 @@ def problem():
     puppet = default_puppet()
     pose, cam, (view,) = _truth_pose(puppet), pinhole(), _views(puppet, 1)
     px = project_points(puppet, pose, [view], [cam])
-    result = solve(puppet, px, [cam])
+    # ranked by the limits alone, as when this test was written: the pose prior ranks this hand-made pose's
+    # truth 10th of 16 (its raised arm is likelier forward), and these tests are about drawing and captions
+    result = solve(puppet, px, [cam], options=SolverOptions(pose_prior=False))
     assert result and len(result.hypotheses) >= 2
     return puppet, pose, view, cam, FrameFit(4, 0.5, px, result, False)
 
