@@ -1,0 +1,105 @@
+"""How many limb clicks take a one-camera first answer to the truth (``python -m puppetcam.bench.flips``).
+
+Each seeded problem: one camera (640x480, f = 600 px, 2-3 figure heights away), a random pose, 0.5 px noise.
+The solver's first answer is taken as the animator would see it; then each limb in turn is clicked
+(:meth:`puppetcam.solve.flips.LimbFlipper.flip`, forward through its cycle) until its markers lie within
+``tolerance`` of the height of the truth's, at most ``n_choices - 1`` clicks. A problem is *reached* when, after
+that, every marker is within the tolerance (in the pelvis frame); a first answer whose torso is the mirror twin
+(pelvis, chest and head) cannot be mended by limb clicks and is counted apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
+
+from ..model.kinematics import Skeleton
+from ..model.puppet import Puppet
+from ..solve import solve
+from ..solve.flips import LimbFlipper
+from ..synth.problems import make_problem, random_pose
+
+TOLERANCE = 0.05  # every marker within this share of the height: the right configuration (docs/solver.md)
+
+
+def _limb_error(skel, puppet, pose, truth, rows):
+    P = skel.marker_positions(pose.R_local)[list(rows)]
+    return float(np.linalg.norm(P - truth[list(rows)], axis=1).max()) / puppet.height_m if rows else 0.0
+
+
+def run(puppet: Puppet, *, n=60, seed=0, noise_px=0.5, scale=1.0, tolerance=TOLERANCE):
+    """Per problem: {"first_right", "torso_right", "reached", "clicks", "limbs_clicked", "flip_ms"}; and a
+    summary dict. ``scale`` < 1 draws poses within that share of the joint ranges."""
+    skel = Skeleton(puppet)
+    rng = np.random.default_rng(seed)
+    rigid_rows = [m for m, j in enumerate(puppet.marker_joints) if puppet.rigid_joints()[j]]
+    rows = []
+    for _ in range(n):
+        pr = make_problem(puppet, rng, n_cameras=1, noise_px=noise_px, pose=random_pose(puppet, rng, scale=scale))
+        truth = skel.marker_positions(pr.pose.R_local)
+        result = solve(puppet, pr.points_px, pr.cameras)
+        row = {"first_right": False, "torso_right": False, "reached": False, "clicks": None, "limbs_clicked": 0,
+               "flip_ms": []}
+        if result:
+            flipper = LimbFlipper(puppet, pr.points_px, pr.cameras)
+            row["first_right"] = _limb_error(skel, puppet, result.pose, truth, range(len(truth))) < tolerance
+            row["torso_right"] = _limb_error(skel, puppet, result.pose, truth, rigid_rows) < tolerance
+            clicks, current = 0, result
+            for k, limb in enumerate(flipper.limbs):
+                n_choices = flipper.choices(current)[k].n_choices
+                tries, best = 0, current
+                while _limb_error(skel, puppet, current.pose, truth, limb.markers) >= tolerance and tries < n_choices - 1:
+                    t0 = time.perf_counter()
+                    current = flipper.flip(current, k)
+                    row["flip_ms"].append(1000.0 * (time.perf_counter() - t0))
+                    tries += 1
+                if _limb_error(skel, puppet, current.pose, truth, limb.markers) >= tolerance:
+                    current = best  # not reachable: the animator would click back to where it was
+                    tries = 0
+                clicks += tries
+                row["limbs_clicked"] += tries > 0
+            row["reached"] = _limb_error(skel, puppet, current.pose, truth, range(len(truth))) < tolerance
+            row["clicks"] = clicks if row["reached"] else None
+        rows.append(row)
+    reached = [r["clicks"] for r in rows if r["reached"]]
+    torso = [r for r in rows if r["torso_right"]]
+    ms = [t for r in rows for t in r["flip_ms"]]
+    summary = {
+        "problems": n, "seed": seed, "noise_px": noise_px, "pose_scale": scale, "tolerance_height": tolerance,
+        "first_right": sum(r["first_right"] for r in rows) / n,
+        "torso_right": len(torso) / n,
+        "reached": len(reached) / n,
+        "reached_given_torso_right": (sum(r["reached"] for r in torso) / len(torso)) if torso else None,
+        "clicks_median": statistics.median(reached) if reached else None,
+        "clicks_mean": statistics.fmean(reached) if reached else None,
+        "clicks_worst": max(reached) if reached else None,
+        "limbs_clicked_worst": max((r["limbs_clicked"] for r in rows if r["reached"]), default=None),
+        "flip_ms_median": statistics.median(ms) if ms else None,
+        "flip_ms_p95": float(np.percentile(ms, 95)) if ms else None,
+    }
+    return rows, summary
+
+
+def main(argv=None):
+    from ..model import default_puppet
+
+    ap = argparse.ArgumentParser(prog="python -m puppetcam.bench.flips", description=__doc__.splitlines()[0])
+    ap.add_argument("-n", type=int, default=60, help="problems (default 60)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scale", type=float, default=1.0, help="share of the joint ranges poses are drawn from")
+    ap.add_argument("--json", help="write the summary and the rows here")
+    args = ap.parse_args(argv)
+    rows, summary = run(default_puppet(), n=args.n, seed=args.seed, scale=args.scale)
+    for k, v in summary.items():
+        print(f"{k:28s} {v:.3f}" if isinstance(v, float) else f"{k:28s} {v}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"format": "puppetcam.bench-flips", "version": 1, "summary": summary, "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
