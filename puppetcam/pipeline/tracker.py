@@ -34,7 +34,7 @@ from ..markers.image import check_image
 from ..model.camera import Intrinsics
 from ..model.puppet import Puppet
 from ..model.views import Rig
-from ..solve import SolverOptions, rig_from_solves, skeleton
+from ..solve import SolveResult, SolverOptions, rig_from_solves, skeleton
 from .fitting import FrameSolver, better
 from .framefit import FrameFit, inliers, predict_markers
 
@@ -122,6 +122,23 @@ class Tracker:
         detectors[camera] = detector
         self.detectors = tuple(detectors)
         self._adapters[camera] = None
+
+    def adopt(self, result: SolveResult):
+        """Solve the next frame warm from ``result`` instead of the last fit: a pose the animator chose (a limb
+        flipped, an alternative picked) that fits the same image. The images cannot tell it from the fit it
+        replaces, so the warm starts carry the choice on while the pose moves.
+
+        result : a SolveResult with a pose and a view for each of the tracker's cameras."""
+        if not isinstance(result, SolveResult) or result.pose is None:
+            raise ValueError(f"result must be a SolveResult with a pose, got {type(result).__name__}"
+                             + ("" if not isinstance(result, SolveResult) else " without a pose"))
+        if len(result.views) != len(self.cameras) or any(v is None for v in result.views):
+            raise ValueError(f"result has {len(result.views)} view(s), not one for each of the tracker's "
+                             f"{len(self.cameras)} camera(s)")
+        if result.pose.R_local.shape[0] != len(self.puppet.joints):
+            raise ValueError(f"result's pose has {result.pose.R_local.shape[0]} joints, puppet "
+                             f"{self.puppet.name!r} has {len(self.puppet.joints)}")
+        self._previous = result
 
     def reset(self):
         """Forget the previous pose: the next frame is solved cold."""

@@ -122,6 +122,7 @@ class LimbFlipper:
         self.limbs = limbs(puppet)
         self._rigid = np.array(puppet.rigid_joints())
         self._row_of = {int(j): m for m, j in enumerate(puppet.marker_joints)}
+        self._last = None
 
     def limb(self, which):
         """A limb by index, name or :class:`Limb`; ValueError naming the limbs otherwise."""
@@ -150,13 +151,17 @@ class LimbFlipper:
             rays[int(m)] = (-R.T @ t, d / np.linalg.norm(d))
         return rays
 
+    def _geometry(self, result):
+        """(joint origins (N, 3), rays) of ``result``, kept for the last result asked about."""
+        if self._last is None or self._last[0] is not result:
+            self._last = (result, self.fitter.skel.forward(result.pose.R_local)[1], self._rays(result))
+        return self._last[1], self._last[2]
+
     def _tree(self, result, limb):
         """The limb's configurations in ``result``'s view: (options, reasons, own) with options a list of
         (sides, {joint: root-frame point}) in cycle order (sides: (joint, 0 near / 1 far) per branching marker), reasons
         why markers do not branch, and own the index of the option nearest the pose's markers."""
-        skel = self.fitter.skel
-        _, origin = skel.forward(result.pose.R_local)
-        rays = self._rays(result)
+        origin, rays = self._geometry(result)
         observed = self.fitter.problem.observed
         names = self.puppet.marker_names
         options, reasons = [((), {})], []
