@@ -10,6 +10,7 @@ import contextlib
 import logging
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,9 @@ from puppetcam.project.document import resolve_source
 from puppetcam.timeline import INTERPOLATIONS
 
 from .widgets.camera_view import CameraView
-from puppetcam.pipeline.fit_keys import capture_command, key_from_fit
+from puppetcam.pipeline.fit_keys import capture_command, chosen_result, key_from_fit
+from puppetcam.solve.flips import LimbFlipper
+from puppetcam.solve.flips import limbs as puppet_limbs
 from puppetcam.pipeline.review import BAD, WARN, assess
 from puppetcam.pipeline.sources import SourceSpec
 from .dialogs.sources_dialog import start_sources
@@ -167,6 +170,8 @@ class MainWindow(QMainWindow):
         self.status_panel = StatusPanel(project.puppet, state=self.view_state)
         self.timeline = TimelineWidget(project.timeline, self.document.push, fps=project.fps, state=self.view_state)
         self.view3d_dock.setWidget(self.view3d)
+        self.view3d.limb_clicked.connect(self.flip_limb)
+        self._flipped = None  # (adoptions asked, FrameFit with the flipped pose) until the tracker follows it
         self.status_dock.setWidget(self.status_panel)
         self.timeline_dock.setWidget(self.timeline)
         self.view_state.subscribe(self._on_view_change)
@@ -180,6 +185,16 @@ class MainWindow(QMainWindow):
         """The view state changed (the timeline, a shortcut or a script moved the playhead): the 3D view follows."""
         if change.attribute == "playhead":
             self.view3d.set_time(change.new)
+        elif change.attribute == "limbs" and change.new and not getattr(self, "_syncing", False):
+            # a script set the configuration: flip the live pose to it
+            flipper, r = self._flipper()
+            if flipper is not None and len(change.new) == len(flipper.limbs) and change.new != flipper.codes(r):
+                try:
+                    new = flipper.configure(r, change.new)
+                except ValueError as exc:
+                    self.show_message(f"cannot set the limbs: {exc}")
+                    return
+                self._adopt_flip(flipper, new)
 
     def _on_project_change(self, change):
         """A project setting changed (an edit, its undo or redo): the widgets and the tracker follow it."""
@@ -267,6 +282,11 @@ class MainWindow(QMainWindow):
         A["next"] = act("&Play", "&Next key", lambda: self.timeline.jump_key(+1), "Right", True)
         A["pause_cameras"] = act("&Play", "Pause/resume cameras", self.toggle_cameras, "C")
         A["frame3d"] = act("&View", "Frame the figure in 3D", lambda: self.view3d.frame(), "F")
+        menus["&Key"].addSeparator()
+        for k, limb in enumerate(puppet_limbs(self.document.project.puppet)[:4]):
+            # Ctrl: bare digits belong to the focused widget (the alternatives' 1-8, the 3D view's own 1-4)
+            A[f"flip_{k + 1}"] = act("&Key", f"Flip the {limb.name} (depth)", lambda k=k: self.flip_limb(k),
+                                     f"Ctrl+{k + 1}")
 
     def menu(self, title):
         """The menu called ``title`` (e.g. "&Tools"), added to the menu bar the first time it is asked for."""
@@ -329,7 +349,10 @@ class MainWindow(QMainWindow):
             view.set_picture(packet.pictures[c], packet.status[c], packet.skew_s, source_size=source)
             sizes.append(None if source is None else view.display_size(source))
         self.worker.set_display_sizes(sizes)  # the next pictures come at the views' sizes
-        self.view3d.set_live(packet.fit)
+        if self._flipped is not None and packet.adopted >= self._flipped[0]:
+            self._flipped = None  # solved from the flipped pose: it carries the flip on
+        self.view3d.set_live(self.live_fit)
+        self._sync_limbs()
         self.packet_shown.emit(packet)
         now = time.monotonic()
         if now - self._text_shown_at >= 0.2:  # text panels at 5 Hz: relaying out labels costs the GUI thread
@@ -353,9 +376,54 @@ class MainWindow(QMainWindow):
         """The one-camera alternative pose picked in the status panel (what Capture keys)."""
         return self.view_state.hypothesis
 
+    @property
+    def live_fit(self):
+        """The live FrameFit as shown and keyed: the packet's, or the flipped one until the tracker follows it."""
+        if self._flipped is not None:
+            return self._flipped[1]
+        return None if self.packet is None else self.packet.fit
+
+    def _flipper(self):
+        fit = self.live_fit
+        r = None if fit is None else chosen_result(fit, self.hypothesis)
+        if r is None or r.pose is None or any(v is None for v in r.views):
+            return None, None
+        return LimbFlipper(self.document.project.puppet, fit.points_px, self.packet.cameras), r
+
+    def _sync_limbs(self):
+        """The view state's limbs follow the live pose (cheap: no solve)."""
+        flipper, r = self._flipper()
+        self._syncing = True
+        try:
+            self.view_state.limbs = () if flipper is None else flipper.codes(r)
+        finally:
+            self._syncing = False
+
+    def flip_limb(self, k, back=False):
+        """Cycle limb ``k``'s depth configuration in the live pose (the other limbs kept); the tracker goes on
+        from the flipped pose and Capture keys it. Returns the flipped SolveResult, or None without a live pose."""
+        flipper, r = self._flipper()
+        if flipper is None or not 0 <= k < len(flipper.limbs):
+            return None
+        return self._adopt_flip(flipper, flipper.flip(r, k, back=back), k)
+
+    def _adopt_flip(self, flipper, new, k=None):
+        flipped = replace(self.live_fit, result=new)
+        asked = self.worker.adopt(new) if self.worker is not None else 0
+        self._flipped = (max(asked, 1), flipped)
+        self.view_state.hypothesis = 0
+        self._sync_limbs()
+        self.view3d.set_live(flipped)
+        if k is not None:
+            c = flipper.choices(new)[k]
+            self.show_message(f"{c.limb.name}: {c.labels[c.code]} ({c.code + 1} of {c.n_choices})"
+                              + (f"; {c.reason}" if c.reason else "")
+                              + ("" if "no other" not in new.message else "; no other configuration fits"))
+        return new
+
     def _key_for(self, time_s, verb):
         """A Keyframe from the live fit, or None (after telling the user why) when it is not good enough."""
-        fit = None if self.packet is None else self.packet.fit
+        fit = self.live_fit
         verdict = assess(fit, self.document.project.puppet)
         if verdict.level == BAD:
             self.inform(f"Cannot {verb} key", f"The fit cannot be keyed:\n{verdict.text}")
@@ -367,7 +435,8 @@ class MainWindow(QMainWindow):
             self.show_message("key not captured")
             return None
         return key_from_fit(fit, time_s, self.document.project.world, self.packet.camera_ids,
-                            hypothesis=self.hypothesis, verdict=verdict)
+                            hypothesis=self.hypothesis, verdict=verdict, limbs=self.view_state.limbs,
+                            puppet=self.document.project.puppet, cameras=self.packet.cameras)
 
     def capture_key(self):
         """Key the live fit at the playhead, then advance the playhead."""

@@ -16,7 +16,7 @@ from puppetcam.events import Observable
 
 @dataclass(frozen=True)
 class ViewChange:
-    """``attribute`` ("playhead", "selected", "loop" or "hypothesis") changed from ``old`` to ``new``."""
+    """``attribute`` ("playhead", "selected", "loop", "hypothesis" or "limbs") changed from ``old`` to ``new``."""
 
     attribute: str
     old: object
@@ -26,12 +26,15 @@ class ViewChange:
 class ViewState(Observable):
     """playhead : seconds, >= 0; selected : frozenset of key times (stable across edits, unlike indices);
     loop : whether playback starts over at the last key; hypothesis : index of the picked alternative pose of a
-    one-camera fit, 0 the best (what Capture keys; the alternatives view resets it to 0 when fewer are shown)."""
+    one-camera fit, 0 the best (what Capture keys; the alternatives view resets it to 0 when fewer are shown);
+    limbs : the live pose's per-limb depth configuration, one code per limb (see
+    :class:`puppetcam.solve.flips.LimbFlipper`), () when there is none: the window sets it from each new fit and
+    when a limb is clicked; set by a script, it flips the live pose to it; Capture keys that configuration."""
 
-    def __init__(self, *, playhead=0.0, selected=(), loop=True, hypothesis=0):
+    def __init__(self, *, playhead=0.0, selected=(), loop=True, hypothesis=0, limbs=()):
         super().__init__()
-        self._playhead, self._selected, self._loop, self._hypothesis = 0.0, frozenset(), True, 0
-        self.playhead, self.selected, self.loop, self.hypothesis = playhead, selected, loop, hypothesis
+        self._playhead, self._selected, self._loop, self._hypothesis, self._limbs = 0.0, frozenset(), True, 0, ()
+        self.playhead, self.selected, self.loop, self.hypothesis, self.limbs = playhead, selected, loop, hypothesis, limbs
 
     def _set(self, attribute, value):
         old = getattr(self, "_" + attribute)
@@ -77,3 +80,14 @@ class ViewState(Observable):
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ValueError(f"hypothesis must be an index >= 0, got {k!r}")
         self._set("hypothesis", int(k))
+
+    @property
+    def limbs(self):
+        return self._limbs
+
+    @limbs.setter
+    def limbs(self, codes):
+        codes = tuple(codes)
+        if not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in codes):
+            raise ValueError(f"limbs must be one code >= 0 per limb, got {codes!r}")
+        self._set("limbs", codes)

@@ -46,6 +46,7 @@ class Packet:
     camera_ids: tuple
     loops: int
     images: tuple = ()  # the cameras' raw BGR frames (None where a camera had none), for colour calibration
+    adopted: int = 0  # how many chosen poses (flipped limbs) the tracker had adopted before this frame
 
 
 class CaptureWorker(QThread):
@@ -85,6 +86,7 @@ class CaptureWorker(QThread):
         self._seek_to = None
         self._step_once = False
         self._reset = False
+        self._adopt, self._adopt_asked, self._adopted = None, 0, 0
         self._new_profiles = False
         self._display_sizes = ()  # per camera (width, height) the view shows its picture at, or None
         self.frames_done = 0
@@ -121,6 +123,14 @@ class CaptureWorker(QThread):
         with self._lock:
             self._seek_to = max(0, int(index))
             self._step_once = True
+
+    def adopt(self, result):
+        """Track on from ``result`` (a pose the animator chose: a limb flipped) from the next frame; returns the
+        count of adoptions asked for, which the packets solved after it carry in ``adopted``."""
+        with self._lock:
+            self._adopt = result
+            self._adopt_asked += 1
+            return self._adopt_asked
 
     def reset_tracker(self):
         """Solve the next frame cold (with one camera: fresh alternative poses)."""
@@ -202,9 +212,14 @@ class CaptureWorker(QThread):
                     return "seek"
                 step_once, self._step_once = self._step_once, False
                 reset, self._reset = self._reset, False
+                adopt, self._adopt = self._adopt, None
+                asked = self._adopt_asked
                 new_profiles, self._new_profiles = self._new_profiles, False
             if reset and self._solver is not None:
                 self._solver.reset()
+            if adopt is not None and self._solver is not None and not reset:
+                self._solver.adopt(adopt)
+            self._adopted = asked
             if new_profiles and self._solver is not None:
                 self._solver.set_profiles(self.profiles_for(ids))
             if self._paused.is_set() and not step_once:
@@ -244,7 +259,7 @@ class CaptureWorker(QThread):
             pictures = tuple(None if o is None else to_qimage(fit_picture(o, sizes[c] if c < len(sizes) else None))
                              for c, o in enumerate(overlays))
             packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops,
-                            tuple(images))
+                            tuple(images), self._adopted)
             self._publish(packet)
             n_rate += 1
             now = time.monotonic()

@@ -43,6 +43,10 @@ class LocalSolver:
     def reset(self):
         self.tracker.reset()
 
+    def adopt(self, result):
+        """Track on from ``result`` (a pose the animator chose) instead of the last fit."""
+        self.tracker.adopt(result)
+
     def set_profiles(self, profiles):
         """Detect camera c with ``profiles[c]`` from the next frame on (a camera whose profile did not change keeps
         its detector and the hues it adapted)."""
@@ -57,7 +61,7 @@ class LocalSolver:
 
 def _serve(conn, args):
     """The solver process: ("ready", ...) once the tracker is made, then step / reset requests in, (status, fit,
-    overlays) out, until None or EOF."""
+    overlays) out, until None or EOF; adopt / profiles requests are answered by nothing."""
     try:
         solver = LocalSolver(*args)
     except Exception as exc:  # reported to the worker, which shows it
@@ -74,6 +78,12 @@ def _serve(conn, args):
         kind, payload = msg
         if kind == "reset":
             solver.reset()
+            continue
+        if kind == "adopt":
+            try:
+                solver.adopt(payload)
+            except ValueError as exc:  # a pose for other cameras: the tracking goes on from its own
+                log.warning("the solver could not adopt the chosen pose: %s", exc)
             continue
         if kind == "profiles":
             solver.set_profiles(payload)
@@ -154,6 +164,9 @@ class SolverProcess:
 
     def set_profiles(self, profiles):
         self._conn.send(("profiles", list(profiles)))
+
+    def adopt(self, result):
+        self._conn.send(("adopt", result))
 
     def close(self, timeout_s=5.0, *, grace_s=1.0):
         """End the process and wait for it: asked to end when it is running (``grace_s`` to do so), terminated when

@@ -2,17 +2,19 @@
 
 Shows the live pose (from the worker's newest fit), the key pose under the playhead and, faintly, the keys
 before and after it (onion skin), over a ground grid. Drag orbits, the wheel zooms, P toggles perspective,
-double-click re-frames. World frame: y up (see :mod:`puppetcam.timeline.keyframe`).
+double-click re-frames. Clicking a limb of the live figure (Shift+click: backwards), or pressing its number
+1-4 (Shift: backwards), emits ``limb_clicked(limb, back)``: the window cycles that limb's depth. World frame: y up (see :mod:`puppetcam.timeline.keyframe`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from PyQt6.QtCore import QLineF, Qt
+from PyQt6.QtCore import QLineF, Qt, pyqtSignal
 from PyQt6.QtGui import QColor, QPainter, QPen
 from PyQt6.QtWidgets import QWidget
 
 from puppetcam.model import Skeleton
+from puppetcam.solve.flips import limbs as puppet_limbs
 from puppetcam.timeline import root_placement_from_view
 
 from .figure3d import Projection, draw_figure, orbit_matrix  # noqa: F401  (orbit_matrix: re-exported)
@@ -47,9 +49,15 @@ def live_joints(skeleton, fit, world, reference=0):
                          t_world_from_cam=world.t_world_from_cam)
 
 
+CLICK_PX = 4  # a press and release this close together is a click, not an orbit
+HIT_PX = 14  # a click this close to a limb's bone picks the limb
+
+
 class View3D(QWidget):
     """Takes the project; listens to its timeline; :meth:`set_time` moves the playhead pose, :meth:`set_live`
-    the live one."""
+    the live one. ``limb_clicked(int, bool)``: a limb of the live figure clicked or its number pressed."""
+
+    limb_clicked = pyqtSignal(int, bool)
 
     def __init__(self, project, parent=None):
         super().__init__(parent)
@@ -57,6 +65,7 @@ class View3D(QWidget):
         self.timeline = project.timeline
         self.skeleton = Skeleton(project.puppet)
         self.parents = [j.parent for j in project.puppet.joints]
+        self.limbs = puppet_limbs(project.puppet)
         self.time_s = 0.0
         self.live = None  # (N, 3)
         self.key_pose = None
@@ -160,8 +169,28 @@ class View3D(QWidget):
         draw_figure(p, self.projection(), joints, self.parents, colour, width)
 
     # --- interaction ---------------------------------------------------------------------------------------------
+    def limb_at(self, pos):
+        """Index of the live figure's limb whose bone passes nearest widget point ``pos`` (within HIT_PX), or None."""
+        if self.live is None:
+            return None
+        px = self.project_points(self.live)
+        q = np.array([pos.x(), pos.y()])
+        best, best_d = None, HIT_PX
+        for k, limb in enumerate(self.limbs):
+            for i in limb.joints[1:]:
+                a, b = px[self.parents[i]], px[i]
+                if not (np.isfinite(a).all() and np.isfinite(b).all()):
+                    continue
+                ab = b - a
+                s = float(np.clip((q - a) @ ab / max(float(ab @ ab), 1e-9), 0.0, 1.0))
+                d = float(np.linalg.norm(a + s * ab - q))
+                if d < best_d:
+                    best, best_d = k, d
+        return best
+
     def mousePressEvent(self, event):
         self._drag_from = event.position()
+        self._press_at = event.position()
 
     def mouseMoveEvent(self, event):
         if self._drag_from is None:
@@ -174,6 +203,13 @@ class View3D(QWidget):
 
     def mouseReleaseEvent(self, event):
         self._drag_from = None
+        start = getattr(self, "_press_at", None)
+        self._press_at = None
+        if start is None or (event.position() - start).manhattanLength() > CLICK_PX:
+            return
+        k = self.limb_at(event.position())
+        if k is not None:
+            self.limb_clicked.emit(k, bool(event.modifiers() & Qt.KeyboardModifier.ShiftModifier))
 
     def wheelEvent(self, event):
         self.distance *= 0.85 if event.angleDelta().y() > 0 else 1 / 0.85
@@ -183,8 +219,15 @@ class View3D(QWidget):
         self.frame()
 
     def keyPressEvent(self, event):
+        key = int(event.key())
+        digits = {int(Qt.Key.Key_1.value) + k: k for k in range(len(self.limbs))}
+        # Shift+1 arrives as "!" on many layouts: the keys under the digits count too
+        digits.update({ord(c): k for k, c in enumerate("!@#$"[:len(self.limbs)])})
         if event.key() == Qt.Key.Key_P:
             self.perspective = not self.perspective
             self.update()
+        elif key in digits:
+            self.limb_clicked.emit(digits[key], bool(event.modifiers() & Qt.KeyboardModifier.ShiftModifier)
+                                   or chr(key) in "!@#$")
         else:
             super().keyPressEvent(event)
