@@ -185,6 +185,8 @@ class MainWindow(QMainWindow):
         """The view state changed (the timeline, a shortcut or a script moved the playhead): the 3D view follows."""
         if change.attribute == "playhead":
             self.view3d.set_time(change.new)
+        elif change.attribute == "hypothesis":
+            self._sync_limbs()  # another whole pose picked: its own configuration
         elif change.attribute == "limbs" and change.new and not getattr(self, "_syncing", False):
             # a script set the configuration: flip the live pose to it
             flipper, r = self._flipper()
@@ -319,6 +321,7 @@ class MainWindow(QMainWindow):
             self.show_message(f"capturing from {spec.describe()}")
 
     def stop_capture(self):
+        self._flipped = None  # a new worker counts its adoptions from zero
         if self.worker is not None:
             self.worker.frame_ready.disconnect()
             if not self.worker.stop():  # (the worker logged what would not stop)
@@ -352,7 +355,9 @@ class MainWindow(QMainWindow):
         if self._flipped is not None and packet.adopted >= self._flipped[0]:
             self._flipped = None  # solved from the flipped pose: it carries the flip on
         self.view3d.set_live(self.live_fit)
-        self._sync_limbs()
+        if self._flipped is None:  # the packet's configuration, read in the solver process, unless another pose is picked
+            hyps = () if packet.fit.result is None else packet.fit.result.hypotheses
+            self._sync_limbs(packet.limbs if self.hypothesis == 0 or len(hyps) <= 1 else None)
         self.packet_shown.emit(packet)
         now = time.monotonic()
         if now - self._text_shown_at >= 0.2:  # text panels at 5 Hz: relaying out labels costs the GUI thread
@@ -390,12 +395,14 @@ class MainWindow(QMainWindow):
             return None, None
         return LimbFlipper(self.document.project.puppet, fit.points_px, self.packet.cameras), r
 
-    def _sync_limbs(self):
-        """The view state's limbs follow the live pose (cheap: no solve)."""
-        flipper, r = self._flipper()
+    def _sync_limbs(self, codes=None):
+        """The view state's limbs follow the live pose: ``codes`` when known, else read here (no solve, ~1 ms)."""
+        if codes is None:
+            flipper, r = self._flipper()
+            codes = () if flipper is None else flipper.codes(r)
         self._syncing = True
         try:
-            self.view_state.limbs = () if flipper is None else flipper.codes(r)
+            self.view_state.limbs = codes
         finally:
             self._syncing = False
 

@@ -47,6 +47,7 @@ class Packet:
     loops: int
     images: tuple = ()  # the cameras' raw BGR frames (None where a camera had none), for colour calibration
     adopted: int = 0  # how many chosen poses (flipped limbs) the tracker had adopted before this frame
+    limbs: tuple = ()  # the fit's per-limb depth configuration (puppetcam.solve.flips), () without a pose
 
 
 class CaptureWorker(QThread):
@@ -259,7 +260,7 @@ class CaptureWorker(QThread):
             pictures = tuple(None if o is None else to_qimage(fit_picture(o, sizes[c] if c < len(sizes) else None))
                              for c, o in enumerate(overlays))
             packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops,
-                            tuple(images), self._adopted)
+                            tuple(images), self._adopted, tuple(self._solver.limb_codes))
             self._publish(packet)
             n_rate += 1
             now = time.monotonic()

@@ -3,8 +3,9 @@
 The solver's numba kernels hold Python's GIL while they run (tens of ms for a cold solve), which would stall
 the GUI thread's Python code for as long; :class:`SolverProcess` runs the tracker in a separate process so the
 GUI thread never waits for it. Both classes have the same interface: ``step(images, index, time_s) -> (FrameFit,
-overlays)`` (overlays: BGR images or None per camera), ``reset()``, ``set_profiles(profiles)`` and ``close()``
-(True when the solver is gone).
+overlays)`` (overlays: BGR images or None per camera), ``limb_codes`` (the last fit's per-limb depth
+configuration, :meth:`puppetcam.solve.flips.LimbFlipper.codes`, read here so the GUI thread need not),
+``reset()``, ``adopt(result)``, ``set_profiles(profiles)`` and ``close()`` (True when the solver is gone).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import time
 
 from puppetcam.markers import MarkerDetector
 from puppetcam.pipeline import Tracker
+from puppetcam.solve.flips import LimbFlipper
 
 from ..widgets.overlay import overlay_image
 
@@ -32,9 +34,11 @@ class LocalSolver:
         self.profiles = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles] * len(self.cameras)
         detectors = [MarkerDetector(p, puppet.marker_names) for p in self.profiles]
         self.tracker = Tracker(puppet, self.cameras, detectors, **dict(tracker_options or {}))
+        self.limb_codes = ()
 
     def step(self, images, index, time_s):
         fit = self.tracker.step(images, index=index, time_s=time_s)
+        self.limb_codes = fit_limb_codes(self.puppet, fit, self.cameras)
         overlays = [None if img is None else overlay_image(img, self.puppet, self.cameras[c], fit, c,
                                                             self.camera_ids[c])
                     for c, img in enumerate(images)]
@@ -57,6 +61,14 @@ class LocalSolver:
 
     def close(self):
         return True
+
+
+def fit_limb_codes(puppet, fit, cameras):
+    """The per-limb configuration of a FrameFit's pose (its first hypothesis), () when it has no usable pose."""
+    r = fit.result
+    if fit.failed or r is None or r.pose is None or any(v is None for v in r.views):
+        return ()
+    return LimbFlipper(puppet, fit.points_px, cameras).codes(r)
 
 
 def _serve(conn, args):
@@ -89,7 +101,8 @@ def _serve(conn, args):
             solver.set_profiles(payload)
             continue
         try:
-            conn.send(("ok",) + solver.step(*payload))
+            fit, overlays = solver.step(*payload)
+            conn.send(("ok", fit, (overlays, solver.limb_codes)))
         except Exception as exc:  # reported to the worker, which shows it
             conn.send(("error", f"{type(exc).__name__}: {exc}", None))
 
@@ -121,6 +134,7 @@ class SolverProcess:
         self._ready = False
         self._cancel = cancel
         self._gone = None  # close()'s verdict
+        self.limb_codes = ()
 
     @property
     def pid(self):
@@ -154,9 +168,10 @@ class SolverProcess:
     def step(self, images, index, time_s):
         self._wait_until_ready()
         self._conn.send(("step", (list(images), int(index), float(time_s))))
-        status, fit, overlays = self._receive(self.answer_timeout_s, "answered")
+        status, fit, rest = self._receive(self.answer_timeout_s, "answered")
         if status != "ok":
             raise RuntimeError(f"in the solver process: {fit}")
+        overlays, self.limb_codes = rest
         return fit, overlays
 
     def reset(self):

@@ -3,7 +3,8 @@
 Each seeded problem: one camera (640x480, f = 600 px, 2-3 figure heights away), a random pose, 0.5 px noise.
 The solver's first answer is taken as the animator would see it; then each limb in turn is clicked
 (:meth:`puppetcam.solve.flips.LimbFlipper.flip`, forward through its cycle) until its markers lie within
-``tolerance`` of the height of the truth's, at most ``n_choices - 1`` clicks. A problem is *reached* when, after
+``tolerance`` of the height of the truth's, at most ``n_choices - 1`` clicks; ``clicks_either_way`` counts
+each limb's clicks in the shorter direction (click or Shift+click), as an animator who sees the pose would. A problem is *reached* when, after
 that, every marker is within the tolerance (in the pelvis frame); a first answer whose torso is the mirror twin
 (pelvis, chest and head) cannot be mended by limb clicks and is counted apart.
 """
@@ -43,25 +44,31 @@ def run(puppet: Puppet, *, n=60, seed=0, noise_px=0.5, scale=1.0, tolerance=TOLE
         truth = skel.marker_positions(pr.pose.R_local)
         result = solve(puppet, pr.points_px, pr.cameras)
         row = {"first_right": False, "torso_right": False, "reached": False, "clicks": None, "limbs_clicked": 0,
-               "flip_ms": []}
+               "clicks_either_way": None, "flip_ms": []}
         if result:
             flipper = LimbFlipper(puppet, pr.points_px, pr.cameras)
             row["first_right"] = _limb_error(skel, puppet, result.pose, truth, range(len(truth))) < tolerance
             row["torso_right"] = _limb_error(skel, puppet, result.pose, truth, rigid_rows) < tolerance
-            clicks, current = 0, result
+            clicks, either, current = 0, 0, result
             for k, limb in enumerate(flipper.limbs):
-                n_choices = flipper.choices(current)[k].n_choices
-                tries, best = 0, current
-                while _limb_error(skel, puppet, current.pose, truth, limb.markers) >= tolerance and tries < n_choices - 1:
-                    t0 = time.perf_counter()
-                    current = flipper.flip(current, k)
-                    row["flip_ms"].append(1000.0 * (time.perf_counter() - t0))
-                    tries += 1
-                if _limb_error(skel, puppet, current.pose, truth, limb.markers) >= tolerance:
-                    current = best  # not reachable: the animator would click back to where it was
-                    tries = 0
-                clicks += tries
-                row["limbs_clicked"] += tries > 0
+                counts = {}
+                for back in (False, True):  # forward (a click) and backward (Shift+click) from the same pose
+                    n_choices = flipper.choices(current)[k].n_choices
+                    tries, trial = 0, current
+                    while (_limb_error(skel, puppet, trial.pose, truth, limb.markers) >= tolerance
+                           and tries < n_choices - 1):
+                        t0 = time.perf_counter()
+                        trial = flipper.flip(trial, k, back=back)
+                        row["flip_ms"].append(1000.0 * (time.perf_counter() - t0))
+                        tries += 1
+                    if _limb_error(skel, puppet, trial.pose, truth, limb.markers) < tolerance:
+                        counts[back] = (tries, trial)
+                if False in counts:  # forward clicks are what the pose goes on from
+                    clicks += counts[False][0]
+                    row["limbs_clicked"] += counts[False][0] > 0
+                    current = counts[False][1]
+                either += min(c for c, _ in counts.values()) if counts else 0
+            row["clicks_either_way"] = either
             row["reached"] = _limb_error(skel, puppet, current.pose, truth, range(len(truth))) < tolerance
             row["clicks"] = clicks if row["reached"] else None
         rows.append(row)
@@ -77,6 +84,9 @@ def run(puppet: Puppet, *, n=60, seed=0, noise_px=0.5, scale=1.0, tolerance=TOLE
         "clicks_median": statistics.median(reached) if reached else None,
         "clicks_mean": statistics.fmean(reached) if reached else None,
         "clicks_worst": max(reached) if reached else None,
+        "clicks_either_way_median": statistics.median(e) if (e := [r["clicks_either_way"] for r in rows
+                                                                  if r["reached"]]) else None,
+        "clicks_either_way_worst": max(e) if e else None,
         "limbs_clicked_worst": max((r["limbs_clicked"] for r in rows if r["reached"]), default=None),
         "flip_ms_median": statistics.median(ms) if ms else None,
         "flip_ms_p95": float(np.percentile(ms, 95)) if ms else None,
