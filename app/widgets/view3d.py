@@ -142,10 +142,20 @@ class View3D(QWidget):
             self._paint_figure(p, self.key_pose, QColor(255, 170, 40), 2.5)
         if self.live is not None:
             self._paint_figure(p, self.live, QColor(90, 200, 255), 2.0)
+            self._paint_limb_numbers(p)
         p.setPen(QColor(220, 220, 220))
         p.drawText(8, 16, f"3D  {'perspective' if self.perspective else 'orthographic'}   "
                           f"orange: key at {self.time_s:.2f} s   blue: live")
         p.end()
+
+    def _paint_limb_numbers(self, p):
+        """Each limb's number (its key) beside its end: click the limb or press the number to flip it."""
+        px = self.project_points(self.live)
+        p.setPen(QColor(90, 200, 255))
+        for k, limb in enumerate(self.limbs[:9]):
+            end = px[limb.joints[-1]]
+            if np.isfinite(end).all():
+                p.drawText(int(end[0]) + 6, int(end[1]) + 4, str(k + 1))
 
     def _paint_grid(self, p):
         if self.target is None:
