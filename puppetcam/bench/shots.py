@@ -1,0 +1,103 @@
+"""``puppetcam bench shots``: one camera, several shots of a held pose (issue 13, parts 6b and 6c).
+
+(b) Two shots 20, 45 and 90 degrees apart and three shots 45 degrees apart, by the camera moving around the figure
+(orbit) and by the figure turning on a turntable: ``right_first_time`` (every marker of the first answer within
+5 % of the height of the truth), ``median_error_pct_height`` (the median over problems of the median marker
+error) and the solve time (the joint fit alone, and with the held-pose check).
+(c) The held-pose check on the same geometries: the share of sets flagged when a limb moved between two shots by
+5 % and 10 % of the height (``detected``), and of truly held sets (``false_alarms``); a detection counts when it
+names a marker that moved. Poses are uniform within the joint limits (random_pose), 640x480, f = 600 px,
+``noise_px`` Gaussian pixel noise.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..model.kinematics import Skeleton
+from ..model.puppet import Puppet
+from ..shots import HeldPoseOptions, solve_shots
+from ..solve import solve
+from ..synth.shots import orbit_shots, turntable_shots
+
+RIGHT_PCT = 5.0
+GEOMETRIES = (("orbit", 2, 20.0), ("orbit", 2, 45.0), ("orbit", 2, 90.0), ("orbit", 3, 45.0),
+              ("turntable", 2, 45.0), ("turntable", 3, 45.0))
+MOVES = (0.05, 0.10)
+
+
+@dataclass(frozen=True)
+class ShotsBenchConfig:
+    problems: int = 200
+    seed: int = 1000  # the check's thresholds were tuned on seeds 0-199: measure elsewhere
+    noise_px: float = 0.5
+
+
+def _errors_pct(skel, puppet, result, truth_pose):
+    P = skel.marker_positions(result.pose.R_local)
+    return np.linalg.norm(P - skel.marker_positions(truth_pose.R_local), axis=1) / puppet.height_m * 100.0
+
+
+def run(puppet: Puppet, config: ShotsBenchConfig, *, progress=False):
+    """Every geometry on ``config.problems`` seeded shot sets; the JSON-ready report."""
+    skel = Skeleton(puppet)
+    held = HeldPoseOptions(noise_px=config.noise_px)
+    rows = []
+    for kind, n, spacing in GEOMETRIES:
+        make = orbit_shots if kind == "orbit" else turntable_shots
+        right, err, t_solve, t_check, false_alarm = [], [], [], [], []
+        caught = {f: [] for f in MOVES}
+        for k in range(config.problems):
+            seed = config.seed + k
+            s = make(puppet, np.random.default_rng(seed), n_shots=n, spacing_deg=spacing, noise_px=config.noise_px)
+            t0 = time.perf_counter()
+            out = solve_shots(puppet, s.shot_set, held=held)
+            t_check.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            solve(puppet, s.shot_set.points_px, s.shot_set.cameras)
+            t_solve.append(time.perf_counter() - t0)
+            if out.result.pose is None:
+                right.append(False)
+                err.append(np.inf)
+            else:
+                e = _errors_pct(skel, puppet, out.result, s.pose)
+                right.append(bool(out) and e.max() <= RIGHT_PCT)
+                err.append(float(np.median(e)))
+            false_alarm.append(bool(out.moved))
+            for f in MOVES:
+                m = make(puppet, np.random.default_rng([seed, int(f * 1000)]), n_shots=n, spacing_deg=spacing,
+                         noise_px=config.noise_px, move_fraction=f)
+                o = solve_shots(puppet, m.shot_set, held=held)
+                named = {j for mv in o.moved for j in mv.joints}
+                # a fit that fails outright is caught too: the shots cannot be one pose
+                caught[f].append((not o) or bool(named & set(m.moved_markers)))
+        rows.append({"geometry": kind, "shots": n, "spacing_deg": spacing,
+                     "right_first_time": float(np.mean(right)),
+                     "median_error_pct_height": float(np.median(err)),
+                     "median_solve_ms": float(np.median(t_solve) * 1e3),
+                     "median_solve_and_check_ms": float(np.median(t_check) * 1e3),
+                     "false_alarms": float(np.mean(false_alarm)),
+                     **{f"detected_{round(f * 100)}pct": float(np.mean(caught[f])) for f in MOVES}})
+        if progress:
+            print(f"{kind} {n} x {spacing:g} deg done", flush=True)
+    return {"config": {**asdict(config), "puppet": puppet.name, "right_within_pct_height": RIGHT_PCT,
+                       "held_pose_options": asdict(held)},
+            "rows": rows}
+
+
+def format_table(report):
+    head = (f"{'geometry':<10} {'shots':>5} {'deg':>4} {'right 1st':>9} {'med err%h':>9} {'solve ms':>8} "
+            f"{'+check ms':>9} {'moved 5%':>8} {'moved 10%':>9} {'false al.':>9}")
+    lines = [head, "-" * len(head)]
+    for r in report["rows"]:
+        lines.append(f"{r['geometry']:<10} {r['shots']:>5} {r['spacing_deg']:>4.0f} {r['right_first_time']:>9.1%} "
+                     f"{r['median_error_pct_height']:>9.3f} {r['median_solve_ms']:>8.2f} "
+                     f"{r['median_solve_and_check_ms']:>9.2f} {r['detected_5pct']:>8.1%} {r['detected_10pct']:>9.1%} "
+                     f"{r['false_alarms']:>9.1%}")
+    c = report["config"]
+    lines.append(f"{c['problems']} sets per geometry from seed {c['seed']}, {c['noise_px']} px noise; right = every "
+                 f"marker within {c['right_within_pct_height']:g} % of the height")
+    return "\n".join(lines)

@@ -1,0 +1,183 @@
+"""Synthetic shot sets with ground truth: one camera at several positions around a held pose, or a turntable.
+
+:func:`orbit_shots` walks one camera around the figure ``spacing_deg`` apart (the animator moving the webcam);
+:func:`turntable_shots` keeps the camera fixed and turns the figure about its vertical axis (the puppet on a
+turntable). Both give image points with Gaussian noise (fast), and with ``move_fraction`` one limb moved
+between two shots by that share of the figure's height (what the held-pose check must catch).
+:func:`render_shots` draws the shots as images, so detection can run on them. Frame 0's root frame is the
+world: y up, the figure facing +z.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.kinematics import Pose, Skeleton, angles_from_pose, pose_from_angles
+from ..model.puppet import Puppet
+from ..model.views import View
+from ..shots.shotset import FrameSource, Shot, ShotSet
+from .problems import look_at, pinhole, project_points, random_pose
+
+MOVE_TRIES = 50
+
+
+@dataclass(frozen=True)
+class SyntheticShots:
+    """A shot set and its ground truth.
+
+    poses : per shot the pose it saw (all the same unless a limb moved)
+    views : per shot the figure's true view; azimuth_deg : (S,) where the camera stood relative to the figure
+    moved_joint : the joint whose DOFs changed ("" when the pose was held); moved_markers : the marker names that
+    moved with it; moved_before : the first shot (0-based) that saw the moved pose (0 when held)
+    """
+
+    shot_set: ShotSet
+    poses: tuple
+    views: tuple
+    cameras: tuple
+    azimuth_deg: np.ndarray
+    clean_px: np.ndarray
+    moved_joint: str = ""
+    moved_markers: tuple = ()
+    moved_before: int = 0
+
+    @property
+    def pose(self) -> Pose:
+        """The pose of the first shot (the held pose)."""
+        return self.poses[0]
+
+
+def _azimuths(n_shots, spacing_deg, rng):
+    if not (isinstance(n_shots, int) and 1 <= n_shots <= 16):
+        raise ValueError(f"n_shots must be an integer from 1 to 16, got {n_shots!r}")
+    if not 0 < spacing_deg <= 180:
+        raise ValueError(f"spacing_deg must be in (0, 180], got {spacing_deg!r}")
+    return rng.uniform(0.0, 360.0) + spacing_deg * np.arange(n_shots)
+
+
+def orbit_shots(puppet: Puppet, rng: np.random.Generator, *, n_shots=2, spacing_deg=45.0, noise_px=0.5,
+                pose=None, elevation_deg=10.0, distance_heights=2.5, width=640, height=480, focal_px=600.0,
+                move_fraction=0.0, camera_id="cam0") -> SyntheticShots:
+    """One camera at ``n_shots`` positions ``spacing_deg`` apart around a held pose (random within the limits
+    unless given), ``distance_heights`` figure heights away, elevations jittered around ``elevation_deg``.
+
+    move_fraction : when > 0, a random limb moves between two consecutive shots so that one of its markers
+        shifts by this share of the figure's height (see :func:`move_limb`)
+    """
+    az = _azimuths(n_shots, spacing_deg, rng)
+    el = elevation_deg + rng.uniform(-5.0, 5.0, n_shots)
+    h = puppet.height_m
+    views = []
+    for a, e in zip(np.radians(az), np.radians(el)):
+        target = rng.normal(0.0, 0.03 * h, 3)
+        d = distance_heights * h * rng.uniform(0.9, 1.1)
+        position = target + d * np.array([math.cos(e) * math.sin(a), math.sin(e), math.cos(e) * math.cos(a)])
+        views.append(look_at(position, target))
+    return _shots(puppet, rng, views, az, pose, noise_px, pinhole(width, height, focal_px), move_fraction,
+                  [camera_id] * n_shots)
+
+
+def turntable_shots(puppet: Puppet, rng: np.random.Generator, *, n_shots=2, spacing_deg=45.0, noise_px=0.5,
+                    pose=None, elevation_deg=10.0, distance_heights=2.5, width=640, height=480, focal_px=600.0,
+                    move_fraction=0.0, camera_id="cam0") -> SyntheticShots:
+    """The camera fixed, the figure turned ``spacing_deg`` about its vertical (y) axis between shots, on a
+    turntable under its root. Same arguments as :func:`orbit_shots`."""
+    az = _azimuths(n_shots, spacing_deg, rng)
+    h = puppet.height_m
+    e = math.radians(elevation_deg)
+    position = distance_heights * h * np.array([0.0, math.sin(e), math.cos(e)])
+    camera = look_at(position, np.zeros(3))
+    views = []
+    for a in np.radians(az):
+        c, s = math.cos(a), math.sin(a)
+        R_turn = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])  # turning the figure by -a = camera by +a
+        views.append(View(camera.R_cam_from_root @ R_turn, camera.t_cam_from_root))
+    return _shots(puppet, rng, views, az, pose, noise_px, pinhole(width, height, focal_px), move_fraction,
+                  [camera_id] * n_shots)
+
+
+def _shots(puppet, rng, views, az, pose, noise_px, camera, move_fraction, camera_ids):
+    S = len(views)
+    pose = random_pose(puppet, rng) if pose is None else pose
+    poses = [pose] * S
+    moved_joint, moved_markers, before = "", (), 0
+    if move_fraction > 0:
+        if S < 2:
+            raise ValueError("move_fraction needs at least two shots: a move happens between shots")
+        before = int(rng.integers(1, S))
+        moved, moved_joint, moved_markers = move_limb(puppet, pose, rng, fraction=move_fraction)
+        poses = [pose] * before + [moved] * (S - before)
+    clean = np.concatenate([project_points(puppet, p, [v], [camera]) for p, v in zip(poses, views)])
+    noisy = clean + rng.normal(0.0, noise_px, clean.shape)
+    shots = ShotSet(tuple(Shot(noisy[s], camera_ids[s], camera, FrameSource(f"synthetic:{s}", s))
+                          for s in range(S)))
+    return SyntheticShots(shots, tuple(poses), tuple(views), (camera,) * S, np.asarray(az, dtype=float), clean,
+                          moved_joint, moved_markers, before)
+
+
+def move_limb(puppet: Puppet, pose: Pose, rng: np.random.Generator, *, fraction, joint=None):
+    """The pose with one limb joint's DOFs changed (within the joint limits) so that the marker that moves most
+    moves by ``fraction`` of the figure's height.
+
+    joint : the joint to move (default: a random one with DOFs whose move reaches ``fraction``)
+    Returns (pose, joint name, names of the markers that moved by more than 1 % of the height).
+    """
+    if not 0 < fraction < 1:
+        raise ValueError(f"fraction must be in (0, 1), got {fraction!r}")
+    skel = Skeleton(puppet)
+    P0 = skel.marker_positions(pose.R_local)
+    angles = angles_from_pose(puppet, pose)
+    starts = np.cumsum([0] + [j.n_dof for j in puppet.joints])
+    movable = [i for i, j in enumerate(puppet.joints) if j.n_dof and i > 0] if joint is None \
+        else [puppet.index(joint)]
+    target = fraction * puppet.height_m
+    for _ in range(MOVE_TRIES):
+        i = int(rng.choice(movable))
+        j = puppet.joints[i]
+        direction = rng.normal(size=j.n_dof)
+        direction /= np.linalg.norm(direction)
+        lo, hi = j.limits[:, 0], j.limits[:, 1]
+        here = angles[starts[i]:starts[i + 1]]
+
+        def moved(step):
+            a = angles.copy()
+            a[starts[i]:starts[i + 1]] = np.clip(here + step * direction, lo, hi)
+            return a, float(np.linalg.norm(skel.marker_positions(pose_from_angles(puppet, a).R_local) - P0,
+                                           axis=1).max())
+
+        a_far, d_far = moved(math.pi)
+        if d_far < target:
+            continue
+        lo_s, hi_s = 0.0, math.pi
+        for _ in range(40):  # bisect the step to the target displacement
+            mid = 0.5 * (lo_s + hi_s)
+            if moved(mid)[1] < target:
+                lo_s = mid
+            else:
+                hi_s = mid
+        a, _ = moved(hi_s)
+        new = pose_from_angles(puppet, a)
+        shift = np.linalg.norm(skel.marker_positions(new.R_local) - P0, axis=1)
+        names = tuple(puppet.marker_names[m] for m in np.flatnonzero(shift > 0.01 * puppet.height_m))
+        return new, j.name, names
+    raise ValueError(f"no limb of this pose can move by {fraction:g} of the height within its limits")
+
+
+def render_shots(puppet: Puppet, synthetic: SyntheticShots, rng: np.random.Generator, *, look=None):
+    """Each shot drawn as a webcam image over a plain, lightly textured background: list of (H, W, 3) uint8 BGR,
+    and per shot the markers' visibility (M,) bool (at least half of the marker shows)."""
+    from .disturb import Degradation, clutter_background, degrade
+    from .raster import Raster
+    from .render import render_figure
+
+    images, visible = [], []
+    for pose, view, cam in zip(synthetic.poses, synthetic.views, synthetic.cameras):
+        raster = Raster(cam.K, cam.width, cam.height)
+        background = clutter_background(cam.width, cam.height, rng, clutter=False, texture=True)
+        truth = render_figure(raster, puppet, pose, view, cam, look=look, background_rgb=background)
+        images.append(degrade(raster.colour, rng, Degradation()))
+        visible.append(truth.visible)
+    return images, visible
