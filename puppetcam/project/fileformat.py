@@ -1,7 +1,8 @@
-"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 3`` (docs/project-format.md).
+"""The project file: JSON, ``"format": "puppetcam.project"``, ``"version": 4`` (docs/project-format.md).
 
-Version 1 files (no frame rate, colour profile, calibration file names or key review notes) and version 2 files
-(no colour profiles per camera) still load, with those at their defaults; saving writes version 3.
+Version 1 files (no frame rate, colour profile, calibration file names or key review notes), version 2 files
+(no colour profiles per camera) and version 3 files (no shot sets with the keys) still load, with those at their
+defaults; saving writes version 4.
 
 Saving builds the file-shaped dictionary (:func:`project_document`) and writes it atomically; loading checks
 every field and raises :class:`puppetcam.FileFormatError` naming the file and the field. A key that cannot be
@@ -26,13 +27,14 @@ from ..fields import FieldReader
 from ..fileio import atomic_write_text, clean_stale_temp_files, read_json
 from ..markers.profile import profile_document, profile_from_document
 from ..timeline import INTERPOLATIONS, Keyframe, Timeline
+from .shot_format import read_shots, shots_document
 from .document import DEFAULT_FPS, MAX_FPS, CameraEntry, Project, SourceEntry, WorldFrame
 
 AUTOSAVE_SUFFIX = ".autosave"
 
 FORMAT = "puppetcam.project"
-VERSION = 3
-READS = (1, 2, 3)
+VERSION = 4
+READS = (1, 2, 3, 4)
 SUFFIX = ".puppetcam"
 _INLINE = 80  # lists of numbers, and objects shorter than this many characters, go on one line
 
@@ -50,6 +52,8 @@ def _key_document(key: Keyframe, joint_names, hinge_joints):
            "source_frames": list(key.source_frames), "rms_px": _num(key.rms_px)}
     if key.review:
         doc["review"] = key.review
+    if key.shots is not None:
+        doc["shots"] = shots_document(key.shots)
     doc["joint_std_deg"] = (None if np.all(np.isnan(key.joint_std_deg))
                             else {name: _num(key.joint_std_deg[i]) for i, name in enumerate(joint_names)})
     return doc
@@ -178,7 +182,7 @@ MAX_TIME_S = 1e6  # about eleven days: a key time beyond it is a corrupt number,
 
 
 def project_from_document(doc, *, path="<document>") -> Project:
-    """The :class:`Project` of a parsed project document (versions 1 to 3); FileFormatError names the file and
+    """The :class:`Project` of a parsed project document (versions 1 to 4); FileFormatError names the file and
     the field."""
     r = FieldReader(path)
     r.header(doc, FORMAT, READS, what="puppetcam project")
@@ -282,6 +286,9 @@ def _timeline(r, tdoc, puppet):
         frames = [r.integer(frames, i, f"{where}.source_frames", lo=0, hi=2**53) for i in range(len(frames))]
         rms = r.number(k, "rms_px", where, default=math.nan, lo=0.0)
         review = r.string(k, "review", where, default="", max_len=10000)
+        shots = None
+        if k.get("shots") is not None:
+            shots = read_shots(r, k["shots"], f"{where}.shots", len(puppet.marker_joints))
         sd = r.object(k, "joint_std_deg", where, default=None)
         std = None
         if sd is not None:
@@ -292,7 +299,7 @@ def _timeline(r, tdoc, puppet):
         with r.checking(where):
             key = Keyframe(time_s, q, hinge, r.array(root, "q_wxyz", f"{where}.root", shape=(4,), lo=-2.0, hi=2.0),
                            r.array(root, "t_m", f"{where}.root", shape=(3,), lo=-1e6, hi=1e6),
-                           mode, tuple(frames), rms, std, review)
+                           mode, tuple(frames), rms, std, review, shots)
         for m, other in seen.items():
             if abs(other - time_s) <= 1e-6:
                 raise r.fail(f"{where}.time_s", f"two keys at {time_s} s (timeline.keys[{m}] too)")

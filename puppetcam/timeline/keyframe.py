@@ -27,6 +27,7 @@ import numpy as np
 from ..model.kinematics import Pose
 from ..model.batch_rotations import matrices_from_quaternions, quaternions_from_matrices
 from ..model.rotations import check_unit_quaternions
+from ..shots.shotset import ShotSet
 
 INTERPOLATIONS = ("stepped", "linear", "smooth")
 MAX_TIME_S = 1e6
@@ -61,6 +62,8 @@ class Keyframe:
     rms_px : RMS reprojection error of the fit the key came from, NaN when unknown
     joint_std_deg : ndarray, shape (N,)   per joint uncertainty of the fit, degrees; NaN when unknown
     review : why the key wants a look ("" when nothing): the fit check's warnings when a doubtful fit was keyed
+    shots : the :class:`~puppetcam.shots.ShotSet` the key was solved from (None: a key of one frame-set), kept so
+            the key can be solved again (:func:`puppetcam.pipeline.reshoot.resolve_shots`)
     """
 
     time_s: float
@@ -73,6 +76,7 @@ class Keyframe:
     rms_px: float = math.nan
     joint_std_deg: np.ndarray | None = None
     review: str = ""
+    shots: ShotSet | None = None
 
     def __post_init__(self):
         t = self.time_s
@@ -115,6 +119,8 @@ class Keyframe:
         object.__setattr__(self, "joint_std_deg", _frozen(std, (n,), "joint_std_deg"))
         if not isinstance(self.review, str):
             raise ValueError(f"review must be a string, got {self.review!r}")
+        if self.shots is not None and not isinstance(self.shots, ShotSet):
+            raise ValueError(f"shots must be a ShotSet or None, got {type(self.shots).__name__}")
 
     @property
     def n_joints(self):
@@ -142,6 +148,7 @@ class Keyframe:
             return NotImplemented
         return (self.time_s == other.time_s and self.interpolation == other.interpolation
                 and self.source_frames == other.source_frames and self.review == other.review
+                and self.shots == other.shots
                 and (self.rms_px == other.rms_px or (math.isnan(self.rms_px) and math.isnan(other.rms_px)))
                 and all(a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
                         for a, b in ((self.q_wxyz, other.q_wxyz), (self.hinge_rad, other.hinge_rad),

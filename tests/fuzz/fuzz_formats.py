@@ -140,6 +140,7 @@ def _project_seeds(folder, puppet):
                                source_frames=(3 * n,), rms_px=0.5 if n else float("nan"),
                                joint_std_deg=rng.uniform(0, 4, len(puppet.joints)) if n else None)
             for n in range(3)]
+    keys[1] = keys[1].replace(shots=_seed_shots(puppet, rng, pinhole(640, 480, 610.0)))
     cams = [CameraEntry("cam0", pinhole(640, 480, 610.0), calibration_file="cam0.yaml"),
             CameraEntry("cam1", pinhole(640, 480, 600.0), matrix_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.7),
                         np.array([0.4, 0.0, 0.1]))]
@@ -148,6 +149,19 @@ def _project_seeds(folder, puppet):
                                  fps=24.0, colour_profile=default_profile(puppet))
     save_project(folder / "seed.puppetcam", project)
     return [(folder / "seed.puppetcam").read_bytes()]
+
+
+def _seed_shots(puppet, rng, cam):
+    """Two shots of a key (version 4): one frame of a video, one live camera's tiny PNG."""
+    import cv2
+
+    from puppetcam.shots import FrameSource, Shot, ShotSet
+
+    pts = rng.uniform(50, 400, (len(puppet.marker_joints), 2))
+    pts[2] = np.nan
+    ok, png = cv2.imencode(".png", np.zeros((4, 4, 3), np.uint8))
+    return ShotSet((Shot(pts, "cam0", cam, FrameSource("cam0.avi", 12)),
+                    Shot(pts + 3.0, "cam0", cam, FrameSource(image=png.tobytes()))))
 
 
 def _session_seeds(folder, puppet, sets=6):
@@ -288,6 +302,10 @@ def _check_project(pr, puppet):
         _check_intrinsics(c.intrinsics)
     for k in pr.timeline.keys:
         _finite(k.time_s, k.q_wxyz, k.hinge_rad, k.root_q_wxyz, k.root_t_m)
+        for shot in (k.shots or ()):
+            _check_intrinsics(shot.intrinsics)
+            assert shot.points_px.shape == (len(pr.puppet.marker_joints), 2) and not np.isinf(shot.points_px).any()
+            assert shot.source is None or shot.source.live or shot.source.path
 
 
 def _load_session(path, puppet):

@@ -1,0 +1,116 @@
+"""Solving a key again from its shot set: the frames detected afresh (new colours, a changed puppet), then solved.
+
+Each shot's frame is read from where it came from (:class:`~puppetcam.shots.FrameSource`: a video's or image
+sequence's frame, a single image file, or the live image kept in the project), detected with the colour profile
+given for its camera, and the new shot set solved with :func:`puppetcam.shots.solve_shots`. Every frame is read
+before anything is solved, so a missing file stops the re-solve with a message naming the shot and the file, and
+the key and its shot set stay as they were: nothing is changed in place, the caller swaps in the new key.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..capture.source import CaptureError
+from ..capture.spec import source_from_spec, source_kind
+from ..markers.detector import MarkerDetector
+from ..markers.profile import default_profile
+from ..model.puppet import Puppet
+from ..shots import ShotSet, ShotsResult, solve_shots
+from ..shots.shotset import check_puppet
+from ..timeline import Keyframe, keyframe_from_solve
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
+
+
+class MissingShotFrame(FileNotFoundError):
+    """A shot's source frame cannot be read; ``shot`` (0-based) and ``path`` say which."""
+
+    def __init__(self, shot, path, reason):
+        super().__init__(f"shot {shot + 1}: cannot read its frame from {path}: {reason}; the key and its shots "
+                         "are unchanged")
+        self.shot, self.path = shot, path
+
+
+def read_shot_image(shot, index=0, *, base=None):
+    """The BGR image (H, W, 3) uint8 of a shot's source frame. ``base`` resolves relative paths (the project's
+    folder). MissingShotFrame when it is gone or unreadable, ValueError when the shot kept no source."""
+    src = shot.source
+    if src is None:
+        raise ValueError(f"shot {index + 1}: has no source frame kept; it cannot be detected again")
+    if src.live:
+        image = cv2.imdecode(np.frombuffer(src.image, np.uint8), cv2.IMREAD_COLOR)
+        if image is None:
+            raise MissingShotFrame(index, "its kept image", "the image does not decode")
+        return image
+    path = Path(src.path)
+    if base is not None and not path.is_absolute():
+        path = Path(base) / path
+    kind = source_kind(os.fspath(path))
+    if kind == "device":
+        raise MissingShotFrame(index, path, "a live camera's frame cannot be read again (keep its image instead)")
+    if kind != "images" and not path.exists():
+        raise MissingShotFrame(index, path, "no such file")
+    if path.suffix.lower() in IMAGE_SUFFIXES and kind != "images":
+        image = cv2.imread(os.fspath(path), cv2.IMREAD_COLOR)
+        if image is None:
+            raise MissingShotFrame(index, path, "not a readable image")
+        return image
+    try:
+        with source_from_spec(os.fspath(path), camera_id=shot.camera_id) as source:
+            source.seek(src.frame)
+            frame = source.read()
+    except (CaptureError, OSError, ValueError) as exc:
+        raise MissingShotFrame(index, path, str(exc)) from None
+    if frame is None:
+        raise MissingShotFrame(index, path, f"it has no frame {src.frame}")
+    return np.asarray(frame.image)
+
+
+def redetect_shots(puppet: Puppet, shot_set: ShotSet, *, profiles=None, base=None) -> ShotSet:
+    """The shot set with every shot's points detected again from its source frame.
+
+    profiles : a ColourProfile for every camera, or {camera id: ColourProfile} (missing ids: the puppet's
+        default colours); None: the default colours
+    """
+    check_puppet(shot_set, puppet)
+    images = [read_shot_image(s, n, base=base) for n, s in enumerate(shot_set)]  # all read before any change
+    detectors = {}
+    shots = []
+    for n, (s, image) in enumerate(zip(shot_set, images)):
+        if image.shape[:2] != (s.intrinsics.height, s.intrinsics.width):
+            raise ValueError(f"shot {n + 1}: its frame is {image.shape[1]}x{image.shape[0]} but the shot's camera "
+                             f"{s.camera_id!r} is {s.intrinsics.width}x{s.intrinsics.height}")
+        profile = profiles.get(s.camera_id) if isinstance(profiles, dict) else profiles
+        key = id(profile)
+        if key not in detectors:
+            detectors[key] = MarkerDetector(profile or default_profile(puppet), puppet.marker_names)
+        shots.append(s.replace(points_px=detectors[key].detect(image).points_px))
+    return ShotSet(tuple(shots))
+
+
+def resolve_shots(puppet: Puppet, shot_set: ShotSet, *, profiles=None, base=None, options=None,
+                  held=None) -> tuple:
+    """Detect a shot set again and solve it: (new ShotSet, ShotsResult)."""
+    fresh = redetect_shots(puppet, shot_set, profiles=profiles, base=base)
+    return fresh, solve_shots(puppet, fresh, options=options, held=held)
+
+
+def resolve_key(puppet: Puppet, key: Keyframe, *, profiles=None, base=None, options=None, held=None,
+                reference_shot=0) -> tuple:
+    """A key solved again from its shot set: (new Keyframe, ShotsResult). The new key keeps the time,
+    interpolation and review note, takes the new pose, the root placed through ``reference_shot``'s view (the
+    world frame of that shot's camera), and the re-detected shot set. ValueError when the key has no shot set or
+    the new fit failed (the message says why); MissingShotFrame when a frame is gone."""
+    if key.shots is None:
+        raise ValueError(f"the key at {key.time_s:.3f} s has no shot set to solve again from")
+    fresh, out = resolve_shots(puppet, key.shots, profiles=profiles, base=base, options=options, held=held)
+    if not out:
+        raise ValueError(f"the key at {key.time_s:.3f} s could not be solved again: {out.message}")
+    new = keyframe_from_solve(key.time_s, out.result, reference_camera=reference_shot,
+                              interpolation=key.interpolation, source_frames=key.source_frames)
+    return new.replace(review=key.review, shots=fresh), out
