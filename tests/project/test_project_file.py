@@ -30,7 +30,7 @@ def test_save_load_round_trip_is_identical(tmp_path, puppet, rng):
     assert loaded.sources == project.sources
     assert project_text(loaded) == path.read_text()
     doc = json.loads(path.read_text())
-    assert doc["format"] == "puppetcam.project" and doc["version"] == 3
+    assert doc["format"] == "puppetcam.project" and doc["version"] == 4
     assert loaded.fps == 24.0 and loaded.cameras[0].calibration_file == "/abs/calib/cam0.yaml"
     assert profile_document(loaded.colour_profile) == profile_document(project.colour_profile)
     assert loaded.colour_profile.saturation_min == 0.4
@@ -149,7 +149,7 @@ def _edit(path, change):
 
 
 CORRUPTIONS = {
-    "newer version": (lambda d: d.update(version=4), "version", "newer puppetcam"),
+    "newer version": (lambda d: d.update(version=5), "version", "newer puppetcam"),
     "a zero frame rate": (lambda d: d.update(fps=0), "fps", "must be in"),
     "a text frame rate": (lambda d: d.update(fps="24"), "fps", "must be a number"),
     "a broken colour profile": (lambda d: d["colour_profile"].update(saturation_min=3), "colour_profile.saturation_min",
