@@ -14,6 +14,7 @@ MODULES = [
     "puppetcam.data",
     "puppetcam.pipeline.replay",
     "puppetcam.solve.solver",
+    "puppetcam.shots.solve",
     "puppetcam.markers.detector",
     "puppetcam.markers.profile",
     "puppetcam.timeline.document",

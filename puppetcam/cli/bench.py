@@ -91,6 +91,24 @@ def register(sub):
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_robust)
 
+    p = kinds.add_parser(
+        "shots", help="one camera, several shots of a held pose: accuracy, speed, the held-pose check",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Seeded synthetic shot sets (docs/shots.md): one camera moved around a held pose (2 shots "
+                    "20, 45 and 90 degrees apart, 3 shots 45 apart) and a turntable (the figure turned, the "
+                    "camera fixed), 640x480, f = 600 px. Per geometry: the right pose first time (every marker "
+                    "within 5%% of the height), the median error, the solve time alone and with the held-pose "
+                    "check, the share of sets where a limb moved by 5%% and 10%% of the height between two shots "
+                    "is caught by name, and false alarms on held poses. The check's thresholds were tuned on "
+                    "seeds 0-149: the default seeds start at 1000. See puppetcam/bench/shots.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--problems", "-n", type=int, default=200, help="shot sets per geometry")
+    p.add_argument("--seed", type=int, default=1000, help="first seed of the shot sets")
+    p.add_argument("--noise-px", type=float, default=0.5, help="Gaussian pixel noise (standard deviation)")
+    p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=_shots)
+
     register_plugins(kinds, BENCHMARKS)  # installed packages' benchmarks: the app adds `bench app`
 
 
@@ -145,6 +163,19 @@ def _solver(args):
     config = bench.BenchConfig(problems=args.problems, seed=args.seed, cameras=args.cameras,
                                noise_px=args.noise_px, missing=args.missing, scipy=not args.no_scipy)
     report = bench.run(puppet, config, progress=not args.quiet)
+    return show_report(bench, report, args.json)
+
+
+def _shots(args):
+    from ..bench import shots as bench
+
+    if args.problems < 1:
+        raise ValueError(f"--problems must be at least 1, got {args.problems}")
+    if not args.noise_px > 0:
+        raise ValueError(f"--noise-px must be positive, got {args.noise_px}")
+    puppet = load_puppet(args.puppet or default_puppet_path())
+    report = bench.run(puppet, bench.ShotsBenchConfig(problems=args.problems, seed=args.seed,
+                                                      noise_px=args.noise_px), progress=not args.quiet)
     return show_report(bench, report, args.json)
 
 

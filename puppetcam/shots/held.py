@@ -29,7 +29,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..model.puppet import Puppet
-from ..solve import SolveResult, SolverOptions, solve
+from ..solve import SolveResult, SolverOptions, build_problem
+from ..solve.fitter import Fitter
 from .shotset import ShotSet
 
 DEFAULT_NOISE_PX = 0.5
@@ -103,15 +104,23 @@ class HeldPoseCheck:
         return self.held
 
 
-def fit_alone(puppet: Puppet, shot_set: ShotSet, joint: SolveResult, s, options: SolverOptions):
-    """Shot ``s``'s own fit, warm from the joint fit: per-marker residuals (M,) in pixels, NaN where missing."""
-    alone = solve(puppet, shot_set.points_px[s:s + 1], [shot_set.cameras[s]], start=(joint.pose, (joint.views[s],)),
-                  options=replace(options, cold_fallback=False))
-    res = alone.residuals_px[0] if alone.residuals_px is not None else None
-    if res is None or not np.isfinite(res[np.isfinite(shot_set.points_px[s, :, 0])]).all():
+def fit_alone(puppet: Puppet, problem, joint: SolveResult, s, options: SolverOptions):
+    """Shot ``s``'s own fit, warm from the joint fit: per-marker residuals (M,) in pixels, NaN where missing.
+
+    problem : the joint fit's :class:`~puppetcam.solve.residuals.Problem` (one free view per shot). The LM runs
+    directly (no covariance, no result value): the check needs the residuals only, and it runs on every solve.
+    """
+    sub = problem.for_cameras([s])
+    fitter = Fitter(puppet, sub, options)
+    view = joint.views[s]
+    out = fitter.fit(fitter.state(joint.pose, view.R_cam_from_root[None], view.t_cam_from_root[None]),
+                     max_iterations=options.warm_max_iterations)
+    if out.residual_px is None or not np.isfinite(out.cost):
         return joint.residuals_px[s]  # no better fit found: no evidence of a move here
+    res = np.full(problem.uv.shape[1], np.nan)
+    res[sub.obs_marker] = np.linalg.norm(out.residual_px, axis=1)
     # a local fit can only improve on its start, up to the solver's tolerance
-    return np.minimum(res, joint.residuals_px[s])
+    return np.fmin(res, joint.residuals_px[s])
 
 
 def check_held_pose(puppet: Puppet, shot_set: ShotSet, joint: SolveResult, *, options: HeldPoseOptions | None = None,
@@ -124,9 +133,10 @@ def check_held_pose(puppet: Puppet, shot_set: ShotSet, joint: SolveResult, *, op
     solver_options = solver_options or SolverOptions()
     if not joint or len(joint.views) != len(shot_set):
         raise ValueError("joint must be a successful fit of the shot set with one view per shot")
-    S, M = len(shot_set), shot_set.n_markers
+    S = len(shot_set)
     r_joint = np.asarray(joint.residuals_px, dtype=float)
-    r_alone = np.stack([fit_alone(puppet, shot_set, joint, s, solver_options) for s in range(S)])
+    problem = build_problem(puppet, shot_set.points_px, shot_set.cameras)
+    r_alone = np.stack([fit_alone(puppet, problem, joint, s, solver_options) for s in range(S)])
     seen = np.isfinite(shot_set.points_px[..., 0])
     noise = options.noise_px
     excess = np.where(seen, (r_joint ** 2 - r_alone ** 2) / noise ** 2, np.nan)
