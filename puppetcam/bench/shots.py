@@ -6,7 +6,8 @@
 error) and the solve time (the joint fit alone, and with the held-pose check).
 (c) The held-pose check on the same geometries: the share of sets flagged when a limb moved between two shots by
 5 % and 10 % of the height (``detected``), and of truly held sets (``false_alarms``); a detection counts when it
-names a marker that moved. Poses are uniform within the joint limits (random_pose), 640x480, f = 600 px,
+names a marker that moved. ``rendered`` more orbit sets are drawn as images and detected (the detector's noise
+and misses instead of Gaussian noise). Poses are uniform within the joint limits (random_pose), 640x480, f = 600 px,
 ``noise_px`` Gaussian pixel noise.
 """
 
@@ -27,6 +28,7 @@ RIGHT_PCT = 5.0
 GEOMETRIES = (("orbit", 2, 20.0), ("orbit", 2, 45.0), ("orbit", 2, 90.0), ("orbit", 3, 45.0),
               ("turntable", 2, 45.0), ("turntable", 3, 45.0))
 MOVES = (0.05, 0.10)
+RENDERED_GEOMETRIES = ((2, 45.0), (3, 45.0))
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,7 @@ class ShotsBenchConfig:
     problems: int = 200
     seed: int = 1000  # the check's thresholds were tuned on seeds 0-199: measure elsewhere
     noise_px: float = 0.5
+    rendered: int = 40  # shot sets per geometry drawn as images and detected (0: none)
 
 
 def _errors_pct(skel, puppet, result, truth_pose):
@@ -83,9 +86,50 @@ def run(puppet: Puppet, config: ShotsBenchConfig, *, progress=False):
                      **{f"detected_{round(f * 100)}pct": float(np.mean(caught[f])) for f in MOVES}})
         if progress:
             print(f"{kind} {n} x {spacing:g} deg done", flush=True)
+    rendered = [_rendered_row(puppet, skel, config, held, n, spacing) for n, spacing in RENDERED_GEOMETRIES
+                if config.rendered]
     return {"config": {**asdict(config), "puppet": puppet.name, "right_within_pct_height": RIGHT_PCT,
                        "held_pose_options": asdict(held)},
-            "rows": rows}
+            "rows": rows, "rendered_rows": rendered}
+
+
+def _rendered_row(puppet, skel, config, held, n, spacing):
+    """Orbit shot sets drawn as webcam images (plain background) and detected with the puppet's own colours:
+    the detector's noise instead of Gaussian noise, and its misses. Poses are key poses (within 55 % of the joint
+    ranges, as the samples use) so the figure does not hide half its markers from every side."""
+    from ..markers.detector import MarkerDetector
+    from ..markers.profile import default_profile
+    from ..model.kinematics import pose_from_angles
+    from ..shots import ShotSet
+    from ..synth.motion import key_poses
+    from ..synth.shots import render_shots
+
+    detector = MarkerDetector(default_profile(puppet), puppet.marker_names)
+    right, err, alarms, failed = [], [], [], 0
+    for k in range(config.rendered):
+        rng = np.random.default_rng([config.seed + k, 7])
+        pose = pose_from_angles(puppet, key_poses(puppet, rng, 1)[0])
+        s = orbit_shots(puppet, rng, n_shots=n, spacing_deg=spacing, pose=pose)
+        images, _ = render_shots(puppet, s, rng)
+        try:
+            shots = ShotSet(tuple(sh.replace(points_px=detector.detect(im).points_px)
+                                  for sh, im in zip(s.shot_set, images)))
+        except ValueError:  # a shot with no marker found
+            failed += 1
+            right.append(False)
+            continue
+        out = solve_shots(puppet, shots, held=held)
+        if out.result.pose is None:
+            right.append(False)
+            continue
+        e = _errors_pct(skel, puppet, out.result, s.pose)
+        right.append(bool(out) and e.max() <= RIGHT_PCT)
+        err.append(float(np.median(e)))
+        alarms.append(bool(out.moved))
+    return {"geometry": "orbit, rendered", "shots": n, "spacing_deg": spacing, "sets": config.rendered,
+            "right_first_time": float(np.mean(right)),
+            "median_error_pct_height": float(np.median(err)) if err else float("nan"),
+            "false_alarms": float(np.mean(alarms)) if alarms else float("nan"), "undetected_sets": failed}
 
 
 def format_table(report):
@@ -97,7 +141,13 @@ def format_table(report):
                      f"{r['median_error_pct_height']:>9.3f} {r['median_solve_ms']:>8.2f} "
                      f"{r['median_solve_and_check_ms']:>9.2f} {r['detected_5pct']:>8.1%} {r['detected_10pct']:>9.1%} "
                      f"{r['false_alarms']:>9.1%}")
+    for r in report.get("rendered_rows", ()):
+        lines.append(f"{'rendered':<10} {r['shots']:>5} {r['spacing_deg']:>4.0f} {r['right_first_time']:>9.1%} "
+                     f"{r['median_error_pct_height']:>9.3f} {'':>8} {'':>9} {'':>8} {'':>9} {r['false_alarms']:>9.1%}")
     c = report["config"]
     lines.append(f"{c['problems']} sets per geometry from seed {c['seed']}, {c['noise_px']} px noise; right = every "
                  f"marker within {c['right_within_pct_height']:g} % of the height")
+    if report.get("rendered_rows"):
+        lines.append(f"rendered: {c['rendered']} orbit sets per row drawn as images (key poses) and detected with the "
+                     "puppet's colours")
     return "\n".join(lines)

@@ -105,6 +105,8 @@ def register(sub):
     p.add_argument("--problems", "-n", type=int, default=200, help="shot sets per geometry")
     p.add_argument("--seed", type=int, default=1000, help="first seed of the shot sets")
     p.add_argument("--noise-px", type=float, default=0.5, help="Gaussian pixel noise (standard deviation)")
+    p.add_argument("--rendered", type=int, default=40,
+                   help="orbit shot sets per row drawn as images and detected (0: none)")
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the bundled mannequin)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_shots)
@@ -174,8 +176,10 @@ def _shots(args):
     if not args.noise_px > 0:
         raise ValueError(f"--noise-px must be positive, got {args.noise_px}")
     puppet = load_puppet(args.puppet or default_puppet_path())
-    report = bench.run(puppet, bench.ShotsBenchConfig(problems=args.problems, seed=args.seed,
-                                                      noise_px=args.noise_px), progress=not args.quiet)
+    if args.rendered < 0:
+        raise ValueError(f"--rendered must be 0 or more, got {args.rendered}")
+    report = bench.run(puppet, bench.ShotsBenchConfig(problems=args.problems, seed=args.seed, noise_px=args.noise_px,
+                                                      rendered=args.rendered), progress=not args.quiet)
     return show_report(bench, report, args.json)
 
 

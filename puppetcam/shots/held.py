@@ -14,7 +14,9 @@ Thresholds are in units of the pixel noise variance (``noise_px``, the detection
 excess of marker m in shot s is ``(|r_joint|^2 - |r_alone|^2) / noise_px^2``; under a held pose it is of the
 order of a chi-square with two degrees of freedom less the share of the unknowns the shot's own fit frees (in
 practice at most 7 in 450 held sets). A marker is flagged above 10 noise variances (a 1.6 px excess at 0.5 px
-noise), a shot above 30 summed over its markers. Tuned on seeds 0-149 of :mod:`puppetcam.synth.shots` (orbits
+noise), a shot above 30 summed over its markers. Only limb markers count: the torso is rigid and placed by each
+shot's own free view, so a torso marker the joint fit explains worse is a detection off (a partly covered
+marker's biased centroid, seen on rendered shots), never a move of the pose. Tuned on seeds 0-149 of :mod:`puppetcam.synth.shots` (orbits
 of 2 shots 20 and 90 degrees apart, 3 shots 45 apart, a turntable of 2 at 45); `puppetcam bench shots`
 measures other seeds. With two shots a move along the epipolar direction of the two views changes nothing
 either image cannot also show for one pose: such moves are undetectable in principle, which caps the detection
@@ -41,7 +43,7 @@ class HeldPoseOptions:
     """noise_px : the markers' pixel noise (standard deviation) the thresholds scale with; a real detector's is
         0.3-1 px (the joint fit's residuals cannot stand in: a moved limb inflates them)
     marker_excess : a marker is flagged when its excess (module docstring) exceeds this many noise variances
-    shot_excess : a shot is flagged when its markers' summed excess exceeds this (catches a move spread over
+    shot_excess : a shot is flagged when its limb markers' summed excess exceeds this (catches a move spread over
         several markers, none alone above ``marker_excess``)"""
 
     noise_px: float = DEFAULT_NOISE_PX
@@ -140,9 +142,13 @@ def check_held_pose(puppet: Puppet, shot_set: ShotSet, joint: SolveResult, *, op
     seen = np.isfinite(shot_set.points_px[..., 0])
     noise = options.noise_px
     excess = np.where(seen, (r_joint ** 2 - r_alone ** 2) / noise ** 2, np.nan)
-    flagged_marker = np.nan_to_num(excess) > options.marker_excess
-    flagged_shot = np.nansum(excess, axis=1) > options.shot_excess
-    moved = _findings(puppet, excess, flagged_marker, flagged_shot)
+    # the torso is rigid and its place is each shot's free view: a torso marker that disagrees is a detection
+    # off (a partly covered marker's centroid), never a move of the pose
+    limb = ~np.array([puppet.rigid_joints()[i] for i in puppet.marker_joints])
+    limb_excess = np.where(limb, np.nan_to_num(excess), 0.0)
+    flagged_marker = limb_excess > options.marker_excess
+    flagged_shot = limb_excess.sum(axis=1) > options.shot_excess
+    moved = _findings(puppet, np.where(limb, excess, np.nan), flagged_marker, flagged_shot)
     alone_rms = np.array([math.sqrt(float(np.mean(r[seen[s]] ** 2))) for s, r in enumerate(r_alone)])
     excess.setflags(write=False)
     return HeldPoseCheck(excess, alone_rms, noise, tuple(moved))
