@@ -59,6 +59,14 @@ def register(sub):
                         "real_5fps, real_10fps, real_30fps, hidden_torso, hands, motion_blur, drift, jpeg60, hd, "
                         "cameras1, cameras3, cameras4, stress_mix (its own cameras, size and frame rate)")
     p.add_argument("--frames", type=int, default=60, help="with --scenario: frame-sets to render")
+    p.add_argument("--shots", type=int, default=0, metavar="N",
+                   help="render a shot set instead: N images of one held pose (1 to 16) from one camera moved "
+                        "--spacing degrees around it (or --turntable), as shot01.png ... and truth.json")
+    p.add_argument("--spacing", type=float, default=45.0, help="with --shots: degrees between shots")
+    p.add_argument("--turntable", action="store_true",
+                   help="with --shots: the camera fixed, the puppet turned between shots")
+    p.add_argument("--move", type=float, default=0.0,
+                   help="with --shots: move a limb between two shots by this share of the height (e.g. 0.1)")
     p.add_argument("--samples", action="store_true",
                    help="regenerate the bundled sample sessions (sample_videos/ and calib/samples/) and exit")
     p.set_defaults(func=_run)
@@ -82,6 +90,8 @@ def _run(args):
         raise ValueError("--out is required (or use --samples)")
     if args.scenario is not None:
         return _scenario(args, puppet)
+    if args.shots:
+        return _shots(args, puppet)
     check_options(args)
     rng = np.random.default_rng(args.seed)
     if args.motion == "keyframes":
@@ -108,6 +118,32 @@ def _run(args):
                                  clutter=not args.no_clutter, distractors=not args.no_distractors,
                                  disturbance=args.disturbance, codec=args.codec, overwrite=args.overwrite)
     print(f"wrote {folder}: {motion.frames} frames x {len(cameras)} cameras")
+    return 0
+
+
+def _shots(args, puppet):
+    import numpy as np
+
+    from ..model.kinematics import pose_from_angles
+    from ..synth.motion import key_poses
+    from ..synth.shots import orbit_shots, turntable_shots, write_shot_folder
+
+    _check_range(args.shots, 1, 16, "--shots")
+    _check_range(args.spacing, 1.0, 180.0, "--spacing", " degrees")
+    _check_range(args.width, MIN_SIZE, MAX_SIZE, "--width", " pixels")
+    _check_range(args.height, MIN_SIZE, MAX_SIZE, "--height", " pixels")
+    if not 0.0 <= args.move < 0.5:
+        raise ValueError(f"--move must be from 0 to 0.5 of the height, got {args.move!r}")
+    rng = np.random.default_rng(args.seed)
+    make = turntable_shots if args.turntable else orbit_shots
+    # key poses (within 55 % of the joint ranges), as the samples use: the figure keeps most markers in view
+    synthetic = make(puppet, rng, n_shots=args.shots, spacing_deg=args.spacing, width=args.width,
+                     height=args.height, focal_px=600.0 * args.width / 640.0, move_fraction=args.move,
+                     pose=pose_from_angles(puppet, key_poses(puppet, rng, 1)[0]))
+    folder = write_shot_folder(args.out, puppet, synthetic, rng, overwrite=args.overwrite)
+    moved = f", {synthetic.moved_joint} moved before shot {synthetic.moved_before + 1}" if args.move else ""
+    print(f"wrote {folder}: {args.shots} shots {args.spacing:g} degrees apart"
+          f"{' on a turntable' if args.turntable else ''}{moved}")
     return 0
 
 

@@ -181,3 +181,48 @@ def render_shots(puppet: Puppet, synthetic: SyntheticShots, rng: np.random.Gener
         images.append(degrade(raster.colour, rng, Degradation()))
         visible.append(truth.visible)
     return images, visible
+
+
+TRUTH_FORMAT = "puppetcam.shots-truth"
+TRUTH_VERSION = 1
+
+
+def write_shot_folder(folder, puppet: Puppet, synthetic: SyntheticShots, rng: np.random.Generator, *,
+                      overwrite=False):
+    """Render the shots into ``folder``: ``shot01.png`` ... and ``truth.json`` (``"format":
+    "puppetcam.shots-truth"``: per shot the true angles, view, exact and noisy marker pixels, and what moved).
+    Returns the folder."""
+    import json
+    from pathlib import Path
+
+    import cv2
+
+    from ..fileio import atomic_write_text
+    from ..model.kinematics import angles_from_pose
+
+    folder = Path(folder)
+    if folder.exists() and any(folder.iterdir()) and not overwrite:
+        raise FileExistsError(f"{folder} is not empty; pass overwrite to replace its shots")
+    folder.mkdir(parents=True, exist_ok=True)
+    images, visible = render_shots(puppet, synthetic, rng)
+    entries = []
+    for n, (image, shot) in enumerate(zip(images, synthetic.shot_set)):
+        name = f"shot{n + 1:02d}.png"
+        if not cv2.imwrite(str(folder / name), image):
+            raise OSError(f"could not write {folder / name}")
+        cam, view = shot.intrinsics, synthetic.views[n]
+        entries.append({"image": name, "camera": shot.camera_id, "width": cam.width, "height": cam.height,
+                        "K": cam.K.tolist(), "dist": cam.dist.tolist(),
+                        "angles_rad": angles_from_pose(puppet, synthetic.poses[n]).tolist(),
+                        "R_cam_from_root": view.R_cam_from_root.tolist(),
+                        "t_cam_from_root": view.t_cam_from_root.tolist(),
+                        "azimuth_deg": float(synthetic.azimuth_deg[n]),
+                        "projections_px": np.where(np.isfinite(synthetic.clean_px[n]), synthetic.clean_px[n],
+                                                   None).tolist(),
+                        "visible": [bool(v) for v in visible[n]]})
+    doc = {"format": TRUTH_FORMAT, "version": TRUTH_VERSION, "puppet": puppet.name,
+           "markers": list(puppet.marker_names), "moved_joint": synthetic.moved_joint,
+           "moved_markers": list(synthetic.moved_markers), "moved_before_shot": synthetic.moved_before + 1
+           if synthetic.moved_joint else None, "shots": entries}
+    atomic_write_text(folder / "truth.json", json.dumps(doc, indent=1) + "\n")
+    return folder
