@@ -15,6 +15,7 @@ ReplayReport      what replay returns; ``.to_project()`` makes the project, ``.s
 solve             fit a puppet to marker pixels from one or more cameras -> SolveResult (a callable subpackage)
 SolveResult       a solve's pose, views, ``rms_px``, ``success`` and ``message``
 SolverOptions     the solver's settings
+shots             one webcam, several shots of a held pose: ``shots.ShotSet``, ``shots.solve_shots`` (docs/shots.md)
 default_puppet    the bundled 30 cm mannequin
 load_puppet       a puppet definition TOML (calib/puppets/, docs/puppet-format.md) -> Puppet
 Puppet            the puppet definition: joints, degrees of freedom, limits and markers
@@ -80,7 +81,7 @@ def _one_line(text, limit):
 
 __getattr__, __dir__, _lazy_names = attach(
     __name__,
-    submodules=["data", "export", "solve", "synth"],  # solve: the subpackage, callable as the function
+    submodules=["data", "export", "shots", "solve", "synth"],  # solve: the subpackage, callable as the function
     names={
         ".pipeline.replay": ["ReplayReport", "replay"],
         ".solve.result": ["SolveResult", "SolverOptions"],

@@ -1,7 +1,7 @@
 # The names puppetcam/__init__.py imports on first use (through puppetcam._lazy), for type checkers and IDEs.
 # tests/test_public_api.py checks that this list and the package's __all__ agree.
 
-from . import data as data, export as export, synth as synth
+from . import data as data, export as export, shots as shots, synth as synth
 from .calibration.yaml_io import load_calibration as load_calibration
 from .markers.detector import MarkerDetector as MarkerDetector
 from .markers.profile import load_profile as load_profile

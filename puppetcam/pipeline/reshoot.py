@@ -101,10 +101,11 @@ def resolve_shots(puppet: Puppet, shot_set: ShotSet, *, profiles=None, base=None
 
 
 def resolve_key(puppet: Puppet, key: Keyframe, *, profiles=None, base=None, options=None, held=None,
-                reference_shot=0) -> tuple:
+                reference_shot=0, R_world_from_cam=None, t_world_from_cam=None) -> tuple:
     """A key solved again from its shot set: (new Keyframe, ShotsResult). The new key keeps the time,
-    interpolation and review note, takes the new pose, the root placed through ``reference_shot``'s view (the
-    world frame of that shot's camera), and the re-detected shot set. ValueError when the key has no shot set or
+    interpolation and review note, takes the new pose, the root placed through ``reference_shot``'s view (in the
+    world frame ``R_world_from_cam``, ``t_world_from_cam`` of that shot's camera, as
+    :func:`~puppetcam.timeline.root_placement_from_view`; the project's ``world``), and the re-detected shot set. ValueError when the key has no shot set or
     the new fit failed (the message says why); MissingShotFrame when a frame is gone."""
     if key.shots is None:
         raise ValueError(f"the key at {key.time_s:.3f} s has no shot set to solve again from")
@@ -112,5 +113,6 @@ def resolve_key(puppet: Puppet, key: Keyframe, *, profiles=None, base=None, opti
     if not out:
         raise ValueError(f"the key at {key.time_s:.3f} s could not be solved again: {out.message}")
     new = keyframe_from_solve(key.time_s, out.result, reference_camera=reference_shot,
+                              R_world_from_cam=R_world_from_cam, t_world_from_cam=t_world_from_cam,
                               interpolation=key.interpolation, source_frames=key.source_frames)
     return new.replace(review=key.review, shots=fresh), out

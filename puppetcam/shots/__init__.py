@@ -2,11 +2,16 @@
 
 ``ShotSet`` holds the shots (values only), ``solve_shots`` fits them with one free view per shot and checks that
 the pose was held (``HeldPoseCheck``, ``PoseMoved``). docs/shots.md describes the method and its figures.
+
+The values import nothing of the solver (the timeline's keys hold shot sets); the solving names are imported on
+first use.
 """
 
-from .held import HeldPoseCheck, HeldPoseOptions, PoseMoved, check_held_pose
+from .._lazy import attach
 from .shotset import MAX_IMAGE_BYTES, MAX_SHOTS, FrameSource, Shot, ShotSet
-from .solve import ShotsResult, solve_shots
 
-__all__ = ["HeldPoseCheck", "HeldPoseOptions", "PoseMoved", "check_held_pose", "MAX_IMAGE_BYTES", "MAX_SHOTS",
-           "FrameSource", "Shot", "ShotSet", "ShotsResult", "solve_shots"]
+__getattr__, __dir__, _lazy = attach(__name__, names={
+    ".held": ["HeldPoseCheck", "HeldPoseOptions", "PoseMoved", "check_held_pose"],
+    ".solve": ["ShotsResult", "solve_shots"],
+})
+__all__ = sorted(_lazy + ["MAX_IMAGE_BYTES", "MAX_SHOTS", "FrameSource", "Shot", "ShotSet"])
