@@ -81,7 +81,7 @@ class HeldPoseCheck:
     """The verdict on a shot set's joint fit.
 
     excess : ndarray, shape (S, M), per shot and marker, how much worse the joint fit explains it than the shot's
-        own fit, in noise variances (NaN where the marker is missing)
+        own fit, in noise variances (NaN where the marker is missing); torso markers are listed but never flagged
     alone_rms_px : (S,) each shot's own fit's RMS
     noise_px : the noise the thresholds were scaled with
     moved : tuple of :class:`PoseMoved` (empty: the pose was held)
@@ -162,12 +162,13 @@ def _findings(puppet, excess, flagged_marker, flagged_shot):
     e = np.nan_to_num(excess, nan=-np.inf)
     for s in np.flatnonzero(flagged_shot):
         if not flagged_marker[s].any():  # a move spread thinly: name the shot's worst markers
-            worst = np.argsort(-e[s])[:2]
+            worst = [m for m in np.argsort(-e[s])[:2] if np.isfinite(e[s, m])]
             flagged_marker[s, worst] = True
     for m in np.flatnonzero(flagged_marker.any(axis=0)):
         worst = int(np.argmax(e[:, m]))
         others = [s for s in range(S) if s != worst]
-        partner = min(others, key=lambda s: e[s, m])  # the shot that this marker agrees with least badly
+        seen = [s for s in others if np.isfinite(e[s, m])] or others
+        partner = min(seen, key=lambda s: e[s, m])  # a shot that saw the marker and agrees with it best
         pair = (min(worst, partner), max(worst, partner))
         pairs.setdefault(pair, []).append((float(e[worst, m]), names[m]))
     out = []
