@@ -169,3 +169,17 @@ def test_shot_sets_compare_by_value():
     b = ShotSet((_shot(source=FrameSource("a.avi", 3)),))
     assert a == b and a != ShotSet((_shot(source=FrameSource("a.avi", 4)),))
     assert len(a.adding(_shot())) == 2 and a.adding(_shot()).without(1) == a
+
+
+def test_a_move_with_the_marker_missing_in_one_shot_names_shots_that_saw_it():
+    for seed in range(6):
+        s = orbit_shots(PUPPET, np.random.default_rng(seed), n_shots=3, spacing_deg=45.0, move_fraction=0.10)
+        row = PUPPET.marker_names.index(s.moved_markers[-1])
+        pts = s.shot_set[0].points_px.copy()
+        pts[row] = np.nan
+        shots = ShotSet((s.shot_set[0].replace(points_px=pts),) + s.shot_set.shots[1:])
+        out = solve_shots(PUPPET, shots)
+        for m in out.moved:
+            for j in m.joints:
+                r = PUPPET.marker_names.index(j)
+                assert all(np.isfinite(shots[k].points_px[r, 0]) for k in m.shots), (seed, m)
