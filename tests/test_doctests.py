@@ -15,6 +15,7 @@ MODULES = [
     "puppetcam.pipeline.replay",
     "puppetcam.solve.solver",
     "puppetcam.solve.flips",
+    "puppetcam.shots.solve",
     "puppetcam.markers.detector",
     "puppetcam.markers.profile",
     "puppetcam.timeline.document",
