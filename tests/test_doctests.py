@@ -14,6 +14,8 @@ MODULES = [
     "puppetcam.data",
     "puppetcam.pipeline.replay",
     "puppetcam.solve.solver",
+    "puppetcam.solve.flips",
+    "puppetcam.shots.solve",
     "puppetcam.markers.detector",
     "puppetcam.markers.profile",
     "puppetcam.timeline.document",
