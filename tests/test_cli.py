@@ -32,14 +32,15 @@ def test_bench_single_writes_the_report(tmp_path, capsys):
     out = tmp_path / "single.json"
     assert main(["bench", "single", "-n", "2", "--quiet", "--json", str(out)]) == 0
     table = capsys.readouterr().out
-    assert "held_out_real" in table and "uniform" in table and "flips_to_right not measured" in table
+    assert "held_out_real" in table and "uniform" in table and "flips" in table
     report = json.loads(out.read_text())
     assert [(r["population"], r["prior"]) for r in report["rows"]] == [
         ("held_out_real", False), ("held_out_real", True), ("uniform", False), ("uniform", True)]
     for row in report["rows"]:
-        for key in ("ranked_first_right", "right_in_top4", "right_in_all", "median_ms", "p95_ms"):
+        for key in ("ranked_first_right", "right_in_top4", "right_in_all", "flips_to_right", "flips_reached",
+                    "median_ms", "p95_ms"):
             assert key in row
-    assert report["config"]["held_out_clips"] == ["kick", "punch", "walk"] and report["flips_to_right"] is None
+    assert report["config"]["held_out_clips"] == ["kick", "punch", "walk"]
     assert main(["bench", "single", "-n", "0"]) == 2
 
 

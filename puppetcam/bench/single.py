@@ -14,8 +14,10 @@ the figures in docs/solver.md always used; the report also gives the 2 % figures
   right_in_top4        one of the first four is right
   right_in_all         one of all returned hypotheses (at most SolverOptions.n_hypotheses = 8) is right
   median_ms, p95_ms    wall time of the whole one-camera solve
-``flips_to_right`` (clicks of per-limb flips from the first answer to the right one) needs the per-limb flips
-of issue 13 part 3 and is not measured here yet.
+  flips_to_right       median limb clicks (:meth:`puppetcam.solve.flips.LimbFlipper.flip`, forward through
+                       each limb's cycle, as ``puppetcam.bench.flips`` counts them) from the first answer to a
+                       right pose, over the problems where clicks reach one; ``flips_reached`` is their share
+                       (a first answer with the torso's mirror twin cannot be mended by limb clicks)
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from ..model.pose_prior import default_pose_prior
 from ..model.puppet import Puppet
 from ..progress import Progress
 from ..solve import SolverOptions, solve
+from ..solve.flips import LimbFlipper
 from ..synth import prior_clips
 from ..synth.problems import make_problem, random_pose
 
@@ -46,14 +49,38 @@ def hypothesis_errors_pct(skel: Skeleton, result, truth_pose, height_m):
                      for h in hyps])
 
 
-def run_population(puppet: Puppet, poses, prior, *, seed=0, noise_px=0.5, progress=False, desc="single"):
+def _max_error(skel, pose, truth, rows):
+    return float(np.linalg.norm(skel.marker_positions(pose.R_local)[rows] - truth[rows], axis=1).max())
+
+
+def clicks_to_right(puppet: Puppet, skel, pr, result, options, tolerance_m):
+    """Limb clicks from ``result`` (the first answer) to a pose with every marker within ``tolerance_m`` of
+    the truth, or None when clicking each limb through its cycle does not get there."""
+    truth = skel.marker_positions(pr.pose.R_local)
+    flipper = LimbFlipper(puppet, pr.points_px, pr.cameras, options=options)
+    clicks, current = 0, result
+    for k, limb in enumerate(flipper.limbs):
+        rows = list(limb.markers)
+        n_choices = flipper.choices(current)[k].n_choices
+        trial, tries = current, 0
+        while _max_error(skel, trial.pose, truth, rows) >= tolerance_m and tries < n_choices - 1:
+            trial = flipper.flip(trial, k)
+            tries += 1
+        if _max_error(skel, trial.pose, truth, rows) < tolerance_m:
+            clicks, current = clicks + tries, trial
+    return clicks if _max_error(skel, current.pose, truth, list(range(len(truth)))) < tolerance_m else None
+
+
+def run_population(puppet: Puppet, poses, prior, *, seed=0, noise_px=0.5, progress=False, desc="single",
+                   flips=False):
     """Solve one-camera problems of ``poses`` (list of Pose) with ``prior`` (a PosePrior, or False for none);
     the cameras and noise come from ``seed``, so two calls with the same poses and seed see the same images.
-    Returns the row of the table (see the module docstring)."""
+    ``flips``: also count the limb clicks to the right pose. Returns the row of the table (see the module
+    docstring)."""
     rng = np.random.default_rng(seed)
     skel = Skeleton(puppet)
     options = SolverOptions(pose_prior=prior)
-    first, top4, every, first2, top42, every2, ms, count = [], [], [], [], [], [], [], []
+    first, top4, every, first2, top42, every2, ms, count, clicks = [], [], [], [], [], [], [], [], []
     with Progress(len(poses), desc=desc) as bar:
         bar.enabled = bar.enabled and progress
         for pose in poses:
@@ -68,12 +95,19 @@ def run_population(puppet: Puppet, poses, prior, *, seed=0, noise_px=0.5, progre
                 t.append(bool(ok[:4].any()))
                 a.append(bool(ok.any()))
             count.append(len(err))
+            if flips:
+                clicks.append(clicks_to_right(puppet, skel, pr, result, options, RIGHT_PCT / 100 * puppet.height_m)
+                              if result else None)
             bar.update(1)
+    reached = [c for c in clicks if c is not None]
+    flip_figures = {"flips_to_right": float(np.median(reached)) if reached else None,
+                    "flips_worst": max(reached) if reached else None,
+                    "flips_reached": len(reached) / len(clicks) if clicks else None}
     return {"problems": len(poses), "ranked_first_right": float(np.mean(first)), "right_in_top4": float(np.mean(top4)),
             "right_in_all": float(np.mean(every)), "ranked_first_right_2pct": float(np.mean(first2)),
             "right_in_top4_2pct": float(np.mean(top42)), "right_in_all_2pct": float(np.mean(every2)),
             "median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95)),
-            "median_hypotheses": float(np.median(count))}
+            "median_hypotheses": float(np.median(count)), **flip_figures}
 
 
 def population_poses(puppet: Puppet, population, n, rng):
@@ -98,31 +132,32 @@ def run(puppet: Puppet, *, problems=200, seed=0, noise_px=0.5, prior=None, progr
         poses = population_poses(puppet, population, problems, np.random.default_rng([seed, k]))
         for with_prior in (False, True):
             row = run_population(puppet, poses, prior if with_prior else False, seed=seed + 1000 * k,
-                                 noise_px=noise_px, progress=progress, desc=f"{population} prior={with_prior}")
+                                 noise_px=noise_px, progress=progress, desc=f"{population} prior={with_prior}",
+                                 flips=True)
             rows.append({"population": population, "prior": with_prior, **row})
     return {"config": {"problems": problems, "seed": seed, "noise_px": noise_px, "width": 640, "height": 480,
                        "focal_px": 600.0, "elevation_deg": 20.0, "distance_heights": [2.0, 3.0],
                        "puppet": puppet.name, "right_pct_height": RIGHT_PCT, "strict_pct_height": STRICT_PCT,
                        "held_out_clips": list(prior_clips.HELD_OUT), "prior_source": prior.source,
                        "prior_ranking_weight_px": prior.ranking_weight_px},
-            "rows": rows,
-            "flips_to_right": None,
-            "flips_to_right_note": "needs the per-limb flips of issue 13 part 3 (puppetcam.solve.flips)"}
+            "rows": rows}
 
 
 def format_table(report):
     """The report as a fixed-width text table."""
     head = (f"{'population':<14} {'prior':<5} {'first':>7} {'top4':>7} {'all':>7} {'first2%':>8} {'top4 2%':>8} "
-            f"{'median ms':>10} {'p95 ms':>8}")
+            f"{'flips':>6} {'reached':>8} {'median ms':>10} {'p95 ms':>8}")
     lines = [head, "-" * len(head)]
     for r in report["rows"]:
+        flips = "-" if r["flips_to_right"] is None else f"{r['flips_to_right']:.0f}"
+        reached = "-" if r["flips_reached"] is None else f"{100 * r['flips_reached']:.1f}%"
         lines.append(f"{r['population']:<14} {'yes' if r['prior'] else 'no':<5} {100 * r['ranked_first_right']:>6.1f}% "
                      f"{100 * r['right_in_top4']:>6.1f}% {100 * r['right_in_all']:>6.1f}% "
                      f"{100 * r['ranked_first_right_2pct']:>7.1f}% {100 * r['right_in_top4_2pct']:>7.1f}% "
-                     f"{r['median_ms']:>10.2f} {r['p95_ms']:>8.2f}")
+                     f"{flips:>6} {reached:>8} {r['median_ms']:>10.2f} {r['p95_ms']:>8.2f}")
     c = report["config"]
     lines.append(f"(right: every marker within {c['right_pct_height']:g}% of the height of the truth in the pelvis "
-                 f"frame; 2% columns with {c['strict_pct_height']:g}%; {c['problems']} problems per population, "
-                 f"held-out clips {', '.join(c['held_out_clips'])}; flips_to_right not measured: "
-                 f"{report['flips_to_right_note']})")
+                 f"frame; 2% columns with {c['strict_pct_height']:g}%; flips: median limb clicks from the first "
+                 f"answer to a right pose where clicks reach one, reached: how often; {c['problems']} problems per "
+                 f"population, held-out clips {', '.join(c['held_out_clips'])})")
     return "\n".join(lines)
