@@ -5,35 +5,16 @@ import pytest
 
 from puppetcam.markers import MarkerDetector, default_profile
 from puppetcam.model import Skeleton
-from puppetcam.model.kinematics import pose_from_angles
 from puppetcam.pipeline import Tracker
 from puppetcam.solve.flips import LimbFlipper
-from puppetcam.synth.disturb import Degradation, degrade
-from puppetcam.synth.motion import key_poses
-from puppetcam.synth.problems import look_at, pinhole
-from puppetcam.synth.raster import Raster
-from puppetcam.synth.render import render_figure
+from puppetcam.synth.problems import pinhole
 
-
-def _frames(puppet, n, rng):
-    """n renders by one camera of a pose moving slowly (a quarter of the way between two random poses over the
-    sequence), with the poses."""
-    camera = pinhole(640, 480, 600.0)
-    raster = Raster(camera.K, 640, 480)
-    view = look_at(np.array([0.25, 0.06, 0.6]), np.zeros(3))
-    _, a, b = key_poses(puppet, rng, 3, scale=0.8)
-    out = []
-    for k in range(n):
-        s = 0.25 * k / max(n - 1, 1)
-        pose = pose_from_angles(puppet, (1 - s) * a + s * b)
-        render_figure(raster, puppet, pose, view, camera)
-        out.append((degrade(raster.colour, rng, Degradation(noise_sigma=0.0)), pose))
-    return camera, out
+from one_camera_renders import slow_move
 
 
 def test_adopted_flip_is_kept_over_twenty_frames(puppet):
     rng = np.random.default_rng(5)
-    camera, frames = _frames(puppet, 21, rng)
+    camera, frames = slow_move(puppet, 21, rng)
     tracker = Tracker(puppet, [camera], MarkerDetector(default_profile(puppet), puppet.marker_names))
     first = tracker.step([frames[0][0]])
     assert first.result

@@ -9,29 +9,15 @@ import numpy as np
 from app.threads.capture_worker import Packet
 from app.threads.solver_process import LocalSolver, fit_limb_codes
 from app_helpers import make_window
+from one_camera_renders import slow_move
 from puppetcam.capture import CameraStatus
 from puppetcam.markers import default_profile
-from puppetcam.model.kinematics import pose_from_angles
 from puppetcam.solve.flips import LimbFlipper
-from puppetcam.synth.disturb import Degradation, degrade
-from puppetcam.synth.motion import key_poses
-from puppetcam.synth.problems import look_at, pinhole
-from puppetcam.synth.raster import Raster
-from puppetcam.synth.render import render_figure
 
 
 def _images(puppet, n):
-    rng = np.random.default_rng(5)
-    camera = pinhole(640, 480, 600.0)
-    raster = Raster(camera.K, 640, 480)
-    view = look_at(np.array([0.25, 0.06, 0.6]), np.zeros(3))
-    _, a, b = key_poses(puppet, rng, 3, scale=0.8)
-    out = []
-    for k in range(n):
-        s = 0.1 * k / max(n - 1, 1)
-        render_figure(raster, puppet, pose_from_angles(puppet, (1 - s) * a + s * b), view, camera)
-        out.append(degrade(raster.colour, rng, Degradation(noise_sigma=0.0)))
-    return camera, out
+    camera, frames = slow_move(puppet, n, np.random.default_rng(5), span=0.1)
+    return camera, [image for image, _ in frames]
 
 
 def test_local_solver_adopts_and_reports_limb_codes(puppet):
