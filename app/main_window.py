@@ -34,6 +34,7 @@ from .dialogs.sources_dialog import start_sources
 from .widgets.status_panel import StatusPanel
 from . import layout, tools
 from .dialogs import project_settings
+from .shot_mode import ShotMode
 from .view_state import ViewState
 from .widgets.timeline_widget import TimelineWidget
 from .widgets.view3d import View3D
@@ -110,6 +111,7 @@ class MainWindow(QMainWindow):
         self.messages = []  # everything shown in the status bar, for the record
         self.camera_views = {}
         self._camera_docks = {}
+        self.shot_mode = ShotMode(self)
         self.setDockNestingEnabled(True)
         self.resize(1400, 900)
         self._make_docks()
@@ -175,6 +177,7 @@ class MainWindow(QMainWindow):
         self.status_dock.setWidget(self.status_panel)
         self.timeline_dock.setWidget(self.timeline)
         self.view_state.subscribe(self._on_view_change)
+        self.shot_mode.bind(self.view_state, self.status_panel.shots)
         self.timeline.message.connect(self.show_message)
         self.view3d.set_time(self.timeline.playhead)
         if self.worker is not None:  # the opened project's colours take over from the next frame
@@ -268,6 +271,8 @@ class MainWindow(QMainWindow):
                                       lambda m=mode: self.timeline.set_interpolation(m))
         bar.addSeparator()
         A["capture"] = act("&Key", "&Capture key", self.capture_key, "Space", True)
+        A["add_shot"] = act("&Key", "Add &shot (a held pose from another side)", self.add_shot, "Shift+Space", True)
+        A["clear_shots"] = act("&Key", "Clear shots", self.clear_shots, "Esc")
         A["replace"] = act("&Key", "&Replace key", self.replace_key, "R", True)
         A["resolve"] = act("&Key", "Re-solve cold (new hypotheses)", self.resolve_cold)
         bar.addWidget(QLabel(" advance "))
@@ -358,11 +363,13 @@ class MainWindow(QMainWindow):
         if self._flipped is None:  # the packet's configuration, read in the solver process, unless another pose is picked
             hyps = () if packet.fit.result is None else packet.fit.result.hypotheses
             self._sync_limbs(packet.limbs if self.hypothesis == 0 or len(hyps) <= 1 else None)
+        self.shot_mode.on_frame(packet)  # in shot mode: the joint fit of the shots and this frame instead
         self.packet_shown.emit(packet)
         now = time.monotonic()
         if now - self._text_shown_at >= 0.2:  # text panels at 5 Hz: relaying out labels costs the GUI thread
             self._text_shown_at = now
-            self.status_panel.show_packet(packet, fps=self.worker.fps)
+            self.status_panel.show_packet(self.shot_mode.panel_packet(packet), fps=self.worker.fps)
+            self.shot_mode.show_text()
             if math.isfinite(self.worker.fps):
                 self.fps_label.setText(f"cameras {self.worker.fps:.1f} fps")
 
@@ -409,6 +416,9 @@ class MainWindow(QMainWindow):
     def flip_limb(self, k, back=False):
         """Cycle limb ``k``'s depth configuration in the live pose (the other limbs kept); the tracker goes on
         from the flipped pose and Capture keys it. Returns the flipped SolveResult, or None without a live pose."""
+        if self.view_state.shots is not None:
+            self.show_message("limb flips are off while taking shots: another shot settles the limbs")
+            return None
         flipper, r = self._flipper()
         if flipper is None or not 0 <= k < len(flipper.limbs):
             return None
@@ -446,7 +456,9 @@ class MainWindow(QMainWindow):
                             puppet=self.document.project.puppet, cameras=self.packet.cameras)
 
     def capture_key(self):
-        """Key the live fit at the playhead, then advance the playhead."""
+        """Key the live fit at the playhead, then advance the playhead; while shots are taken, key the shots."""
+        if self.view_state.shots is not None:
+            return self.shot_mode.key()
         t = self.timeline.playhead
         key = self._key_for(t, "capture")
         if key is None:
@@ -454,6 +466,14 @@ class MainWindow(QMainWindow):
         self.key_at_playhead(key)
         self.show_message(f"key at {t:.2f} s (RMS {key.rms_px:.2f} px)")
         return True
+
+    def add_shot(self):
+        """Add the live frame-set as shots of a held pose (see app/shot_mode.py); False when refused."""
+        return self.shot_mode.add()
+
+    def clear_shots(self):
+        """Drop the shots taken without keying them."""
+        return self.shot_mode.clear()
 
     def key_at_playhead(self, key):
         """Insert ``key`` (made at the playhead) as an undoable edit, select it and advance the playhead by the

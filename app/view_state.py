@@ -12,11 +12,12 @@ import math
 from dataclasses import dataclass
 
 from puppetcam.events import Observable
+from puppetcam.shots import ShotSet
 
 
 @dataclass(frozen=True)
 class ViewChange:
-    """``attribute`` ("playhead", "selected", "loop", "hypothesis" or "limbs") changed from ``old`` to ``new``."""
+    """``attribute`` ("playhead", "selected", "loop", "hypothesis", "limbs" or "shots") changed from ``old`` to ``new``."""
 
     attribute: str
     old: object
@@ -29,12 +30,17 @@ class ViewState(Observable):
     one-camera fit, 0 the best (what Capture keys; the alternatives view resets it to 0 when fewer are shown);
     limbs : the live pose's per-limb depth configuration, one code per limb (see
     :class:`puppetcam.solve.flips.LimbFlipper`), () when there is none: the window sets it from each new fit and
-    when a limb is clicked; set by a script, it flips the live pose to it; Capture keys that configuration."""
+    when a limb is clicked; set by a script, it flips the live pose to it; Capture keys that configuration;
+    shots : the shot set being taken (:class:`puppetcam.shots.ShotSet`, several frames of one held pose), None
+    when not in shot mode: the shots strip draws it and removes shots, the window adds shots, keys them and
+    clears them."""
 
-    def __init__(self, *, playhead=0.0, selected=(), loop=True, hypothesis=0, limbs=()):
+    def __init__(self, *, playhead=0.0, selected=(), loop=True, hypothesis=0, limbs=(), shots=None):
         super().__init__()
         self._playhead, self._selected, self._loop, self._hypothesis, self._limbs = 0.0, frozenset(), True, 0, ()
+        self._shots = None
         self.playhead, self.selected, self.loop, self.hypothesis, self.limbs = playhead, selected, loop, hypothesis, limbs
+        self.shots = shots
 
     def _set(self, attribute, value):
         old = getattr(self, "_" + attribute)
@@ -91,3 +97,15 @@ class ViewState(Observable):
         if not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in codes):
             raise ValueError(f"limbs must be one code >= 0 per limb, got {codes!r}")
         self._set("limbs", codes)
+
+    @property
+    def shots(self):
+        return self._shots
+
+    @shots.setter
+    def shots(self, shot_set):
+        if shot_set is not None and not isinstance(shot_set, ShotSet):
+            raise ValueError(f"shots must be a ShotSet or None, got {type(shot_set).__name__}")
+        if shot_set is not self._shots:  # a new set is a new value even when equal (a shot removed and taken again)
+            old, self._shots = self._shots, shot_set
+            self._emit(ViewChange("shots", old, shot_set))

@@ -48,6 +48,7 @@ class Packet:
     images: tuple = ()  # the cameras' raw BGR frames (None where a camera had none), for colour calibration
     adopted: int = 0  # how many chosen poses (flipped limbs) the tracker had adopted before this frame
     limbs: tuple = ()  # the fit's per-limb depth configuration (puppetcam.solve.flips), () without a pose
+    frames: tuple = ()  # each camera's frame number in its source (None where it had none): where a shot came from
 
 
 class CaptureWorker(QThread):
@@ -260,7 +261,8 @@ class CaptureWorker(QThread):
             pictures = tuple(None if o is None else to_qimage(fit_picture(o, sizes[c] if c < len(sizes) else None))
                              for c, o in enumerate(overlays))
             packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops,
-                            tuple(images), self._adopted, tuple(self._solver.limb_codes))
+                            tuple(images), self._adopted, tuple(self._solver.limb_codes),
+                            tuple(None if f is None else f.index for f in fs.frames))
             self._publish(packet)
             n_rate += 1
             now = time.monotonic()

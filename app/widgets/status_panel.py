@@ -1,5 +1,6 @@
-"""The status / inspector panel: how the live fit is doing, per-joint uncertainty, the cameras' state, and (with
-one camera) the solver's alternative poses to pick from."""
+"""The status / inspector panel: the shots of a held pose being taken, how the live fit is doing (in shot mode the
+joint fit of the shots and the live frame), per-joint uncertainty, the cameras' state, and (with one camera) the
+solver's alternative poses to pick from."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from PyQt6.QtCore import pyqtSignal
 from PyQt6.QtWidgets import QLabel, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget
 
 from .alternatives import AlternativesView
+from .shots_strip import ShotsStrip
 from puppetcam.pipeline.review import BAD, GOOD, assess
 
 _STYLE = {GOOD: "color: #1a7f1a;", "warn": "color: #b36b00; font-weight: bold;",
@@ -47,7 +49,8 @@ class StatusPanel(QWidget):
         self.alternatives_label = QLabel("alternative poses (one camera)")
         self.alternatives = AlternativesView(puppet, state=state)
         self.alternatives.picked.connect(self.hypothesis_chosen)
-        for w in (self.summary, self.warning, self.cameras, QLabel("per-joint uncertainty"), self.joints,
+        self.shots = ShotsStrip(puppet, state=state)
+        for w in (self.shots, self.summary, self.warning, self.cameras, QLabel("per-joint uncertainty"), self.joints,
                   self.alternatives_label, self.alternatives):
             layout.addWidget(w)
         self._show_hypotheses(())

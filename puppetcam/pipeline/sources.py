@@ -124,6 +124,16 @@ class SourceSpec:
                 return spec
         return replace(spec, calibrations=tuple(cams))
 
+    def camera_files(self):
+        """Per camera the file its frames are read from (a video, an image sequence), absolute, or None for a live
+        camera: where a shot's frame can be read again (:class:`puppetcam.shots.FrameSource`)."""
+        if self.devices:
+            return (None,) * len(self.devices)
+        if self.is_session:
+            folder = Path(self.paths[0]).resolve()
+            return tuple(str(folder / c.video) for c in load_session(folder).cameras)
+        return tuple(str(Path(p).resolve()) for p in self.paths)
+
     def describe(self):
         text = ", ".join(str(p) for p in (self.paths or self.devices))
         modes = sorted({str(m) for m in self.modes})

@@ -13,5 +13,7 @@ from .shotset import MAX_IMAGE_BYTES, MAX_SHOTS, FrameSource, Shot, ShotSet
 __getattr__, __dir__, _lazy = attach(__name__, names={
     ".held": ["HeldPoseCheck", "HeldPoseOptions", "PoseMoved", "check_held_pose"],
     ".solve": ["ShotsResult", "solve_shots"],
+    ".advice": ["ShotAdvice", "shot_advice"],
+    ".encode": ["encode_frame", "live_source"],
 })
 __all__ = sorted(_lazy + ["MAX_IMAGE_BYTES", "MAX_SHOTS", "FrameSource", "Shot", "ShotSet"])

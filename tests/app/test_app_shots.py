@@ -1,0 +1,151 @@
+"""The app's shot mode on the bundled sample: take shots, see them, key them, undo; bad shots refused."""
+
+from dataclasses import replace
+
+import cv2
+import numpy as np
+import pytest
+
+from app_helpers import make_window, wait_for_fit
+from puppetcam.data import sample_session
+from puppetcam.model import default_intrinsics
+from puppetcam.pipeline.sources import SourceSpec
+from puppetcam.shots import Shot, ShotSet
+from puppetcam.synth.shots import orbit_shots
+
+
+def one_camera():
+    folder = sample_session("keyframes")
+    return SourceSpec(paths=(str(folder / "cam0.avi"),), calibrations=(str(folder / "cam0.calib.yaml"),))
+
+
+def held_frame(qtbot, window):
+    """Pause on a frame with a usable fit: the shots are of one held pose."""
+    wait_for_fit(qtbot, window)
+    window.worker.set_paused(True)
+    qtbot.wait(150)
+    wait_for_fit(qtbot, window)
+    return window.packet
+
+
+def test_two_cameras_shots_key_with_their_shots_and_undo(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path)
+    packet = held_frame(qtbot, window)
+    strip = window.status_panel.shots
+    assert not strip.key_button.isEnabled()
+    window.actions["add_shot"].trigger()  # Shift+Space
+    shots = window.view_state.shots
+    assert shots is not None and shots.camera_ids == ("cam0", "cam1")
+    for c, s in enumerate(shots):
+        assert not s.source.live and s.source.path.endswith(f"cam{c}.avi") and s.source.frame == packet.frames[c]
+        assert np.array_equal(s.points_px, packet.fit.points_px[c], equal_nan=True)
+    assert len(strip.thumbnails.rects()) == 2 and strip.key_button.isEnabled()
+    paints = strip.thumbnails.paints
+    strip.thumbnails.repaint()
+    assert strip.thumbnails.paints > paints
+    assert window.shot_mode.out and window.shot_mode.joint is not None  # the joint fit with the live frame
+    assert strip.advice.text().startswith("2 shots with the live frame: ")
+    assert window.view3d.live is not None and np.isfinite(window.view3d.live).all()
+    tl = window.document.project.timeline
+    window.actions["capture"].trigger()  # Space keys the shots
+    assert len(tl) == 1 and tl[0].shots == shots and np.isfinite(tl[0].rms_px)
+    assert window.view_state.shots is None and not strip.key_button.isEnabled()
+    assert any("from 2 shots" in m for m in window.messages)
+    window.actions["undo"].trigger()
+    assert len(tl) == 0 and window.view_state.shots is None  # undo removes the key; the shots stay gone
+
+
+def test_one_camera_advice_then_key(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path, spec=one_camera())
+    held_frame(qtbot, window)
+    assert window.add_shot()
+    out = window.shot_mode.out
+    assert out.single_view and len(window.view_state.shots) == 1
+    advice = window.shot_mode.advice
+    assert advice.helps  # one place, twice: every seen limb still open in depth
+    text = window.status_panel.shots.advice.text()
+    assert "still ambiguous in depth" in text and "camera turned ~45 degrees to" in text
+    assert advice.side in ("left", "right", "either") and advice.turn_deg == 45
+    assert window.add_shot()  # the same camera again (it did not move): still a valid set
+    assert len(window.view_state.shots) == 2
+    window.capture_key()
+    key = window.document.project.timeline[0]
+    assert len(key.shots) == 2 and key.shots.camera_ids == ("cam0", "cam0")
+
+
+def test_escape_clears_the_shots_without_a_key(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path)
+    held_frame(qtbot, window)
+    window.add_shot()
+    window.actions["clear_shots"].trigger()
+    assert window.view_state.shots is None and len(window.document.project.timeline) == 0
+    assert window.status_panel.shots.advice.text() == ""
+
+
+def test_a_shot_removed_from_the_strip(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path)
+    held_frame(qtbot, window)
+    window.add_shot()
+    thumbs = window.status_panel.shots.thumbnails
+    thumbs.selected = 0
+    from PyQt6.QtCore import Qt
+    qtbot.keyClick(thumbs, Qt.Key.Key_Delete)
+    assert window.view_state.shots.camera_ids == ("cam1",)
+    thumbs.remove(0)
+    assert window.view_state.shots is None
+
+
+def test_a_shot_without_markers_is_refused(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path)
+    packet = held_frame(qtbot, window)
+    blind = replace(packet.fit, points_px=np.full_like(packet.fit.points_px, np.nan))
+    window.packet = replace(packet, fit=blind)
+    assert not window.add_shot()
+    assert window.answers.warnings[-1][0] == "Cannot take a shot"
+    assert "No camera sees a marker" in window.answers.warnings[-1][1]
+    assert window.view_state.shots is None
+
+
+def test_shots_of_cameras_with_other_image_sizes(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path)
+    packet = held_frame(qtbot, window)
+    # another camera at half the size, seeing what cam0 sees: accepted and fitted with the others
+    small = Shot(packet.fit.points_px[0] / 2, "small", default_intrinsics(320, 240))
+    window.view_state.shots = ShotSet((small,))
+    assert window.add_shot()
+    assert window.view_state.shots.camera_ids == ("small", "cam0", "cam1") and window.shot_mode.out
+    # cam0 itself at another size: the set refuses it, and says why
+    window.view_state.shots = ShotSet((small.replace(camera_id="cam0"),))
+    assert not window.add_shot()
+    title, text = window.answers.warnings[-1]
+    assert title == "Cannot take a shot" and "camera 'cam0'" in text and "320x240" in text
+    assert len(window.view_state.shots) == 1
+
+
+def test_live_cameras_keep_the_frame_itself(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path, opener=SourceSpec.sample().open)  # no spec: frames not from files
+    packet = held_frame(qtbot, window)
+    window.add_shot()
+    s = window.view_state.shots[0]
+    assert s.source.live
+    image = cv2.imdecode(np.frombuffer(s.source.image, np.uint8), cv2.IMREAD_COLOR)
+    assert np.array_equal(image, packet.images[0])  # PNG: the same pixels, detected again the same
+
+
+@pytest.mark.parametrize("yes", [True, False])
+def test_a_moved_pose_is_reported_and_asked_about(qtbot, tmp_path, yes):
+    window = make_window(qtbot, tmp_path, yes=yes)
+    held_frame(qtbot, window)
+    puppet = window.document.project.puppet
+    synthetic = orbit_shots(puppet, np.random.default_rng(1), n_shots=3, spacing_deg=45, move_fraction=0.1,
+                            camera_id="orbit")
+    window.view_state.shots = synthetic.shot_set
+    held = window.status_panel.shots.held.text()
+    assert "the puppet moved between shots 1 and 3" in held
+    made = window.capture_key()
+    assert window.answers.questions[-1][0] == "Key the shots anyway?"
+    tl = window.document.project.timeline
+    if yes:
+        assert made and tl[0].review.startswith("the puppet moved between shots 1 and 3")
+    else:
+        assert not made and len(tl) == 0 and window.view_state.shots is not None
