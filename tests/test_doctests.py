@@ -16,6 +16,7 @@ MODULES = [
     "puppetcam.solve.solver",
     "puppetcam.solve.flips",
     "puppetcam.shots.solve",
+    "puppetcam.shots.advice",
     "puppetcam.markers.detector",
     "puppetcam.markers.profile",
     "puppetcam.timeline.document",
