@@ -112,7 +112,24 @@ def shot_advice(puppet, points_px, cameras, result, *, flipper=None) -> ShotAdvi
     -------
     ShotAdvice
         A limb is ambiguous when it has more than one depth configuration that gives the same images, or when one
-        of its joints is known to no better than 3 % of the height (two shots from nearly the same place).
+        of its joints is known to no better than 3 % of the height, or when a marker of it is seen only from
+        views less than 10 degrees apart (a shot and the live frame from the same place).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import puppetcam
+    >>> from puppetcam.shots import shot_advice, solve_shots
+    >>> from puppetcam.synth.shots import orbit_shots
+    >>> puppet = puppetcam.default_puppet()
+    >>> shots = orbit_shots(puppet, np.random.default_rng(3), n_shots=1).shot_set
+    >>> out = solve_shots(puppet, shots)
+    >>> advice = shot_advice(puppet, shots.points_px, shots.cameras, out.result)
+    >>> advice.helps, advice.turn_deg
+    (True, 45.0)
+    >>> two = orbit_shots(puppet, np.random.default_rng(3), n_shots=2, spacing_deg=45).shot_set
+    >>> shot_advice(puppet, two.points_px, two.cameras, solve_shots(puppet, two).result).text
+    'every limb is settled: another shot would add little'
     """
     points_px = np.asarray(points_px, dtype=float)
     if points_px.ndim != 3 or points_px.shape[0] != len(cameras):
