@@ -51,3 +51,20 @@ def test_the_window_and_its_timeline_follow_the_view_state(qtbot, tmp_path):
     assert window.timeline.selected_indices() == [1] and selections == [frozenset({2.0})]
     window.timeline.set_playhead(0.5)  # through the widget: the same state, the same events
     assert window.view_state.playhead == 0.5 and times == [1.25, 0.5]
+
+
+def test_the_shots_are_evented_and_checked():
+    import numpy as np
+
+    from puppetcam.model import default_intrinsics
+    from puppetcam.shots import Shot, ShotSet
+    state = ViewState()
+    seen = []
+    state.subscribe(seen.append)
+    one = ShotSet((Shot(np.zeros((15, 2)), "cam0", default_intrinsics(640, 480)),))
+    state.shots = one
+    state.shots = one  # the same set: no event
+    state.shots = None
+    assert seen == [ViewChange("shots", None, one), ViewChange("shots", one, None)]
+    with pytest.raises(ValueError, match="shots must be a ShotSet"):
+        state.shots = [one[0]]
