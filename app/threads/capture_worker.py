@@ -33,8 +33,9 @@ CATCH_UP_PERIODS = 4  # a file source this many frames late is caught up; furthe
 @dataclass(frozen=True)
 class Packet:
     """One processed frame-set: index, source time, the cameras' pictures (QImage or None), the FrameFit,
-    the capture status (CameraStatus per camera), the set's skew, the cameras' Intrinsics and ids, and how
-    many times the source has looped."""
+    the capture status (CameraStatus per camera), the set's skew, the cameras' Intrinsics and ids, how
+    many times the source has looped, and (``frames``) each camera's frame number in its source, which a shot
+    taken of this frame-set keeps."""
 
     index: int
     time_s: float

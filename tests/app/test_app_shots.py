@@ -51,6 +51,12 @@ def test_two_cameras_shots_key_with_their_shots_and_undo(qtbot, tmp_path):
     assert len(tl) == 1 and tl[0].shots == shots and np.isfinite(tl[0].rms_px)
     assert window.view_state.shots is None and not strip.key_button.isEnabled()
     assert any("from 2 shots" in m for m in window.messages)
+    # the shots name their frames rightly: detected again from the files, the markers land where they were
+    from puppetcam.pipeline.reshoot import redetect_shots
+    again = redetect_shots(window.document.project.puppet, tl[0].shots)
+    for a, b in zip(again, shots):
+        both = np.isfinite(a.points_px[:, 0]) & np.isfinite(b.points_px[:, 0])
+        assert both.sum() >= 10 and np.abs(a.points_px[both] - b.points_px[both]).max() < 1.5
     window.actions["undo"].trigger()
     assert len(tl) == 0 and window.view_state.shots is None  # undo removes the key; the shots stay gone
 
