@@ -188,9 +188,11 @@ TRUTH_VERSION = 1
 
 
 def write_shot_folder(folder, puppet: Puppet, synthetic: SyntheticShots, rng: np.random.Generator, *,
-                      overwrite=False):
+                      overwrite=False, suffix=".png", jpeg_quality=90):
     """Render the shots into ``folder``: ``shot01.png`` ... and ``truth.json`` (``"format":
     "puppetcam.shots-truth"``: per shot the true angles, view, exact and noisy marker pixels, and what moved).
+
+    suffix : ".png" (lossless) or ".jpg" (at ``jpeg_quality``: a tenth of the bytes, what a webcam snapshot is)
     Returns the folder."""
     import json
     from pathlib import Path
@@ -200,6 +202,8 @@ def write_shot_folder(folder, puppet: Puppet, synthetic: SyntheticShots, rng: np
     from ..fileio import atomic_write_text
     from ..model.kinematics import angles_from_pose
 
+    if suffix not in (".png", ".jpg"):
+        raise ValueError(f"suffix must be '.png' or '.jpg', got {suffix!r}")
     folder = Path(folder)
     if folder.exists() and any(folder.iterdir()) and not overwrite:
         raise FileExistsError(f"{folder} is not empty; pass overwrite to replace its shots")
@@ -207,8 +211,9 @@ def write_shot_folder(folder, puppet: Puppet, synthetic: SyntheticShots, rng: np
     images, visible = render_shots(puppet, synthetic, rng)
     entries = []
     for n, (image, shot) in enumerate(zip(images, synthetic.shot_set)):
-        name = f"shot{n + 1:02d}.png"
-        if not cv2.imwrite(str(folder / name), image):
+        name = f"shot{n + 1:02d}{suffix}"
+        params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if suffix == ".jpg" else []
+        if not cv2.imwrite(str(folder / name), image, params):
             raise OSError(f"could not write {folder / name}")
         cam, view = shot.intrinsics, synthetic.views[n]
         entries.append({"image": name, "camera": shot.camera_id, "width": cam.width, "height": cam.height,
