@@ -1,6 +1,7 @@
-"""Bundled sample data by name, the way ``skimage.data`` gives its images: the synthetic sample sessions.
+"""Bundled sample data by name, the way ``skimage.data`` gives its images: the synthetic sample sessions and
+the sample shot folder.
 
-The sessions live in ``sample_videos/`` at the top of the checkout (about 6.5 MB, not inside the package), so
+The samples live in ``sample_videos/`` at the top of the checkout (about 6.8 MB, not inside the package), so
 they are there for an editable install (``pip install -e .``, as the README installs) and for the tests; a
 wheel installed elsewhere has none, and :func:`sample_session` says so. ``puppetcam synth --samples``
 regenerates them.
@@ -9,7 +10,7 @@ Examples
 --------
 >>> from puppetcam.data import sample_session, sample_sessions
 >>> sample_sessions()
-('keyframes', 'walk')
+('keyframes', 'shots', 'walk')
 >>> sample_session("keyframes").name
 'keyframes'
 """
@@ -25,11 +26,14 @@ SAMPLES_DIR = Path(__file__).resolve().parents[1] / "sample_videos"
 SAMPLE_SESSIONS = {
     "keyframes": "2 cameras, 90 frames: four held poses with short eased moves (key with keys='holds')",
     "walk": "2 cameras, 86 frames: the CMU walk on the spot (motion capture: keys='every')",
+    "shots": "1 camera, 8 stills: three held poses, each shot from 2-3 places or on a turntable ('puppetcam shots')",
 }
+# the recorded sessions (what replay and the demo take); the others are shot folders (puppetcam.shots.folder)
+VIDEO_SESSIONS = ("keyframes", "walk")
 
 
 def sample_sessions() -> tuple[str, ...]:
-    """The names of the bundled sample sessions.
+    """The names of the bundled samples: the recorded sessions and the shot folder ``"shots"``.
 
     Returns
     -------
@@ -40,23 +44,27 @@ def sample_sessions() -> tuple[str, ...]:
     --------
     >>> from puppetcam.data import sample_sessions
     >>> sample_sessions()
-    ('keyframes', 'walk')
+    ('keyframes', 'shots', 'walk')
     """
     return tuple(sorted(SAMPLE_SESSIONS))
 
 
 def sample_session(name: str = "keyframes") -> Path:
-    """The folder of a bundled sample session, ready for :func:`puppetcam.replay`.
+    """The folder of a bundled sample session, ready for :func:`puppetcam.replay` (or for ``"shots"``, a shot
+    folder for ``puppetcam shots``).
 
     Parameters
     ----------
     name : str, default "keyframes"
-        One of :func:`sample_sessions`: ``"keyframes"`` (held poses) or ``"walk"`` (motion capture).
+        One of :func:`sample_sessions`: ``"keyframes"`` (held poses), ``"walk"`` (motion capture) or
+        ``"shots"`` (one camera, several stills of each held pose: ``shots.json``, a folder of JPEG shots and
+        ``truth.json`` per pose, ``cam0.calib.yaml``).
 
     Returns
     -------
     pathlib.Path
-        The session folder (``session.json``, one video and one calibration YAML per camera, ``truth.json``).
+        The session folder (``session.json``, one video and one calibration YAML per camera, ``truth.json``),
+        or the shot folder.
 
     Raises
     ------
@@ -74,14 +82,16 @@ def sample_session(name: str = "keyframes") -> Path:
     >>> sample_session("dance")
     Traceback (most recent call last):
     ...
-    ValueError: unknown sample session 'dance'; the bundled ones are keyframes, walk
+    ValueError: unknown sample session 'dance'; the bundled ones are keyframes, shots, walk
     """
-    from .capture.manifest import MANIFEST_NAME  # here: importing puppetcam.data stays cheap
+    # (imported here: importing puppetcam.data stays cheap)
+    from .capture.manifest import MANIFEST_NAME
+    from .shots.folder import MANIFEST_NAME as SHOTS_MANIFEST
 
     if name not in SAMPLE_SESSIONS:
         raise ValueError(f"unknown sample session {name!r}; the bundled ones are {', '.join(sample_sessions())}")
     session = Path(SAMPLES_DIR) / name
-    if not (session / MANIFEST_NAME).is_file():
+    if not (session / (MANIFEST_NAME if name in VIDEO_SESSIONS else SHOTS_MANIFEST)).is_file():
         raise FileNotFoundError(f"{session}: the bundled sample is not there; the samples live in the checkout's "
                                 "sample_videos/ (install with 'pip install -e .' from the checkout, or regenerate "
                                 "them with 'puppetcam synth --samples')")
