@@ -13,12 +13,12 @@ import logging
 import sys
 
 from .. import __version__
-from . import bench, calibrate, colours, demo, export, record, replay, solve, synth
+from . import bench, calibrate, colours, demo, export, record, replay, shots, solve, synth
 from .plugins import COMMANDS as PLUGIN_COMMANDS, register_plugins
 
 # each module adds its subcommand; keep this list in the order --help shows them (the installed packages'
 # commands come right after demo)
-COMMANDS = [demo, record, calibrate, replay, solve, export, synth, colours, bench]
+COMMANDS = [demo, record, calibrate, replay, shots, solve, export, synth, colours, bench]
 
 
 def build_parser():

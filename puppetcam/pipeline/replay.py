@@ -133,16 +133,20 @@ class ReplayReport:
         else:
             sources = [SourceEntry("images" if p.is_dir() else "video", str(p.resolve()), cid)
                        for p, cid in zip(self.paths, self.camera_ids)]
-        profiles = dict(zip(self.camera_ids, self.profiles))
-        if len({id(p) for p in profiles.values()}) <= 1:  # one profile (or none) for every camera
-            shared, own = next(iter(profiles.values()), None), {}
-        else:
-            shared, own = None, {cid: p for cid, p in profiles.items() if p is not None}
+        shared, own = project_profiles(self.camera_ids, self.profiles)
         extra = {} if fps is None else {"fps": fps}
         return Project.for_puppet(
             self.timeline.puppet, name=name, timeline=self.timeline, sources=sources,
             cameras=[CameraEntry(cid, cam) for cid, cam in zip(self.camera_ids, self.cameras)],
             colour_profile=shared, camera_colour_profiles=own, **extra)
+
+
+def project_profiles(camera_ids, profiles):
+    """The project's colour fields for per-camera ``profiles``: (shared profile or None, {camera id: profile})."""
+    profiles = dict(zip(camera_ids, profiles))
+    if len({id(p) for p in profiles.values()}) <= 1:  # one profile (or none) for every camera
+        return next(iter(profiles.values()), None), {}
+    return None, {cid: p for cid, p in profiles.items() if p is not None}
 
 
 PathLike = str | os.PathLike

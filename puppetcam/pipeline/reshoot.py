@@ -39,9 +39,14 @@ class MissingShotFrame(FileNotFoundError):
 def read_shot_image(shot, index=0, *, base=None):
     """The BGR image (H, W, 3) uint8 of a shot's source frame. ``base`` resolves relative paths (the project's
     folder). MissingShotFrame when it is gone or unreadable, ValueError when the shot kept no source."""
-    src = shot.source
-    if src is None:
+    if shot.source is None:
         raise ValueError(f"shot {index + 1}: has no source frame kept; it cannot be detected again")
+    return read_frame(shot.source, shot.camera_id, index=index, base=base)
+
+
+def read_frame(src, camera_id="cam0", *, index=0, base=None):
+    """The BGR image (H, W, 3) uint8 of a :class:`~puppetcam.shots.FrameSource` (``index``: the shot it is, for
+    the message). MissingShotFrame when it is gone or unreadable."""
     if src.live:
         image = cv2.imdecode(np.frombuffer(src.image, np.uint8), cv2.IMREAD_COLOR)
         if image is None:
@@ -61,7 +66,7 @@ def read_shot_image(shot, index=0, *, base=None):
             raise MissingShotFrame(index, path, "not a readable image")
         return image
     try:
-        with source_from_spec(os.fspath(path), camera_id=shot.camera_id) as source:
+        with source_from_spec(os.fspath(path), camera_id=camera_id) as source:
             source.seek(src.frame)
             frame = source.read()
     except (CaptureError, OSError, ValueError) as exc:
