@@ -178,6 +178,12 @@ def _pose_prior_seeds(folder, puppet):
     return [(ROOT / "puppetcam" / "model" / "data" / "pose_prior.json").read_bytes()]
 
 
+def _shot_manifest_seeds(folder, puppet):
+    doc = json.loads((SAMPLES / "shots" / "shots.json").read_text())
+    doc["poses"][1]["shots"][0]["frame"] = 212  # a video's frame
+    return [(SAMPLES / "shots" / "shots.json").read_bytes(), json.dumps(doc).encode("utf-8")]
+
+
 # --- loaders and the checks of what they load --------------------------------------------------------------------
 
 def _finite(*arrays):
@@ -333,6 +339,22 @@ def _check_pose_prior(prior, puppet):
         assert np.all(np.isfinite(m.nll(m.means))), "density not finite at its own means"
 
 
+def _load_shot_manifest(path, puppet):
+    from puppetcam.shots.folder import read_manifest
+
+    return read_manifest(path)
+
+
+def _check_shot_manifest(folder, puppet):
+    from puppetcam.shots import MAX_SHOTS
+
+    assert folder.poses and folder.camera_ids, "no poses or no cameras"
+    for pose in folder.poses:
+        assert 1 <= len(pose.shots) <= MAX_SHOTS, "shots per pose"
+        for s in pose.shots:
+            assert s.path and s.frame >= 0 and s.camera in folder.camera_ids, "shot file, frame or camera"
+
+
 def _check_session(s, puppet):
     assert math.isfinite(s.fps) and s.fps > 0, "session fps"
     for cam in s.cameras:
@@ -390,6 +412,8 @@ FORMATS = {f.name: f for f in [
     Format("session", "json", "session.json", _session_seeds, _load_session, _check_session, _cli_session),
     # pose prior: no command reads one by path (the solver reads the bundled file)
     Format("pose_prior", "json", "pose_prior.json", _pose_prior_seeds, _load_pose_prior, _check_pose_prior),
+    # shot manifest: `puppetcam shots` reads it, then every image it names: no command-line fuzzing
+    Format("shots", "json", "shots.json", _shot_manifest_seeds, _load_shot_manifest, _check_shot_manifest),
 ]}
 OWNED = ("puppet", "calibration", "rig", "board", "problem", "truth")  # readers on the hardened layer
 
