@@ -81,7 +81,8 @@ def run(args):
     profile = [load_profile(p) for p in args.colours] if args.colours else None
     folder = load_shot_folder(resolve_source(args.source))
     out = Path(args.out)
-    print(f"keying {len(folder.poses)} held poses from {folder.n_shots} shots in {folder.folder}")
+    n, m = len(folder.poses), folder.n_shots
+    print(f"keying {n} held pose{'s' * (n != 1)} from {m} shot{'s' * (m != 1)} in {folder.folder}")
     with Progress(folder.n_shots, desc="shots") as bar:
         bar.enabled = bar.enabled and not args.quiet
         report = key_shots(folder, puppet, profile=profile, calibrations=args.calibration,

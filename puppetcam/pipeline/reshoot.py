@@ -33,7 +33,7 @@ class MissingShotFrame(FileNotFoundError):
     def __init__(self, shot, path, reason):
         super().__init__(f"shot {shot + 1}: cannot read its frame from {path}: {reason}; the key and its shots "
                          "are unchanged")
-        self.shot, self.path = shot, path
+        self.shot, self.path, self.reason = shot, path, reason
 
 
 def read_shot_image(shot, index=0, *, base=None):

@@ -27,7 +27,7 @@ from ..shots import FrameSource, Shot, ShotSet, ShotsResult, solve_shots
 from ..shots.folder import ShotFolder, load_shot_folder
 from ..timeline import Keyframe, Timeline, keyframe_from_solve
 from .replay import _as_paths, camera_profiles, project_profiles
-from .reshoot import read_frame
+from .reshoot import MissingShotFrame, read_frame
 
 
 @dataclass(frozen=True)
@@ -91,8 +91,8 @@ class ShotsReport:
         lines = [f"{'pose':<12}{'shots':>6}{'used':>6}{'RMS px':>8}  verdict"]
         for p in self.poses:
             n = sum(r.pose == p.name for r in self.rows)
-            rms = p.result.result.rms_px if p.key is not None else math.nan
-            lines.append(f"{p.name:<12}{n:>6}{len(p.files):>6}{rms:>8.2f}  {p.verdict}")
+            rms = f"{p.result.result.rms_px:.2f}" if p.key is not None else "-"
+            lines.append(f"{p.name:<12}{n:>6}{len(p.files):>6}{rms:>8}  {p.verdict}")
         lines.append(f"{'keys':<12}{self.keyed} of {len(self.poses)} poses")
         lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
@@ -176,7 +176,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
         Not a shot folder, calibrations or profiles that do not match the cameras, an image of another size than
         its camera's calibration (the message names the file).
     FileNotFoundError
-        A shot's file is gone or unreadable (MissingShotFrame names it).
+        A shot's file is gone or unreadable (the message names it, its pose and its place there).
     """
     if not (isinstance(key_step_s, (int, float)) and math.isfinite(key_step_s) and key_step_s > 0):
         raise ValueError(f"key_step_s must be a positive number of seconds, got {key_step_s!r}")
@@ -191,7 +191,11 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
         for sf in pose.shots:
             path = folder.path_of(sf)
             label = sf.path if not sf.frame else f"{sf.path}#{sf.frame}"
-            image = read_frame(FrameSource(str(path), sf.frame), sf.camera, index=len(pose_rows), base=None)
+            try:
+                image = read_frame(FrameSource(str(path), sf.frame), sf.camera, index=len(pose_rows))
+            except MissingShotFrame as exc:  # its message speaks of re-solving a key: say which shot of the folder
+                raise FileNotFoundError(f"{exc.path}: cannot read shot {len(pose_rows) + 1} of pose {pose.name!r}: "
+                                        f"{exc.reason}") from None
             h, w = image.shape[:2]
             if cams[sf.camera] is None:
                 cams[sf.camera] = default_intrinsics(w, h)

@@ -112,8 +112,8 @@ def test_a_folder_that_is_not_a_shot_set_is_named(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("change, message", [
-    (lambda d: d["poses"][1]["shots"].append({"file": "pose2/missing.jpg"}), r"shot 3: cannot read its frame from "
-                                                                              r".*pose2/missing\.jpg: no such file"),
+    (lambda d: d["poses"][1]["shots"].append({"file": "pose2/missing.jpg"}), r"pose2/missing\.jpg: cannot read shot 3 "
+                                                                              r"of pose 'pose2': no such file"),
     (lambda d: d["poses"][0].update(shots=[]), r"shots\.json.*poses\[0\]\.shots.*must hold 1 to 16 items"),
     (lambda d: d["poses"][2]["shots"][0].update(camera="cam9"), r"poses\[2\]\.shots\[0\]\.camera.*'cam9' is not one "
                                                                  r"of the cameras listed \(cam0\)"),
