@@ -32,8 +32,14 @@ SAMPLE_SESSIONS = {
 VIDEO_SESSIONS = ("keyframes", "walk")
 
 
-def sample_sessions() -> tuple[str, ...]:
+def sample_sessions(kind: str | None = None) -> tuple[str, ...]:
     """The names of the bundled samples: the recorded sessions and the shot folder ``"shots"``.
+
+    Parameters
+    ----------
+    kind : {None, "recording", "shots"}, default None
+        Only the recorded sessions (what :func:`puppetcam.replay` takes), only the shot folders (what
+        ``puppetcam shots`` takes), or all.
 
     Returns
     -------
@@ -45,8 +51,13 @@ def sample_sessions() -> tuple[str, ...]:
     >>> from puppetcam.data import sample_sessions
     >>> sample_sessions()
     ('keyframes', 'shots', 'walk')
+    >>> sample_sessions("recording")
+    ('keyframes', 'walk')
     """
-    return tuple(sorted(SAMPLE_SESSIONS))
+    if kind not in (None, "recording", "shots"):
+        raise ValueError(f"kind must be None, 'recording' or 'shots', got {kind!r}")
+    return tuple(sorted(n for n in SAMPLE_SESSIONS
+                        if kind is None or (n in VIDEO_SESSIONS) == (kind == "recording")))
 
 
 def sample_session(name: str = "keyframes") -> Path:

@@ -10,7 +10,8 @@ from puppetcam.synth.samples import SAMPLES
 
 def test_every_named_sample_is_a_session_the_renderer_makes():
     assert set(data.sample_sessions()) == set(SAMPLES)  # the renderer's names and seeds are the same samples
-    for name in data.VIDEO_SESSIONS:
+    assert data.sample_sessions("recording") == data.VIDEO_SESSIONS and data.sample_sessions("shots") == ("shots",)
+    for name in data.sample_sessions("recording"):
         session = load_session(data.sample_session(name))
         assert len(session.cameras) == 2 and (data.sample_session(name) / "truth.json").is_file()
 
