@@ -10,7 +10,6 @@ import contextlib
 import logging
 import math
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +24,7 @@ from puppetcam.project.document import resolve_source
 from puppetcam.timeline import INTERPOLATIONS
 
 from .widgets.camera_view import CameraView
-from puppetcam.pipeline.fit_keys import capture_command, chosen_result, key_from_fit
-from puppetcam.solve.flips import LimbFlipper
+from puppetcam.pipeline.fit_keys import capture_command, key_from_fit
 from puppetcam.solve.flips import limbs as puppet_limbs
 from puppetcam.pipeline.review import BAD, WARN, assess
 from puppetcam.pipeline.sources import SourceSpec
@@ -34,6 +32,7 @@ from .dialogs.sources_dialog import start_sources
 from .widgets.status_panel import StatusPanel
 from . import layout, tools
 from .dialogs import project_settings
+from .limb_flips import LimbFlips
 from .shot_mode import ShotMode
 from .view_state import ViewState
 from .widgets.timeline_widget import TimelineWidget
@@ -112,6 +111,7 @@ class MainWindow(QMainWindow):
         self.camera_views = {}
         self._camera_docks = {}
         self.shot_mode = ShotMode(self)
+        self.flips = LimbFlips(self)
         self.setDockNestingEnabled(True)
         self.resize(1400, 900)
         self._make_docks()
@@ -173,7 +173,7 @@ class MainWindow(QMainWindow):
         self.timeline = TimelineWidget(project.timeline, self.document.push, fps=project.fps, state=self.view_state)
         self.view3d_dock.setWidget(self.view3d)
         self.view3d.limb_clicked.connect(self.flip_limb)
-        self._flipped = None  # (adoptions asked, FrameFit with the flipped pose) until the tracker follows it
+        self.flips.reset()
         self.status_dock.setWidget(self.status_panel)
         self.timeline_dock.setWidget(self.timeline)
         self.view_state.subscribe(self._on_view_change)
@@ -185,21 +185,12 @@ class MainWindow(QMainWindow):
         self._update_title()
 
     def _on_view_change(self, change):
-        """The view state changed (the timeline, a shortcut or a script moved the playhead): the 3D view follows."""
+        """The view state changed (the timeline, a shortcut or a script moved the playhead, picked a pose or set the
+        limbs): the 3D view and the limb flips follow."""
         if change.attribute == "playhead":
             self.view3d.set_time(change.new)
-        elif change.attribute == "hypothesis":
-            self._sync_limbs()  # another whole pose picked: its own configuration
-        elif change.attribute == "limbs" and change.new and not getattr(self, "_syncing", False):
-            # a script set the configuration: flip the live pose to it
-            flipper, r = self._flipper()
-            if flipper is not None and len(change.new) == len(flipper.limbs) and change.new != flipper.codes(r):
-                try:
-                    new = flipper.configure(r, change.new)
-                except ValueError as exc:
-                    self.show_message(f"cannot set the limbs: {exc}")
-                    return
-                self._adopt_flip(flipper, new)
+        else:
+            self.flips.on_view_change(change)
 
     def _on_project_change(self, change):
         """A project setting changed (an edit, its undo or redo): the widgets and the tracker follow it."""
@@ -326,7 +317,7 @@ class MainWindow(QMainWindow):
             self.show_message(f"capturing from {spec.describe()}")
 
     def stop_capture(self):
-        self._flipped = None  # a new worker counts its adoptions from zero
+        self.flips.reset()  # a new worker counts its adoptions from zero
         if self.worker is not None:
             self.worker.frame_ready.disconnect()
             if not self.worker.stop():  # (the worker logged what would not stop)
@@ -357,12 +348,8 @@ class MainWindow(QMainWindow):
             view.set_picture(packet.pictures[c], packet.status[c], packet.skew_s, source_size=source)
             sizes.append(None if source is None else view.display_size(source))
         self.worker.set_display_sizes(sizes)  # the next pictures come at the views' sizes
-        if self._flipped is not None and packet.adopted >= self._flipped[0]:
-            self._flipped = None  # solved from the flipped pose: it carries the flip on
+        self.flips.on_frame(packet)
         self.view3d.set_live(self.live_fit)
-        if self._flipped is None:  # the packet's configuration, read in the solver process, unless another pose is picked
-            hyps = () if packet.fit.result is None else packet.fit.result.hypotheses
-            self._sync_limbs(packet.limbs if self.hypothesis == 0 or len(hyps) <= 1 else None)
         self.shot_mode.on_frame(packet)  # in shot mode: the joint fit of the shots and this frame instead
         self.packet_shown.emit(packet)
         now = time.monotonic()
@@ -390,53 +377,12 @@ class MainWindow(QMainWindow):
 
     @property
     def live_fit(self):
-        """The live FrameFit as shown and keyed: the packet's, or the flipped one until the tracker follows it."""
-        if self._flipped is not None:
-            return self._flipped[1]
-        return None if self.packet is None else self.packet.fit
-
-    def _flipper(self):
-        fit = self.live_fit
-        r = None if fit is None else chosen_result(fit, self.hypothesis)
-        if r is None or r.pose is None or any(v is None for v in r.views):
-            return None, None
-        return LimbFlipper(self.document.project.puppet, fit.points_px, self.packet.cameras), r
-
-    def _sync_limbs(self, codes=None):
-        """The view state's limbs follow the live pose: ``codes`` when known, else read here (no solve, ~1 ms)."""
-        if codes is None:
-            flipper, r = self._flipper()
-            codes = () if flipper is None else flipper.codes(r)
-        self._syncing = True
-        try:
-            self.view_state.limbs = codes
-        finally:
-            self._syncing = False
+        """The live FrameFit as shown and keyed (a flipped one until the tracker follows it: app/limb_flips.py)."""
+        return self.flips.live_fit
 
     def flip_limb(self, k, back=False):
-        """Cycle limb ``k``'s depth configuration in the live pose (the other limbs kept); the tracker goes on
-        from the flipped pose and Capture keys it. Returns the flipped SolveResult, or None without a live pose."""
-        if self.view_state.shots is not None:
-            self.show_message("limb flips are off while taking shots: another shot settles the limbs")
-            return None
-        flipper, r = self._flipper()
-        if flipper is None or not 0 <= k < len(flipper.limbs):
-            return None
-        return self._adopt_flip(flipper, flipper.flip(r, k, back=back), k)
-
-    def _adopt_flip(self, flipper, new, k=None):
-        flipped = replace(self.live_fit, result=new)
-        asked = self.worker.adopt(new) if self.worker is not None else 0
-        self._flipped = (max(asked, 1), flipped)
-        self.view_state.hypothesis = 0
-        self._sync_limbs()
-        self.view3d.set_live(flipped)
-        if k is not None:
-            c = flipper.choices(new)[k]
-            self.show_message(f"{c.limb.name}: {c.labels[c.code]} ({c.code + 1} of {c.n_choices})"
-                              + (f"; {c.reason}" if c.reason else "")
-                              + ("" if "no other" not in new.message else "; no other configuration fits"))
-        return new
+        """Cycle limb ``k``'s depth in the live pose, the other limbs kept (see app/limb_flips.py)."""
+        return self.flips.flip(k, back=back)
 
     def _key_for(self, time_s, verb):
         """A Keyframe from the live fit, or None (after telling the user why) when it is not good enough."""

@@ -33,7 +33,7 @@ def live():
 def _show(window, packet):
     window.packet = packet
     window.view3d.set_live(window.live_fit)
-    window._sync_limbs()
+    window.flips.sync()
 
 
 def _left_forearm_point(view):
