@@ -20,7 +20,7 @@ from ..capture.spec import source_from_spec, source_kind
 from ..markers.detector import MarkerDetector
 from ..markers.profile import default_profile
 from ..model.puppet import Puppet
-from ..shots import ShotSet, ShotsResult, solve_shots
+from ..shots import ShotSet, solve_shots
 from ..shots.shotset import check_puppet
 from ..timeline import Keyframe, keyframe_from_solve
 

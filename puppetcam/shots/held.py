@@ -26,7 +26,7 @@ rate of two-shot sets; a third shot removes it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
