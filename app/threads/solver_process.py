@@ -16,7 +16,7 @@ import time
 
 from puppetcam.markers import MarkerDetector
 from puppetcam.pipeline import Tracker
-from puppetcam.solve.flips import LimbFlipper
+from puppetcam.solve.flips import LimbFlipper, has_depth_choices, limbs
 
 from ..widgets.overlay import overlay_image
 
@@ -68,6 +68,8 @@ def fit_limb_codes(puppet, fit, cameras):
     r = fit.result
     if fit.failed or r is None or r.pose is None or any(v is None for v in r.views):
         return ()
+    if not has_depth_choices(fit.points_px):  # per frame: skip the flipper's problem where nothing can flip
+        return (0,) * len(limbs(puppet))
     return LimbFlipper(puppet, fit.points_px, cameras).codes(r)
 
 

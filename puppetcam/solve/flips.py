@@ -280,6 +280,15 @@ class LimbFlipper:
         return self.fitter.result(out, method="flip", extra_message=note)
 
 
+def has_depth_choices(points_px) -> bool:
+    """Whether any marker of ``points_px`` ((C, M, 2), NaN where missing) is seen by exactly one camera: only
+    such a marker has two depths. Without one every limb has one configuration (code 0), which a caller reading
+    codes per frame can know without building a :class:`LimbFlipper` (most frames of two cameras or more)."""
+    uv = np.asarray(points_px, dtype=float)
+    observed = ~np.isnan(uv[..., 0]) & ~np.isnan(uv[..., 1])
+    return bool((observed.sum(axis=0) == 1).any())
+
+
 def _note(reasons, text):
     if text not in reasons:
         reasons.append(text)

@@ -7,7 +7,7 @@ import pytest
 from puppetcam.bench.flips import TOLERANCE, run
 from puppetcam.model import Skeleton
 from puppetcam.solve import solve
-from puppetcam.solve.flips import LimbFlipper, flip_limb, limbs
+from puppetcam.solve.flips import LimbFlipper, flip_limb, has_depth_choices, limbs
 from puppetcam.synth.problems import make_problem
 
 
@@ -90,6 +90,22 @@ def test_a_second_camera_measures_the_depth(puppet):
         seen_by_both = all(np.isfinite(pr.points_px[:, m, 0]).all() for m in c.limb.markers)
         if seen_by_both:
             assert c.n_choices == 1 and "seen by 2 cameras" in c.reason
+
+
+def test_without_a_marker_one_camera_sees_every_code_is_zero(puppet):
+    """The shortcut the solver process takes per frame agrees with the flipper: no marker seen by exactly one
+    camera means one configuration per limb; one such marker gives its limb a choice again."""
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        p = make_problem(puppet, rng, n_cameras=2, noise_px=0.5)
+        pts = p.points_px.copy()
+        pts[:, rng.choice(pts.shape[1], 3, replace=False)] = np.nan  # hidden from both cameras
+        result = solve(puppet, pts, p.cameras)
+        assert not has_depth_choices(pts)
+        assert LimbFlipper(puppet, pts, p.cameras).codes(result) == (0,) * len(limbs(puppet))
+    seen = int(np.flatnonzero(np.isfinite(pts[:, :, 0]).all(axis=0))[-1])
+    pts[1, seen] = np.nan  # now only camera 0 sees it
+    assert has_depth_choices(pts)
 
 
 def test_bad_arguments_are_named(puppet):
