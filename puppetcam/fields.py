@@ -43,6 +43,13 @@ _repr = reprlib.Repr()
 _repr.maxlevel, _repr.maxlist, _repr.maxdict, _repr.maxstring, _repr.maxother, _repr.maxlong = 2, 4, 3, 40, 30, 30
 
 
+def error_line(exc, limit=400):
+    """The one-line message of an error, as the command line and a batch's summary print it (whitespace runs and
+    newlines become one space, at most ``limit`` characters)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[:limit - 1] + "\u2026"
+
+
 def describe(value):
     """A short one-line description of a value found in a file, for messages: ``null``, ``'0.3'``, ``a list [1, 2]``."""
     if value is None:

@@ -84,7 +84,9 @@ def _temp_name_pattern(name):
     return re.compile(r"\." + re.escape(name) + r"\.(?:(\d{1,10})\.)?[a-z0-9_]{8}\.tmp\Z")
 
 
-def _alive(pid):
+def process_alive(pid):
+    """Whether process ``pid`` runs on this machine (another user's counts as running): a stale file or folder
+    of a killed run is one whose process is gone."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -109,7 +111,7 @@ def _remove_if_abandoned(tmp, pid, now):
             except OSError:
                 return False  # a save in progress holds its lock
         young = now - st.st_mtime < STALE_AFTER_S
-        if young and (pid is None or _alive(int(pid))):
+        if young and (pid is None or process_alive(int(pid))):
             return False  # a live writer between creating and locking (or renaming) it
         os.unlink(tmp)
         return True

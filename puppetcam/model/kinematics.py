@@ -127,6 +127,10 @@ class Skeleton:
         self.offset = np.array([j.offset_m for j in puppet.joints])
         self.fixed = np.array([j.dof == "fixed" for j in puppet.joints])
         self.marker_joints = np.array(puppet.marker_joints)
+        # each marker's centre in its joint's frame (issue 14); all zero: markers at the joint centres, and then
+        # every computation below is the one from before offsets existed
+        self.marker_offset = puppet.marker_offsets_m
+        self.has_marker_offsets = bool(np.any(self.marker_offset != 0))
         n = len(puppet.joints)
         dof_joint, dof_axis, sigma = [], [], []
         for i, j in enumerate(puppet.joints):
@@ -177,18 +181,30 @@ class Skeleton:
         """
         return forward(self.parent, self.offset, np.ascontiguousarray(R_local, dtype=float))
 
+    def markers_from_frames(self, R_world, origin):
+        """Marker centres from the joint frames of :meth:`forward`: origin + R_world @ marker_offset per marker.
+
+        R_world : ndarray, shape (N, 3, 3); origin : ndarray, shape (N, 3). Returns ndarray, shape (M, 3).
+        """
+        points = origin[self.marker_joints]
+        if self.has_marker_offsets:
+            points = points + np.matmul(R_world[self.marker_joints], self.marker_offset[:, :, None])[:, :, 0]
+        return points
+
     def marker_positions(self, R_local):
         """Marker centres in the root frame: ndarray, shape (M, 3)."""
-        return self.forward(R_local)[1][self.marker_joints]
+        return self.markers_from_frames(*self.forward(R_local))
 
     def marker_jacobian(self, R_world, origin):
         """Derivatives of marker positions with respect to the DOF columns.
 
         For a rotation about world axis a at joint origin o, dp/dtheta = a x (p - o) for every marker p in the
-        joint's subtree and zero elsewhere. Returns ndarray, shape (M, D, 3).
+        joint's subtree (the joint's own marker included: it moves when it sits off the centre) and zero
+        elsewhere. Returns ndarray, shape (M, D, 3).
         """
         axes = np.matmul(R_world[self._pair_joint], self.dof_axis[self.pair_dof][:, :, None])[:, :, 0]
-        lever = origin[self._pair_point] - origin[self._pair_joint]
+        points = self.markers_from_frames(R_world, origin)
+        lever = points[self.pair_marker] - origin[self._pair_joint]
         out = np.zeros((len(self.marker_joints), self.n_internal, 3))
         out[self.pair_marker, self.pair_dof] = cross(axes, lever)
         return out

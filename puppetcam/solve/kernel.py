@@ -18,6 +18,15 @@ from ..model.kinematics import _matmul3, _matvec3, forward
 
 MIN_DEPTH = 1e-6  # a marker at or behind the camera makes a candidate state invalid
 
+# The skeleton tuple ``sk`` the kernels take (puppetcam.solve.residuals.kernel_args builds it in this order): its
+# fields by name, so that a kernel picking a few of them cannot silently pick the wrong ones when the layout grows.
+# numba reads these module constants at compile time, as literal indices.
+SK_FIELDS = ("parent", "offset", "marker_joints", "marker_offset", "dof_joint", "dof_axis", "pair_marker", "pair_dof",
+             "ball_joints", "ball_cols", "hinge_joints", "hinge_cols", "hinge_axes", "hinge_limits")
+(SK_PARENT, SK_OFFSET, SK_MARKER_JOINTS, SK_MARKER_OFFSET, SK_DOF_JOINT, SK_DOF_AXIS, SK_PAIR_MARKER, SK_PAIR_DOF,
+ SK_BALL_JOINTS, SK_BALL_COLS, SK_HINGE_JOINTS, SK_HINGE_COLS, SK_HINGE_AXES, SK_HINGE_LIMITS) = range(len(SK_FIELDS))
+SK_RESIDUAL_FIELDS = SK_BALL_JOINTS  # sk[:SK_RESIDUAL_FIELDS]: what the residuals need; the rest: the retraction's
+
 
 # A jitted copy of puppetcam.model.rotations.matrix_from_compact_axis_angle, written into ``out``: compiled code
 # cannot call the numpy one, and the LM loop runs it for every ball joint at every step.
@@ -43,11 +52,12 @@ def _exp_so3(x, y, z, out):
 
 
 @njit(cache=True, nogil=True)
-def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
+def linearise(parent, offset, marker_joints, marker_offset, dof_joint, dof_axis, pair_marker, pair_dof,
               R_local, R_block, t_block, cam_block, R_c0, t_c0,
               obs_camera, obs_marker, obs_uv, obs_focal, n_blocks, want_jacobian):
     """Pixel residuals (m, 2) of the observed markers and, if asked, the Jacobian (m, 2, n) of the projection.
 
+    marker_offset (M, 3): each marker's centre in its joint's frame (all zero: the joint centres).
     Returns (res, J, valid); valid is False when an observed marker lies at or behind its camera.
     """
     R_world, origin = forward(parent, offset, R_local)
@@ -58,7 +68,13 @@ def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, p
     m = obs_camera.shape[0]
     P = np.empty((M, 3))
     for k in range(M):
-        P[k] = origin[marker_joints[k]]
+        j = marker_joints[k]
+        P[k] = origin[j]
+        # marker = origin + R_world @ offset; skipped for a centred marker, so those stay bit for bit as before
+        if marker_offset[k, 0] != 0.0 or marker_offset[k, 1] != 0.0 or marker_offset[k, 2] != 0.0:
+            for a in range(3):
+                P[k, a] += R_world[j, a, 0] * marker_offset[k, 0] + R_world[j, a, 1] * marker_offset[k, 1] \
+                    + R_world[j, a, 2] * marker_offset[k, 2]
     # tree Jacobian of marker positions: dp/dtheta = a x (p - o) for the (marker, DOF) pairs that move
     dP = np.zeros((M, D, 3))
     ax = np.empty(3)
@@ -135,9 +151,9 @@ def linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, p
 def linearise_robust(sk, pb, R_local, R_block, t_block, huber):
     """IRLS-weighted (e (2m,), J (2m, n)), the robust (Huber; plain squares when huber <= 0) cost and the raw
     residuals (m, 2); cost is inf for an invalid state. sk, pb: see puppetcam.solve.residuals.kernel_args."""
-    (parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof) = sk[:7]
+    parent, offset, marker_joints, marker_offset, dof_joint, dof_axis, pair_marker, pair_dof = sk[:SK_RESIDUAL_FIELDS]
     (cam_block, R_c0, t_c0, obs_camera, obs_marker, obs_uv, obs_focal, n_blocks) = pb
-    res, J, valid = linearise(parent, offset, marker_joints, dof_joint, dof_axis, pair_marker, pair_dof,
+    res, J, valid = linearise(parent, offset, marker_joints, marker_offset, dof_joint, dof_axis, pair_marker, pair_dof,
                           R_local, R_block, t_block, cam_block, R_c0, t_c0, obs_camera, obs_marker,
                           obs_uv, obs_focal, n_blocks, True)
     m = res.shape[0]

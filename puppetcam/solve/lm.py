@@ -20,6 +20,7 @@ from numba import njit
 
 from ..model.kinematics import Skeleton
 from . import kernel
+from .prior_rows import prior_arrays, prior_rows
 from .residuals import Problem, kernel_args
 from .state import State
 
@@ -81,12 +82,24 @@ def _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, R_local, hinge):
 
 
 @njit(cache=True, nogil=True)
-def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambda_init, lambda_down, lambda_up,
-             lambda_min, lambda_max, risk, ftol, xtol, stall, huber):
-    ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes, hinge_limits = sk[7:]
+def _linearise(sk, pb, pp, R_local, R_block, t_block, huber):
+    """The image rows, then the pose prior's rows when it has limbs (puppetcam.solve.prior_rows); without
+    them exactly the image linearisation."""
+    e, J, cost, raw = kernel.linearise_robust(sk, pb, R_local, R_block, t_block, huber)
+    if pp[0].shape[0] == 0 or not math.isfinite(cost):
+        return e, J, cost, raw
+    ep, Jp, cost_p = prior_rows(sk[kernel.SK_PARENT], sk[kernel.SK_OFFSET], sk[kernel.SK_DOF_JOINT],
+                                sk[kernel.SK_DOF_AXIS], R_local, J.shape[1], *pp)
+    return np.concatenate((e, ep)), np.concatenate((J, Jp)), cost + cost_p, raw
+
+
+@njit(cache=True, nogil=True)
+def _iterate(sk, pb, pp, R_local, hinge, R_block, t_block, w2, max_iterations, lambda_init, lambda_down,
+             lambda_up, lambda_min, lambda_max, risk, ftol, xtol, stall, huber):
+    ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes, hinge_limits = sk[kernel.SK_RESIDUAL_FIELDS:]
     lam = lambda_init
     trace = np.empty(max_iterations)
-    e, J, cost, raw = kernel.linearise_robust(sk, pb, R_local, R_block, t_block, huber)
+    e, J, cost, raw = _linearise(sk, pb, pp, R_local, R_block, t_block, huber)
     best = (cost, R_local, hinge, R_block, t_block, J, raw)
     if not math.isfinite(cost):
         return best, 0, 4, trace[:0], lam
@@ -109,7 +122,7 @@ def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambd
         cR, ch, cRb, ctb = kernel.retract(ball_joints, ball_cols, hinge_joints, hinge_cols, hinge_axes,
                                           R_local, hinge, R_block, t_block, x)
         _wrap_hinges(hinge_joints, hinge_limits, hinge_axes, cR, ch)
-        e_new, J_new, cost_new, raw_new = kernel.linearise_robust(sk, pb, cR, cRb, ctb, huber)
+        e_new, J_new, cost_new, raw_new = _linearise(sk, pb, pp, cR, cRb, ctb, huber)
         step = np.max(np.abs(x))
         if cost_new < cost:
             small = (cost - cost_new) <= ftol * cost or step <= xtol
@@ -147,14 +160,16 @@ def _iterate(sk, pb, R_local, hinge, R_block, t_block, w2, max_iterations, lambd
 
 
 def levenberg_marquardt(skel: Skeleton, problem: Problem, state: State, w_prior, settings: LMSettings, *,
-                        max_iterations=None):
+                        max_iterations=None, pose_prior_rows=None):
     """Iterate from ``state`` (not modified); returns an :class:`LMOutcome` with the best state seen.
-    ``max_iterations`` overrides the settings' limit."""
+    ``max_iterations`` overrides the settings' limit; ``pose_prior_rows``: the arrays of
+    :func:`puppetcam.solve.prior_rows.prior_arrays` (None: no prior rows; the cost then is the image's alone)."""
     sk, pb = kernel_args(skel, problem)
+    pp = no_prior_rows(skel) if pose_prior_rows is None else pose_prior_rows
     w2 = w_prior * w_prior
     huber = -1.0 if settings.huber_px is None else float(settings.huber_px)
     best, it, code, trace, lam = _iterate(
-        sk, pb, state.R_local.copy(), state.hinge.copy(), state.R_block.copy(), state.t_block.copy(), w2,
+        sk, pb, pp, state.R_local.copy(), state.hinge.copy(), state.R_block.copy(), state.t_block.copy(), w2,
         int(settings.max_iterations if max_iterations is None else max_iterations),
         float(settings.lambda_init), float(settings.lambda_down), float(settings.lambda_up),
         float(settings.lambda_min), float(settings.lambda_max), float(settings.risk), float(settings.ftol),
@@ -165,3 +180,11 @@ def levenberg_marquardt(skel: Skeleton, problem: Problem, state: State, w_prior,
     out_state = State(R_local.copy(), hinge.copy(), R_block.copy(), t_block.copy())
     return LMOutcome(out_state, float(cost), int(it), code in (0, 1), _MESSAGES[code], list(trace), J,
                      lam * lam * w2, raw)
+
+
+def no_prior_rows(skel: Skeleton):
+    """The empty prior arrays (cached on the skeleton)."""
+    pp = skel.__dict__.get("_no_prior_rows")
+    if pp is None:
+        pp = skel._no_prior_rows = prior_arrays(skel, None, 0.0)
+    return pp

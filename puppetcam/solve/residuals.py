@@ -75,9 +75,10 @@ def kernel_args(skel: Skeleton, problem: Problem):
     """The skeleton and problem arrays as the compiled kernels take them (the skeleton part is cached)."""
     sk = skel.__dict__.get("_lm_args")
     if sk is None:
-        sk = skel._lm_args = (skel.parent, skel.offset, skel.marker_joints, skel.dof_joint, skel.dof_axis,
-                              skel.pair_marker, skel.pair_dof, skel.ball_joints, skel.ball_cols, skel.hinge_joints,
-                              skel.hinge_cols, skel.hinge_axes, skel.hinge_limits)
+        # contiguous float offsets: the kernels are compiled for that layout
+        fields = {**{name: getattr(skel, name) for name in kernel.SK_FIELDS},
+                  "marker_offset": np.ascontiguousarray(skel.marker_offset, dtype=float)}
+        sk = skel._lm_args = tuple(fields[name] for name in kernel.SK_FIELDS)
     pb = (problem.cam_block, problem.R_cam_from_rig, problem.t_cam_from_rig, problem.obs_camera,
           problem.obs_marker, problem.obs_uv, problem.obs_focal, problem.n_blocks)
     return sk, pb
@@ -100,7 +101,8 @@ def residuals(skel: Skeleton, problem: Problem, state: State, *, huber_px=None):
 def residual_vector(skel: Skeleton, problem: Problem, state: State):
     """Flat pixel residuals (2m,) of the observed markers, or None for an invalid state (for outside optimisers)."""
     sk, pb = kernel_args(skel, problem)
-    res, _, valid = kernel.linearise(*sk[:7], state.R_local, state.R_block, state.t_block, *pb, False)
+    res, _, valid = kernel.linearise(*sk[:kernel.SK_RESIDUAL_FIELDS], state.R_local, state.R_block, state.t_block, *pb,
+                                     False)
     return res.reshape(-1) if valid else None
 
 

@@ -25,6 +25,10 @@ class SolverOptions:
     pose_prior : how one-camera hypotheses are ranked besides the image and the limits: True, the bundled
         prior learned from real motion when the puppet has its limbs (:func:`puppetcam.model.pose_prior.pose_prior_for`);
         False, none; or a :class:`~puppetcam.model.pose_prior.PosePrior`
+    pose_prior_weight_px : the same prior as a weak term inside every LM fit (:mod:`puppetcam.solve.prior_rows`):
+        each limb's best mixture component's Mahalanobis residual, scaled to pixels by this; 0 (the default)
+        leaves it out and every fit exactly as without it. Equal to the detection noise (0.5 px) it makes the
+        fit the posterior's mode; see docs/solver.md for the value measured
     """
 
     huber_px: float | None = None
@@ -36,6 +40,7 @@ class SolverOptions:
     lm: LMSettings = field(default_factory=LMSettings)
     warm_max_iterations: int = 30
     pose_prior: object = True
+    pose_prior_weight_px: float = 0.0
 
     def __post_init__(self):
         if self.huber_px is not None and not self.huber_px > 0:
@@ -43,6 +48,9 @@ class SolverOptions:
         for name in ("max_rms_px", "sigma_view_rot_deg", "sigma_view_t_height"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        w = self.pose_prior_weight_px
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0.0 <= w < 1e3:
+            raise ValueError(f"pose_prior_weight_px must be a number from 0 (off) to below 1000, got {w!r}")
         for name in ("n_hypotheses", "warm_max_iterations"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")

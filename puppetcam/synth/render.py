@@ -2,7 +2,8 @@
 
 The figure is drawn as a mannequin: a thin axle between each joint and its parent, a thicker wooden segment
 over the middle of it (kept clear of the markers), a head, and a coloured sphere at every marker joint
-(colour from the puppet definition's ``colour_hex``). A :class:`Look` with ``rod_radius_m`` draws another
+(colour from the puppet definition's ``colour_hex``; centre and radius from its ``marker_offset_m`` and
+``marker_radius_m``, unless the :class:`Look` gives one radius for all). A :class:`Look` with ``rod_radius_m`` draws another
 kind of puppet instead: rods from joint centre to joint centre, through the markers, thick enough on the
 torso to cover parts of the pelvis, chest, shoulder and hip markers from many views. Occlusion is exact per pixel (:mod:`.raster`). The
 ground truth lists every marker's centre in the camera frame, its projection, its radius in pixels and the
@@ -28,9 +29,10 @@ HAND_ID = -3
 
 @dataclass(frozen=True)
 class Look:
-    """Sizes (metres) and materials of the drawn figure."""
+    """Sizes (metres) and materials of the drawn figure. ``marker_radius_m`` None draws each marker with the
+    puppet's own ``marker_radius_m`` (8 mm for a version 1 puppet file); a number draws every marker that size."""
 
-    marker_radius_m: float = 0.008
+    marker_radius_m: float | None = None
     axle_radius_m: float = 0.0025
     segment_radius_m: float = 0.0055
     torso_radius_m: float = 0.012
@@ -87,18 +89,30 @@ def _unit(v):
     return v / n if n > 0 else v
 
 
+def marker_radii(puppet: Puppet, look: Look):
+    """The drawn radius of each marker, metres: ndarray, shape (M,) (the look's one size, else the puppet's)."""
+    if look.marker_radius_m is not None:
+        return np.full(len(puppet.marker_joints), float(look.marker_radius_m))
+    return puppet.marker_radii_m
+
+
 def figure_primitives(puppet: Puppet, pose: Pose, look: Look):
     """Spheres and capsules of the figure in its root frame.
 
     Returns (spheres, capsules): spheres a list of (centre (3,), radius, rgb, id); capsules a list of
     (a (3,), b (3,), radius, rgb, id). Marker spheres have ids 0..M-1 in marker order.
     """
-    _, origin = Skeleton(puppet).forward(pose.R_local)
+    skel = Skeleton(puppet)
+    R_world, origin = skel.forward(pose.R_local)
+    centres = skel.markers_from_frames(R_world, origin)
+    radii = marker_radii(puppet, look)
     wood = hex_rgb(look.wood_hex)
     spheres, capsules = [], []
     for m, i in enumerate(puppet.marker_joints):
-        spheres.append((origin[i], look.marker_radius_m, hex_rgb(puppet.joints[i].colour_hex), MARKER_ID0 + m))
-    clear = look.marker_radius_m + 0.002
+        spheres.append((centres[m], radii[m], hex_rgb(puppet.joints[i].colour_hex), MARKER_ID0 + m))
+    # the wood keeps clear of the biggest marker (markers at the joint centres would otherwise sink into it)
+    big = float(radii.max()) if len(radii) else 0.0
+    clear = big + 0.002
     rigid = puppet.rigid_joints()
     for i, j in enumerate(puppet.joints):
         if j.parent < 0:
@@ -113,7 +127,7 @@ def figure_primitives(puppet: Puppet, pose: Pose, look: Look):
                              wood, BODY_ID))
             if torso and not puppet.children(i) and j.marker and len(puppet.children(j.parent)) >= 3:
                 d = (b - a) / length  # the neck: a head on top of its marker
-                spheres.append((b + d * (look.marker_radius_m + look.head_radius_m), look.head_radius_m, wood,
+                spheres.append((b + d * (big + look.head_radius_m), look.head_radius_m, wood,
                                 BODY_ID))
             continue
         capsules.append((a, b, look.axle_radius_m, wood, BODY_ID))
@@ -187,6 +201,6 @@ def render_figure(raster: Raster, puppet: Puppet, pose: Pose, view: View, camera
     px[~inside] = np.nan
     counts = np.bincount(raster.ids[raster.ids >= 0].ravel(), minlength=len(own))[:len(own)]
     fraction = np.where(own > 0, counts / np.maximum(own, 1), 0.0)
-    radius_px = camera.K[0, 0] * look.marker_radius_m / np.maximum(markers_cam[:, 2], 1e-9)
+    radius_px = camera.K[0, 0] * marker_radii(puppet, look) / np.maximum(markers_cam[:, 2], 1e-9)
     fraction[list(hidden)] = 0.0
     return FrameTruth(markers_cam, px, radius_px, fraction, inside & (fraction >= 0.5))

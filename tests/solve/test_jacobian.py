@@ -64,3 +64,19 @@ def test_huber_weighted_jacobian(puppet, rng):
     _, J_plain, _, _ = linearise(skel, problem, state)
     w = np.linalg.norm(e.reshape(-1, 2), axis=1) / np.maximum(np.linalg.norm(raw, axis=1), 1e-300)
     np.testing.assert_allclose(J, J_plain * np.repeat(w, 2)[:, None], atol=1e-9)
+
+
+def test_kernel_skeleton_tuple_is_laid_out_by_name(puppet, rng):
+    """The compiled kernels pick skeleton fields by the named indices of puppetcam.solve.kernel: the tuple
+    kernel_args builds must hold each named field at its index (a field added in the middle once shifted them)."""
+    from puppetcam.solve import kernel
+    from puppetcam.solve.residuals import kernel_args
+
+    skel = skeleton(puppet)
+    pr = make_problem(puppet, rng, n_cameras=1)
+    sk, _ = kernel_args(skel, build_problem(puppet, pr.points_px, pr.cameras))
+    assert len(sk) == len(kernel.SK_FIELDS)
+    for i, name in enumerate(kernel.SK_FIELDS):
+        assert getattr(kernel, "SK_" + name.upper()) == i
+        np.testing.assert_array_equal(sk[i], getattr(skel, name), err_msg=name)
+    assert sk[kernel.SK_MARKER_OFFSET].flags.c_contiguous and sk[kernel.SK_MARKER_OFFSET].dtype == float
