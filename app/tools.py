@@ -1,6 +1,6 @@
-"""The window's tools beyond keying: Tools > Calibrate colours and Calibrate camera, Key > Auto key on hold,
-File > Load camera calibration and Open sources. :func:`install` adds the actions to a MainWindow (which calls
-it once at construction).
+"""The window's tools beyond keying: Tools > Calibrate colours, Calibrate camera and Measure the puppet, Key > Auto
+key on hold and Re-solve keys from their shots, File > Load camera calibration and Open sources. :func:`install` adds the actions to a MainWindow
+(which calls it once at construction).
 """
 
 from __future__ import annotations
@@ -11,7 +11,9 @@ from .auto_keys import AutoKeys
 from .dialogs.calibration_files import load_camera_calibration
 from .dialogs.camera_calibration import install_camera_calibration
 from .dialogs.colour_calibration import calibrate_colours
+from .dialogs.measure_puppet import install_measure_puppet
 from .dialogs.sources_dialog import install_sources
+from .resolve_keys import install_resolve_keys
 
 
 def install(window):
@@ -24,6 +26,7 @@ def install(window):
     window.menu("&Tools").addAction(calib)
     window.actions["calibrate_colours"] = calib
     install_camera_calibration(window, window.menu("&Tools"))
+    install_measure_puppet(window, window.menu("&Tools"))
 
     auto = QAction("Auto key on hold", window)
     auto.setCheckable(True)
@@ -31,6 +34,7 @@ def install(window):
     auto.toggled.connect(window.auto_keys.set_enabled)
     window.menu("&Key").addAction(auto)
     window.actions["auto_key"] = auto
+    install_resolve_keys(window, window.menu("&Key"))
 
     load = QAction("Load camera &calibration...", window)
     load.triggered.connect(lambda checked=False: load_camera_calibration(window))

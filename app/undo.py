@@ -1,5 +1,6 @@
 """The QUndoStack side of the edits: one QUndoCommand adapter for every core timeline command, and one for the
-project's settings (frame rate, colour profile)."""
+project's settings (frame rate, colour profile), and one for core commands that edit the whole project (a measured
+puppet and cameras taken into use)."""
 
 from __future__ import annotations
 
@@ -67,3 +68,31 @@ def set_project(stack, project, attribute, value, text):
     project.check_setting(attribute, value)  # before anything reaches the stack
     stack.push(command)
     return command
+
+
+class ProjectCommand(QUndoCommand):
+    """Wraps a core command that edits the whole project (``do(project)`` / ``undo(project)``: using a measured
+    puppet, :class:`puppetcam.project.measurement.UseMeasurement`). Built by :func:`push_project`, which does it
+    first, so a command that cannot apply raises ValueError and never reaches the stack."""
+
+    def __init__(self, command, project):
+        super().__init__(command.text)
+        self.command, self.project = command, project
+        self._skip_first_redo = True
+
+    def redo(self):
+        if self._skip_first_redo:
+            self._skip_first_redo = False
+            return
+        self.command.do(self.project)
+
+    def undo(self):
+        self.command.undo(self.project)
+
+
+def push_project(stack, project, command):
+    """Do ``command`` on ``project`` and put it on ``stack`` (ValueError, and nothing recorded, when it fails)."""
+    command.do(project)
+    wrapped = ProjectCommand(command, project)
+    stack.push(wrapped)
+    return wrapped

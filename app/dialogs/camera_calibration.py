@@ -16,9 +16,9 @@ from __future__ import annotations
 import datetime as _dt
 from pathlib import Path
 
-from PyQt6.QtCore import QEvent, Qt, QThread, QTimer, pyqtSignal
+from PyQt6.QtCore import Qt, QThread, pyqtSignal
 from PyQt6.QtGui import QAction
-from PyQt6.QtWidgets import (QCheckBox, QComboBox, QDialog, QFileDialog, QHBoxLayout, QLabel, QProgressBar,
+from PyQt6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QHBoxLayout, QLabel, QProgressBar,
                              QPushButton, QVBoxLayout)
 
 from puppetcam.calibration.board import BoardSpec, load_board_json
@@ -29,6 +29,7 @@ from ..threads.board_feedback import BoardFeedback, ViewCollector
 from ..widgets.board_picture import BoardPicture
 from .calibration_files import load_camera_calibration
 from .file_prompt import open_and_load
+from .live_tool import LiveToolDialog, show_tool
 
 
 def default_calibration_path(window, camera_id):
@@ -65,15 +66,12 @@ class CalibrateThread(QThread):
             self.succeeded.emit(result)
 
 
-class CameraCalibrationDialog(QDialog):
+class CameraCalibrationDialog(LiveToolDialog):
     """Live ChArUco (or chessboard) calibration of one of ``window``'s cameras; see the module docstring.
     Closing it stops its threads (waiting for a calibration that is running)."""
 
     def __init__(self, window, *, board=None):
-        super().__init__(window)
-        self.setWindowTitle("Calibrate camera")
-        self.setModal(False)
-        self.window_ = window
+        super().__init__(window, "Calibrate camera")
         self.board = board or BoardSpec()
         self.collector = ViewCollector(self.board)
         self.latest = None  # the newest Detection of the chosen camera
@@ -82,7 +80,6 @@ class CameraCalibrationDialog(QDialog):
         self.result_camera = None
         self.saved_path = None
         self._calibration = None
-        self._closed = False
         self.feedback = BoardFeedback(self.board)
         self.feedback.detected.connect(self._on_detection)
 
@@ -139,10 +136,8 @@ class CameraCalibrationDialog(QDialog):
         self.save_button.clicked.connect(lambda: self.save())
         self.use_button.clicked.connect(lambda: self.use())
         self.close_button.clicked.connect(self.close)
-        self.finished.connect(self._shutdown)
         self._set_cameras(window.packet.camera_ids if window.packet is not None else ())
-        window.packet_shown.connect(self._on_packet)
-        window.installEventFilter(self)
+        self.follow_window()
         self.feedback.start()
         self.resize(900, 700)
         self._refresh()
@@ -300,27 +295,8 @@ class CameraCalibrationDialog(QDialog):
         return load_camera_calibration(self.window_, self.result_camera, target)
 
     # --- closing -------------------------------------------------------------------------------------------------
-    def eventFilter(self, obj, event):
-        if obj is self.window_ and event.type() == QEvent.Type.Close:
-            QTimer.singleShot(0, self._window_closed)
-        return False
-
-    def closeEvent(self, event):
-        super().closeEvent(event)
-        if event.isAccepted():
-            self._shutdown()
-
-    def _window_closed(self):
-        if not self._closed and not self.window_.isVisible():
-            self.close()
-
-    def _shutdown(self, *_):
-        """Stop listening and end the threads (a running calibration is waited for: it takes seconds)."""
-        if self._closed:
-            return
-        self._closed = True
-        self.window_.packet_shown.disconnect(self._on_packet)
-        self.window_.removeEventFilter(self)
+    def _stop_work(self):
+        """End the threads (a running calibration is waited for: it takes seconds)."""
         self.feedback.stop()
         if self._calibration is not None:
             self._calibration.wait()
@@ -328,16 +304,7 @@ class CameraCalibrationDialog(QDialog):
 
 def open_camera_calibration(window):
     """Tools > Calibrate camera: show the dialog (the one already open, or a new one); returns it."""
-    dialog = getattr(window, "camera_calibration", None)
-    if dialog is not None and not dialog._closed:
-        dialog.raise_()
-        dialog.activateWindow()
-        return dialog
-    if dialog is not None:
-        dialog.deleteLater()
-    window.camera_calibration = dialog = CameraCalibrationDialog(window)
-    dialog.show()
-    return dialog
+    return show_tool(window, "camera_calibration", lambda: CameraCalibrationDialog(window))
 
 
 def install_camera_calibration(window, menu):

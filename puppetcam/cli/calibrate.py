@@ -1,4 +1,5 @@
-"""``puppetcam calibrate board|intrinsics|rig``: print a board, calibrate a camera, calibrate a camera rig."""
+"""``puppetcam calibrate board|intrinsics|rig|puppet``: print a board, calibrate a camera, calibrate a camera rig,
+measure the puppet and its cameras from the puppet itself (:mod:`.selfcal`)."""
 
 from __future__ import annotations
 
@@ -42,9 +43,10 @@ solver's locked-rig mode. The rig frame is the reference camera's frame (the fir
 
 
 def register(sub):
-    parser = sub.add_parser("calibrate", help="print a calibration board; calibrate cameras and camera rigs",
+    parser = sub.add_parser("calibrate", help="print a calibration board; calibrate cameras, rigs and the puppet",
                             description="Camera calibration. 'board' draws the board to print, 'intrinsics' "
-                                        "calibrates one camera, 'rig' the poses of several cameras.")
+                                        "calibrates one camera, 'rig' the poses of several cameras, 'puppet' "
+                                        "measures the puppet and its cameras from poses of the puppet.")
     kinds = parser.add_subparsers(dest="calibrate", metavar="WHAT", required=True)
 
     p = kinds.add_parser("board", help="draw a printable ChArUco board or chessboard (PNG + JSON)",
@@ -88,6 +90,10 @@ def register(sub):
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_board_arguments(p)
     p.set_defaults(func=_rig)
+
+    from .selfcal import register as register_puppet
+
+    register_puppet(kinds)
 
 
 def _board(args):

@@ -1,0 +1,177 @@
+"""``puppetcam bench selfcal``: measuring the puppet and the cameras from the puppet itself (issue 14, part 5).
+
+Per row (2 cameras with one shot per pose, or 1 camera with 3 shots per pose, the figure turned between them; 10,
+20 or 30 frame-sets), ``puppets`` seeded synthetic sessions (:func:`puppetcam.synth.selfcal.selfcal_session`:
+random puppet, bones +-20 %, markers about a limb radius off-centre, 50-85 degree cameras, 0.5 px noise; with
+``rendered``, the same sessions drawn as images and detected, so hidden markers are missing and the points carry
+the detector's errors: :func:`puppetcam.synth.selfcal.rendered_session`) are calibrated from the bundled mannequin and the 60 degree guess, with the true height as the scale. Reported:
+
+* bone length error, % of the true height (median and max over every bone of every puppet), and marker offset
+  error in mm at 30 cm scale, both in the measurement's convention (:mod:`puppetcam.selfcal.compare`);
+* focal length error (% , max over cameras), the rig's rotation error (degrees), the time of the calibration;
+* the replay: 30 held-out poses of the same puppet, each frame solved (the pose solver, then refined with the
+  puppet's marker offsets: :func:`puppetcam.selfcal.refine.refine_poses`) with the measured puppet and cameras
+  (locked rig), with the true ones, and with the template and the 60 degree guess (the rig taken from free-view
+  solves, as a replay does): the mean 3D error of the turning joints' centres and of the markers in the
+  figure's own pelvis frame (as ``bench replay``), % of the height (the end joints' centres are left out: where a wrist's centre lies behind its marker is
+  a convention, not a measurement).
+
+The code was developed on seeds 1-6, and seeds 1000-1004 were looked at once before the stuck-frame-set
+threshold changed: the default seeds start at 2000.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.camera import default_intrinsics
+from ..model.kinematics import Skeleton
+from ..model.puppet import Puppet
+from ..model.rotations import compact_axis_angle_from_matrix
+from ..selfcal import SelfcalError, SelfcalOptions, calibrate_puppet
+from ..selfcal.compare import canonical_geometry
+from ..selfcal.layout import make_layout
+from ..synth.selfcal import held_poses, rendered_session, selfcal_session
+
+ROWS = ((2, 1, 10), (2, 1, 20), (2, 1, 30), (1, 3, 10), (1, 3, 20), (1, 3, 30))
+REPLAY_FRAMES = 30
+
+
+@dataclass(frozen=True)
+class SelfcalBenchConfig:
+    puppets: int = 5
+    seed: int = 2000  # developed on seeds 1-6; 1000-1004 were looked at once before the outlier threshold changed
+    noise_px: float = 0.5
+    replay: bool = True
+    rendered: bool = False  # the frame-sets drawn as images and detected instead of Gaussian noise on every marker
+
+
+def _points(puppet, R_local):
+    """The turning joints' centres and every marker in the figure's own root (pelvis) frame, as ``bench replay``
+    measures: (K, 3)."""
+    skel = Skeleton(puppet)
+    R_world, origin = skel.forward(R_local)
+    moving = [i for i, j in enumerate(puppet.joints) if j.dof != "fixed"]
+    return np.concatenate([origin[moving], skel.marker_positions(R_local)])
+
+
+def _replay_error(truth, session, puppet, cameras, rig, rng, poses):
+    """Mean marker error (% of the true height) over held-out poses projected by the truth, each frame solved
+    with ``puppet`` and ``cameras`` (and ``rig``: (R, t) or None) by :func:`puppetcam.selfcal.refine.refine_poses`."""
+    from ..model.kinematics import pose_from_angles
+    from ..selfcal.refine import refine_poses
+
+    held = selfcal_session(truth, rng, truth=truth, poses=poses, cameras=len(session.cameras), shots=1,
+                           noise_px=0.5, like=session)
+    R_rig, t_rig = rig if rig is not None else (None, None)
+    solved = refine_poses(puppet, [p[0] for p in held.points], cameras, R_rig=R_rig, t_rig=t_rig)
+    errs = []
+    for got, a in zip(solved, held.angles):
+        if got is None:
+            errs.append(np.nan)
+            continue
+        P = _points(puppet, got[0])
+        T = _points(truth, pose_from_angles(truth, a).R_local)
+        errs.append(float(np.mean(np.linalg.norm(P - T, axis=1))) / truth.height_m * 100)
+    errs = np.array(errs)
+    return float(np.nanmean(errs)) if np.isfinite(errs).any() else math.nan, int(np.isnan(errs).sum())
+
+
+def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, replay=True, rendered=False):
+    rng = np.random.default_rng(seed)
+    s = selfcal_session(base, rng, frame_sets=frame_sets, cameras=cameras, shots=shots, noise_px=noise_px)
+    if rendered:  # the same session, its points detected in drawn images (hidden markers missing)
+        s = rendered_session(s, np.random.default_rng([seed, 9]))
+    truth = s.truth
+    guess = [default_intrinsics(c.width, c.height) for c in s.cameras]
+    t0 = time.perf_counter()
+    try:
+        res = calibrate_puppet(base, s.points, guess, options=SelfcalOptions(height_m=truth.height_m))
+    except SelfcalError as exc:
+        return {"seed": seed, "failed": str(exc)}
+    seconds = time.perf_counter() - t0
+    H = truth.height_m
+    layout = make_layout(base, cameras)
+    L_true, m_true = canonical_geometry(layout, np.linalg.norm(truth.bone_offsets_m, axis=1),
+                                        np.array([j.marker_offset_m for j in truth.joints]))
+    bones = [j for j in range(1, len(base.joints)) if layout.bone_of_joint[j] >= 0]
+    bone_err = np.abs(res.bone_length_m[bones] - L_true[bones]) / H * 100
+    mj = list(base.marker_joints)
+    marker_err = np.linalg.norm(res.marker_offset_m[mj] - m_true[mj], axis=1) * 1000 * 0.30 / H
+    focal_err = [abs(a.focal_px / b.focal_px - 1) * 100 for a, b in zip(res.cameras, s.cameras)]
+    rig_err = [math.degrees(np.linalg.norm(compact_axis_angle_from_matrix(res.R_rig[c].T @ s.R_rig[c])))
+               for c in range(1, cameras)]
+    out = {"seed": seed, "seconds": seconds, "rms_px": res.rms_px, "iterations": res.iterations,
+           "bone_err_pct": bone_err.tolist(), "marker_err_mm": marker_err.tolist(), "focal_err_pct": focal_err,
+           "rig_err_deg": rig_err, "unconstrained": [e.name for e in res.unconstrained]}
+    if replay:
+        poses = held_poses(truth, np.random.default_rng([seed, 7]), REPLAY_FRAMES)
+        prng = np.random.default_rng([seed, 8])
+        true_rig = (s.R_rig, s.t_rig) if cameras > 1 else None
+        meas_rig = (res.R_rig, res.t_rig) if cameras > 1 else None
+        out["replay_true_pct"], _ = _replay_error(truth, s, truth, s.cameras, true_rig, prng, poses)
+        prng = np.random.default_rng([seed, 8])
+        out["replay_measured_pct"], _ = _replay_error(truth, s, res.puppet, res.cameras, meas_rig, prng, poses)
+        prng = np.random.default_rng([seed, 8])
+        out["replay_template_pct"], _ = _replay_error(truth, s, base, guess, None, prng, poses)
+    return out
+
+
+def run(base: Puppet, config: SelfcalBenchConfig, *, progress=False, rows=ROWS):
+    from ..progress import Progress
+
+    report = {"config": config.__dict__, "rows": []}
+    with Progress(len(rows) * config.puppets, desc="selfcal", disable=not progress) as bar:
+        for cameras, shots, frame_sets in rows:
+            runs = []
+            for k in range(config.puppets):
+                runs.append(run_one(base, config.seed + k, cameras, shots, frame_sets, noise_px=config.noise_px,
+                                    replay=config.replay, rendered=config.rendered))
+                bar.update(1)
+            ok = [r for r in runs if "failed" not in r]
+            row = {"cameras": cameras, "shots": shots, "frame_sets": frame_sets, "runs": runs,
+                   "failed": len(runs) - len(ok)}
+            if ok:
+                be = np.concatenate([r["bone_err_pct"] for r in ok])
+                me = np.concatenate([r["marker_err_mm"] for r in ok])
+                row.update({
+                    "bone_median_pct": float(np.median(be)), "bone_max_pct": float(be.max()),
+                    "marker_median_mm": float(np.median(me)), "marker_max_mm": float(me.max()),
+                    "focal_max_pct": float(max(max(r["focal_err_pct"]) for r in ok)),
+                    "rig_max_deg": float(max((max(r["rig_err_deg"]) for r in ok if r["rig_err_deg"]),
+                                             default=math.nan)),
+                    "seconds_median": float(np.median([r["seconds"] for r in ok])),
+                    "seconds_max": float(max(r["seconds"] for r in ok)),
+                })
+                for key in ("replay_true_pct", "replay_measured_pct", "replay_template_pct"):
+                    vals = [r[key] for r in ok if key in r]
+                    row[key] = float(np.nanmedian(vals)) if vals else math.nan
+            report["rows"].append(row)
+    return report
+
+
+def format_table(report):
+    head = (f"{'cams':>4} {'shots':>5} {'sets':>4} | {'bone % H med/max':>16} | {'marker mm med/max':>17} | "
+            f"{'focal %':>7} | {'rig deg':>7} | {'time s':>6} | {'replay % H true/meas/template':>29}")
+    lines = [head, "-" * len(head)]
+    for r in report["rows"]:
+        if "bone_median_pct" not in r:
+            lines.append(f"{r['cameras']:>4} {r['shots']:>5} {r['frame_sets']:>4} | all {r['failed']} failed")
+            continue
+        lines.append(
+            f"{r['cameras']:>4} {r['shots']:>5} {r['frame_sets']:>4} | {r['bone_median_pct']:7.3f}/{r['bone_max_pct']:<8.3f}"
+            f" | {r['marker_median_mm']:7.2f}/{r['marker_max_mm']:<9.2f} | {r['focal_max_pct']:7.2f} | "
+            f"{r['rig_max_deg']:7.3f} | {r['seconds_max']:6.2f} | "
+            f"{r.get('replay_true_pct', math.nan):8.3f}/{r.get('replay_measured_pct', math.nan):8.3f}/"
+            f"{r.get('replay_template_pct', math.nan):8.3f}"
+            + (f"  ({r['failed']} failed)" if r["failed"] else ""))
+    lines.append("bone and marker errors in the measurement's convention; marker mm at 30 cm scale; focal: max "
+                 "over cameras; time: the slowest calibration; replay: median over puppets of the mean error of joint centres and markers")
+    c = report["config"]
+    lines.append("points: drawn as images and detected (hidden markers missing)" if c.get("rendered") else
+                 f"points: the exact projections with {c['noise_px']:g} px Gaussian noise, every marker seen")
+    return "\n".join(lines)

@@ -1,0 +1,283 @@
+"""Measure a puppet and its cameras from frame-sets of varied held poses: the public entry points.
+
+``calibrate_puppet(template, pose_sets, cameras)`` runs the whole thing; :class:`PuppetCalibrator` does it
+incrementally (add a frame-set, re-estimate warm, read the estimates and their uncertainties), for a wizard that
+shows the estimate shrinking. Each frame-set is one held pose: ``points_px`` (S, C, M, 2), S shots (the figure
+turned between them, or one shot of a recording), C cameras of a rig, rows in ``template.marker_names`` order.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.camera import Intrinsics
+from ..model.puppet import MAX_HEIGHT_M, MIN_HEIGHT_M, Puppet
+from .bundle import Bundle, BundleSettings
+from .layout import Layout, joint_marker_offsets, make_layout
+from .result import SelfcalResult, _span, measured_puppet, result_from_fit
+from .residuals import Kinematics, Shared
+from .start import check_cameras, initial_frames, initial_rig, solve_pose_set
+
+log = logging.getLogger(__name__)
+
+MIN_POSE_SETS = 5
+DISTINCT_FRACTION = 0.03  # two frame-sets whose markers (root frame) all agree within this share of the height
+# are one pose (compared as marker positions: a straight limb's twist is not seen, its angles are arbitrary)
+MIN_SEEN_FRACTION = 0.5  # a marker seen in fewer frame-sets than this share cannot be measured
+MAX_RATIO = 5.0  # a given length more than 5x off the template's is a unit slip, not a puppet
+# a frame-set fitting worse than OUTLIER_PX and OUTLIER_FACTOR times the median frame-set is solved again: with
+# about 60 residuals a frame-set, three times the median RMS (nine times its chi-square) is not noise
+OUTLIER_PX = 1.5
+OUTLIER_FACTOR = 3.0
+
+
+class SelfcalError(ValueError):
+    """The frame-sets or options cannot give a measurement; the message names what is missing."""
+
+
+@dataclass(frozen=True)
+class SelfcalOptions:
+    """symmetric : left and right bones share their lengths; principal_point, k1 : estimate them too;
+    height_m : the measured figure's height (scale); bone : (joint name, length in metres) instead; neither: the
+    template's height. huber_px : robust loss threshold; max_iterations : of the bundle adjustment."""
+
+    symmetric: bool = False
+    principal_point: bool = False
+    k1: bool = False
+    height_m: float | None = None
+    bone: tuple | None = None
+    huber_px: float | None = 3.0
+    max_iterations: int = 100
+
+    def __post_init__(self):
+        if self.height_m is not None and self.bone is not None:
+            raise SelfcalError("give the scale once: a height or one bone's length, not both")
+        if self.height_m is not None and not (MIN_HEIGHT_M <= self.height_m <= MAX_HEIGHT_M):
+            raise SelfcalError(f"the height must be between {MIN_HEIGHT_M * 100:g} cm and {MAX_HEIGHT_M:g} m, "
+                               f"got {self.height_m * 100:g} cm")
+        if self.bone is not None:
+            if not (isinstance(self.bone, tuple) and len(self.bone) == 2):
+                raise SelfcalError(f"bone must be (joint name, length in metres), got {self.bone!r}")
+            name, length = self.bone
+            if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0):
+                raise SelfcalError(f"the length given for bone {name!r} must be a positive number, got {length!r}")
+
+
+def check_scale(template: Puppet, options: SelfcalOptions):
+    """SelfcalError when the scale option names a bone the template lacks or a length far from the template's."""
+    if options.bone is not None:
+        name, length = options.bone
+        if name not in template.joint_names:
+            raise SelfcalError(f"--bone {name}: puppet {template.name!r} has no joint {name!r}; its bones end "
+                               f"at {', '.join(template.joint_names[1:])}")
+        i = template.index(name)
+        L0 = float(np.linalg.norm(template.joints[i].offset_m))
+        if i == 0 or L0 == 0:
+            raise SelfcalError(f"--bone {name}: {name!r} is the root, it has no bone; name the joint at a "
+                               "bone's lower end, e.g. l_elbow for the upper arm")
+        if not (1 / MAX_RATIO <= length / L0 <= MAX_RATIO):
+            raise SelfcalError(f"--bone {name}={length * 100:g} cm is {length / L0:.3g} times the template's "
+                               f"{L0 * 100:.3g} cm: not a plausible length (a unit slip?)")
+    if options.height_m is not None:
+        ratio = options.height_m / template.height_m
+        if not (1 / MAX_RATIO <= ratio <= MAX_RATIO):
+            raise SelfcalError(f"the height {options.height_m * 100:g} cm is {ratio:.3g} times the "
+                               f"template's {template.height_m * 100:g} cm: not a plausible height (a unit slip?)")
+
+
+class PuppetCalibrator:
+    """Incremental measurement: ``add`` frame-sets, ``estimate`` (warm from the previous estimate).
+
+    template : the puppet whose joints, types and rest directions are kept; cameras : each camera's starting
+    intrinsics (:func:`puppetcam.default_intrinsics` when unknown, their image size matters).
+    """
+
+    def __init__(self, template: Puppet, cameras, options: SelfcalOptions | None = None):
+        check_cameras(cameras)
+        self.template = template
+        self.cameras = tuple(cameras)
+        self.options = options or SelfcalOptions()
+        check_scale(template, self.options)
+        self.layout: Layout = make_layout(template, len(self.cameras), symmetric=self.options.symmetric,
+                                          principal_point=self.options.principal_point, k1=self.options.k1)
+        self.kin = Kinematics(self.layout)
+        self.points = []
+        self._starts = []  # per frame-set (pose, views) from the solver, None if unsolved
+        self._shared = None
+        self._frames = {}
+
+    @property
+    def n_pose_sets(self):
+        return len(self.points)
+
+    def add(self, points_px):
+        """Add one frame-set: (S, C, M, 2) pixels (or (C, M, 2) for one shot). Solves it alone for the start."""
+        pts = np.asarray(points_px, dtype=float)
+        if pts.ndim == 3:
+            pts = pts[None]
+        M = len(self.template.marker_joints)
+        if pts.ndim != 4 or pts.shape[1:] != (len(self.cameras), M, 2):
+            raise SelfcalError(f"a frame-set must have shape (shots, {len(self.cameras)}, {M}, 2), got {pts.shape}")
+        if np.isinf(pts).any():
+            raise SelfcalError("a frame-set has an infinite coordinate; mark missing markers with NaN")
+        self.points.append(pts)
+        self._starts.append(solve_pose_set(self.template, pts, self.cameras))
+        return self
+
+    # -- checks with messages naming what is missing
+    def _check(self, usable):
+        names = self.template.marker_names
+        n = len(usable)
+        if n < MIN_POSE_SETS:
+            failed = len(self.points) - n
+            extra = f" ({failed} could not be solved: too few markers seen)" if failed else ""
+            raise SelfcalError(f"too few poses: {n} usable frame-set(s){extra}; hold at least {MIN_POSE_SETS} "
+                               "(10 to 30 is best) different poses, bending each elbow and knee and raising each "
+                               "arm and leg in some of them")
+        seen = np.array([np.isfinite(self.points[f]).all(axis=-1).any(axis=(0, 1)) for f in usable])  # (F, M)
+        frac = seen.mean(axis=0)
+        rare = [f"{names[m]} ({int(seen[:, m].sum())} of {n})" for m in np.flatnonzero(frac < MIN_SEEN_FRACTION)]
+        if rare:
+            raise SelfcalError(f"marker(s) missing in most frame-sets: {', '.join(rare)}; each marker must be seen "
+                               "in at least half of them: check its colour (puppetcam colours learn) and that "
+                               "nothing covers it")
+
+    def _check_distinct(self, shared, frames):
+        """SelfcalError when the fitted frame-sets hold too few different poses (compared as the markers' positions
+        in the root frame, fitted with the measured puppet: the template's own solves can differ for one pose)."""
+        tol = DISTINCT_FRACTION * self.template.height_m
+        distinct = []
+        for st in frames:
+            P = self.kin.markers(shared, st.R_local)[2]
+            if not any(np.linalg.norm(P - Q, axis=1).max() < tol for Q in distinct):
+                distinct.append(P)
+        if len(distinct) < MIN_POSE_SETS:
+            raise SelfcalError(f"the {len(frames)} frame-sets show only {len(distinct)} distinct pose(s) (a pose "
+                               f"repeated): hold at least {MIN_POSE_SETS} different poses, moving the arms and legs "
+                               "between them")
+
+    def _shared_start(self, usable):
+        C = len(self.cameras)
+        R_rig, t_rig = initial_rig([self._starts[f][1] for f in usable], C)
+        mo = joint_marker_offsets(self.template)[list(self.layout.marker_joint)]
+        lengths = np.array([self.layout.template_length[j[0]] for j in self.layout.bone_joints])
+        return Shared(lengths=lengths, marker_offset=mo.copy(),
+                      focal=np.array([c.focal_px for c in self.cameras]),
+                      pp=np.array([[c.K[0, 2], c.K[1, 2]] for c in self.cameras]),
+                      k1=np.array([c.dist[0] if c.dist.size else 0.0 for c in self.cameras]),
+                      R_rig=R_rig, t_rig=t_rig)
+
+    def estimate(self, *, progress=None) -> SelfcalResult:
+        """Bundle-adjust every frame-set added so far (warm from the last estimate). Raises SelfcalError."""
+        usable = [f for f, s in enumerate(self._starts) if s is not None]
+        self._check(usable)
+        warm = self._shared is not None
+        if not warm:
+            self._shared = self._shared_start(usable)
+        start_shared = self._shared
+        sizes = [(c.width, c.height) for c in self.cameras]
+        new = [f for f in usable if f not in self._frames]
+        for f in new:
+            pose, views = self._starts[f]
+            self._frames[f] = initial_frames(pose, views, self._shared.R_rig, self._shared.t_rig)
+        if warm and new:
+            # the new frame-sets were solved with the template and the starting intrinsics: settle them under
+            # the current estimate before everything moves together
+            settle = Bundle(self.kin, [self.points[f] for f in new], sizes,
+                            settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
+            _, settled, _ = settle.adjust(self._shared, [self._frames[f] for f in new], fix_shared=True)
+            self._frames.update(dict(zip(new, settled)))
+        frames = [self._frames[f] for f in usable]
+        settings = BundleSettings(max_iterations=self.options.max_iterations, huber_px=self.options.huber_px)
+        dropped = [f for f in range(len(self.points)) if f not in usable]
+        for attempt in range(3):
+            bundle = Bundle(self.kin, [self.points[f] for f in usable], sizes, settings=settings)
+            shared, frames, outcome = bundle.adjust(start_shared, frames, start=start_shared, progress=progress)
+            self._shared = shared
+            self._frames.update(dict(zip(usable, frames)))
+            rms = np.array([_frame_rms(self.kin, shared, st, self.points[f]) for f, st in zip(usable, frames)])
+            bad = [k for k in range(len(usable)) if rms[k] > max(OUTLIER_PX, OUTLIER_FACTOR * np.median(rms))]
+            if not bad or attempt == 2:
+                break
+            if attempt == 0:
+                # a frame-set the template's solve put in a wrong configuration (a limb flipped): solve it again
+                # with the puppet and cameras measured so far, then settle it
+                puppet, cams = self._current(shared)
+                for k in bad:
+                    again = solve_pose_set(puppet, self.points[usable[k]], cams)
+                    if again is not None:
+                        frames[k] = initial_frames(again[0], again[1], shared.R_rig, shared.t_rig)
+                settle = Bundle(self.kin, [self.points[usable[k]] for k in bad], sizes,
+                                settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
+                _, settled, _ = settle.adjust(shared, [frames[k] for k in bad], fix_shared=True)
+                for k, st in zip(bad, settled):
+                    frames[k] = st
+            else:
+                # still no fit: leave those frame-sets out (reported in ``dropped``)
+                log.info("leaving out frame-sets %s: RMS %s px", [usable[k] for k in bad], rms[bad])
+                dropped += [usable[k] for k in bad]
+                keep = [k for k in range(len(usable)) if k not in bad]
+                usable = [usable[k] for k in keep]
+                frames = [frames[k] for k in keep]
+                self._check(usable)
+            start_shared = shared
+        self._check_distinct(shared, frames)
+        return result_from_fit(self, shared, frames, outcome, tuple(sorted(dropped)))
+
+    def _current(self, shared):
+        """The puppet and cameras of the current estimate at the fitting scale (for re-solving frame-sets)."""
+        L = self.kin.joint_lengths(shared.lengths)
+        mo = joint_marker_offsets(self.template)
+        mo[list(self.layout.marker_joint)] = shared.marker_offset
+        span0 = _span(self.layout, self.layout.template_length)
+        puppet = measured_puppet(self.template, L, mo, self.template.height_m * _span(self.layout, L) / span0)
+        cams = [Intrinsics(np.array([[shared.focal[c], 0, shared.pp[c, 0]], [0, shared.focal[c], shared.pp[c, 1]],
+                                     [0, 0, 1.0]]), np.array([shared.k1[c], 0, 0, 0, 0]), cam.width, cam.height)
+                for c, cam in enumerate(self.cameras)]
+        return puppet, cams
+
+def _frame_rms(kin, shared, state, points):
+    from .residuals import frame_residuals
+
+    r, _, _, _ = frame_residuals(kin, shared, state, points, jacobian=False)
+    return float(np.sqrt(np.mean(np.sum(r * r, axis=1)))) if len(r) else 0.0
+
+
+def calibrate_puppet(template: Puppet, pose_sets, cameras, *, options: SelfcalOptions | None = None,
+                     progress=None) -> SelfcalResult:
+    """Measure ``template``'s bone lengths and marker offsets and the cameras from frame-sets of held poses.
+
+    Parameters
+    ----------
+    template : Puppet
+        The figure's joints and types (the bundled mannequin by default); its lengths are the start.
+    pose_sets : sequence of ndarray, each (S, C, M, 2) (or (C, M, 2))
+        Per held pose, the markers' pixels in each shot and camera, NaN where unseen.
+    cameras : sequence of C Intrinsics
+        The starting intrinsics (:func:`puppetcam.default_intrinsics` when uncalibrated).
+    options : SelfcalOptions, optional
+        Symmetry, what to estimate, and the scale.
+    progress : callable, optional
+        Called as ``progress(stage, done, total)``: ``"solving"`` per frame-set, then ``"adjusting"`` per iteration.
+
+    Returns
+    -------
+    SelfcalResult
+
+    Raises
+    ------
+    SelfcalError
+        Too few poses, one pose repeated, markers missing in most frame-sets, or a bad scale option.
+    """
+    cal = PuppetCalibrator(template, cameras, options)
+    pose_sets = list(pose_sets)
+    for k, pts in enumerate(pose_sets):
+        cal.add(pts)
+        if progress is not None:
+            progress("solving", k + 1, len(pose_sets))
+    it_total = cal.options.max_iterations
+    return cal.estimate(progress=None if progress is None else (lambda it, cost: progress("adjusting", it, it_total)))

@@ -1,0 +1,99 @@
+"""``puppetcam calibrate puppet`` and ``puppetcam bench selfcal``: files written whole or not at all."""
+
+import json
+
+import numpy as np
+import pytest
+
+from puppetcam.calibration import load_intrinsics, load_rig
+from puppetcam.cli import main
+from puppetcam.cli.selfcal import parse_length
+from puppetcam.model import default_puppet, load_puppet
+from puppetcam.selfcal.points_file import load_points, save_points
+from puppetcam.synth.selfcal import selfcal_session
+
+BASE = default_puppet()
+
+
+@pytest.fixture(scope="module")
+def session():
+    return selfcal_session(BASE, np.random.default_rng(41), frame_sets=12, cameras=2)
+
+
+def test_points_file_round_trip(tmp_path, session):
+    path = tmp_path / "points.json"
+    save_points(path, BASE, session.points, session.cameras, ["cam0", "cam1"])
+    sets, cams, ids = load_points(path, BASE)
+    assert ids == ("cam0", "cam1") and len(sets) == 12
+    assert np.array_equal(np.isnan(sets[3]), np.isnan(session.points[3]))
+    assert np.allclose(np.nan_to_num(sets[3]), np.nan_to_num(session.points[3]))
+    assert not cams[0].calibrated and (cams[0].width, cams[0].height) == (640, 480)
+
+
+def test_calibrate_puppet_writes_loadable_files(tmp_path, session, capsys):
+    pts = tmp_path / "points.json"
+    save_points(pts, BASE, session.points, session.cameras, ["cam0", "cam1"])
+    out = tmp_path / "measured"
+    knee = float(np.linalg.norm(session.truth.joints[BASE.index("l_knee")].offset_m))
+    assert main(["calibrate", "puppet", str(pts), "--out", str(out), "--bone", f"l_knee={knee * 1000:.3f}mm",
+                 "--quiet"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    puppet = load_puppet(out / "puppet.toml")
+    assert abs(np.linalg.norm(puppet.joints[BASE.index("l_knee")].offset_m) - knee) < 1e-6
+    assert np.any(puppet.marker_offsets_m != 0)
+    for c, cid in enumerate(["cam0", "cam1"]):
+        f = load_intrinsics(out / f"{cid}.yaml").focal_px
+        assert abs(f / session.cameras[c].focal_px - 1) < 0.03
+    rig = load_rig(out / "rig.json")
+    assert rig.camera_ids == ("cam0", "cam1")
+    assert "+-" in (out / "selfcal.txt").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["cam0.yaml", "cam1.yaml", "puppet.toml", "rig.json",
+                                                     "selfcal.txt"]
+
+
+def test_a_failed_run_leaves_the_previous_files(tmp_path, session, capsys):
+    out = tmp_path / "measured"
+    out.mkdir()
+    before = {"puppet.toml": "old puppet\n", "cam0.yaml": "old cam0\n", "rig.json": "old rig\n"}
+    for name, text in before.items():
+        (out / name).write_text(text)
+    few = tmp_path / "few.json"
+    save_points(few, BASE, session.points[:3], session.cameras, ["cam0", "cam1"])
+    assert main(["calibrate", "puppet", str(few), "--out", str(out), "--quiet"]) == 2
+    assert "too few poses" in capsys.readouterr().err
+    pts = tmp_path / "points.json"
+    save_points(pts, BASE, session.points, session.cameras, ["cam0", "cam1"])
+    for bad, words in ((["--bone", "l_tail=5cm"], "no joint 'l_tail'"), (["--bone", "l_elbow=-5cm"], "not a length"),
+                       (["--bone", "l_elbow=5"], "with a unit"), (["--height-cm", "3000"], "between 1 cm and 10 m"), (["--height-cm", "200"], "plausible height")):
+        assert main(["calibrate", "puppet", str(pts), "--out", str(out), "--quiet"] + bad) == 2
+        assert words in capsys.readouterr().err
+    assert {p.name: p.read_text() for p in out.iterdir()} == before
+
+
+def test_parse_length():
+    assert parse_length("5.6cm", "x") == pytest.approx(0.056)
+    assert parse_length("56 mm", "x") == pytest.approx(0.056)
+    assert parse_length("0.056m", "x") == pytest.approx(0.056)
+    with pytest.raises(ValueError, match="with a unit"):
+        parse_length("5.6", "--bone l_elbow")
+
+
+def test_bench_selfcal_writes_the_report(tmp_path, capsys):
+    from puppetcam.bench import selfcal as bench
+
+    report = bench.run(BASE, bench.SelfcalBenchConfig(puppets=1, seed=5, replay=False), rows=((2, 1, 10),))
+    row = report["rows"][0]
+    for key in ("bone_median_pct", "bone_max_pct", "marker_median_mm", "focal_max_pct", "rig_max_deg",
+                "seconds_max"):
+        assert np.isfinite(row[key])
+    assert "sets" in bench.format_table(report)
+    json.dumps(report)
+
+
+def test_recording_gives_held_frame_sets():
+    import puppetcam
+    from puppetcam.selfcal.sources import from_recording
+
+    sets, cams, ids = from_recording(puppetcam.data.sample_session("keyframes"), BASE)
+    assert ids == ("cam0", "cam1") and len(sets) >= 3
+    assert all(s.shape == (1, 2, len(BASE.marker_joints), 2) for s in sets)
