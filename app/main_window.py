@@ -33,6 +33,7 @@ from .widgets.status_panel import StatusPanel
 from . import layout, tools
 from .dialogs import project_settings
 from .limb_flips import LimbFlips
+from .widgets.limb_picker import LimbPicker
 from .shot_mode import ShotMode
 from .view_state import ViewState
 from .widgets.timeline_widget import TimelineWidget
@@ -93,11 +94,13 @@ class MainWindow(QMainWindow):
     packet_shown = pyqtSignal(object)
 
     def __init__(self, document, *, confirm=None, inform=None, fps=None, autosave_ms=30000, pace=True,
-                 isolate=True, settings=None):
+                 isolate=True, settings=None, stream=None):
         super().__init__()
         self.document = document
+        self.stream = stream  # a started puppetcam.stream.Publisher (--stream), or None; closed with the window
         self.confirm = confirm or (lambda title, text: _ask(self, title, text))
         self.inform = inform or (lambda title, text: _tell(self, title, text))
+        self.resolve_job = None  # Key > Re-solve keys from their shots, while it runs (app/resolve_keys.py)
         if fps is not None:
             document.project.fps = fps
         self.pace = pace
@@ -157,6 +160,9 @@ class MainWindow(QMainWindow):
         self.view3d_dock = self._dock("3D view", QWidget(), Qt.DockWidgetArea.RightDockWidgetArea)
         self.status_dock = self._dock("Status", QWidget(), Qt.DockWidgetArea.RightDockWidgetArea)
         self.timeline_dock = self._dock("Timeline", QWidget(), Qt.DockWidgetArea.BottomDockWidgetArea)
+        self.limb_picker = LimbPicker()  # every limb's depth choices: one click sets one (app/limb_flips.py)
+        self.limb_picker.picked.connect(lambda k, code: self.flips.pick(k, code))
+        self.limbs_dock = self._dock("Limbs", self.limb_picker, Qt.DockWidgetArea.RightDockWidgetArea)
         self.resizeDocks([self.timeline_dock], [140], Qt.Orientation.Vertical)
 
     def _bind(self, project):
@@ -164,6 +170,8 @@ class MainWindow(QMainWindow):
         if getattr(self, "_unsubscribe_project", None) is not None:
             self._unsubscribe_project()
         self._unsubscribe_project = project.subscribe(self._on_project_change)
+        if self.stream is not None:  # streamed frames are placed in the project's world, as its keys are
+            self.stream.world = project.world
         for dock in (self.view3d_dock, self.timeline_dock):
             if hasattr(dock.widget(), "detach"):  # stop the old widgets listening to the old timeline
                 dock.widget().detach()
@@ -194,8 +202,14 @@ class MainWindow(QMainWindow):
 
     def _on_project_change(self, change):
         """A project setting changed (an edit, its undo or redo): the widgets and the tracker follow it."""
+        if change.attribute == "world" and self.stream is not None:
+            self.stream.world = change.new
         if change.attribute == "fps":
             self.timeline.set_fps(change.new)
+        elif change.attribute == "puppet":  # a measured puppet taken into use, or that undone
+            self._bind(self.document.project)
+            if self.worker is not None and self.spec is not None:
+                self.start_capture(self.spec)  # the tracker solves with the project's puppet
         elif change.attribute in ("colour_profile", "camera_colour_profiles") and self.worker is not None:
             project = self.document.project  # from the next frame on
             self.worker.set_profiles(project.colour_profile, project.camera_colour_profiles)
@@ -307,7 +321,8 @@ class MainWindow(QMainWindow):
         self.spec = spec
         self.worker = CaptureWorker(opener or spec.open, self.document.project.puppet, pace=self.pace,
                                     isolate=self.isolate, profile=self.profile,
-                                    camera_profiles=self.document.project.camera_colour_profiles)
+                                    camera_profiles=self.document.project.camera_colour_profiles,
+                                    publisher=self.stream)
         self.worker.frame_ready.connect(self._on_frame)
         self.worker.status_changed.connect(self._on_status)
         self.worker.error.connect(self._on_error)
@@ -345,7 +360,8 @@ class MainWindow(QMainWindow):
             view = self._camera_view(cid)
             frame = packet.images[c] if c < len(packet.images) else None
             source = None if frame is None else (frame.shape[1], frame.shape[0])
-            view.set_picture(packet.pictures[c], packet.status[c], packet.skew_s, source_size=source)
+            view.set_picture(packet.pictures[c], packet.status[c], packet.skew_s, source_size=source,
+                             captured_s=packet.captured_s)
             sizes.append(None if source is None else view.display_size(source))
         self.worker.set_display_sizes(sizes)  # the next pictures come at the views' sizes
         self.flips.on_frame(packet)
@@ -425,6 +441,8 @@ class MainWindow(QMainWindow):
         """Insert ``key`` (made at the playhead) as an undoable edit, select it and advance the playhead by the
         "advance" step: what Capture key and auto key do with a key."""
         self.document.push(capture_command(self.document.project.timeline, key))
+        if self.stream is not None:  # a listener (the Blender add-on) keys it too
+            self.stream.publish_key(key)
         self.timeline.select([key.time_s])
         self.timeline.set_playhead(self.timeline.snap(key.time_s + self.step_box.value()))
 
@@ -439,6 +457,8 @@ class MainWindow(QMainWindow):
         if key is None:
             return False
         self.document.push(capture_command(self.document.project.timeline, key))
+        if self.stream is not None:
+            self.stream.publish_key(key)
         self.show_message(f"replaced the key at {old.time_s:.2f} s")
         return True
 
@@ -552,8 +572,12 @@ class MainWindow(QMainWindow):
             event.ignore()
             return
         self.autosave_timer.stop()
+        if self.resolve_job is not None:  # a few keys' re-solve: let it end rather than leave its thread running
+            self.resolve_job.wait()
         self.document.wait_for_autosave()
         self.layout_keeper.save()
         self.stop_capture()
         self.timeline.set_playing(False)
+        if self.stream is not None:
+            self.stream.close()
         event.accept()

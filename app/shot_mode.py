@@ -6,6 +6,11 @@ shots strip says which limbs another shot would settle (:func:`puppetcam.shots.s
 held-pose check found; Space keys the shots' joint fit (the key carries the shot set) and clears them, Esc
 clears them without keying. The set itself lives in the view state (``ViewState.shots``).
 
+When the live frame cannot join the fit (no single pose fits it with the shots) the view keeps showing the shots'
+own joint fit, placed the same way (through the first shot), rather than jumping to the live fit alone. The
+shots of one Shift+Space share a ``moment``: with a project whose cameras have rig poses (a calibrated rig) they
+are solved as one block of the locked rig (:class:`~puppetcam.shots.ShotRig`).
+
 Solving runs on the GUI thread, warm from the fit before: the shots alone once per change of the set (with the
 held-pose check, a few ms), the shots plus the live frame at most every ``LIVE_PERIOD_S`` (1-3 ms for a few
 shots, plus about 1 ms of advice); the costs are kept in :attr:`ShotMode.costs_ms` (docs/app.md has figures).
@@ -20,11 +25,12 @@ import numpy as np
 
 from puppetcam.pipeline import FrameFit
 from puppetcam.pipeline.fit_keys import chosen_result
-from puppetcam.shots import FrameSource, Shot, ShotSet, live_source, shot_advice, solve_shots
+from puppetcam.shots import FrameSource, Shot, ShotRig, ShotSet, live_source, shot_advice, solve_shots
 from puppetcam.solve import solve
 from puppetcam.timeline import keyframe_from_solve
 
 LIVE_PERIOD_S = 0.1  # the joint fit with the live frame is solved at most this often (10 Hz)
+
 
 
 class ShotMode:
@@ -42,6 +48,7 @@ class ShotMode:
         self._solved_at = -np.inf
         self.costs_ms = {"shots": [], "live": [], "advice": []}
         self._unsubscribe = None
+        self._moments = 0  # presses of Shift+Space so far: each press's shots share a moment
 
     @property
     def puppet(self):
@@ -83,6 +90,9 @@ class ShotMode:
         files = w.spec.camera_files() if w.spec is not None else (None,) * len(packet.camera_ids)
         new, blind, views = [], [], {}
         start = self._live_start(packet, fit)
+        # the cameras' frames of one press were taken together: one moment (a locked rig solves them as one)
+        self._moments += 1
+        moment = str(self._moments) if len(packet.camera_ids) > 1 else None
         for c, cid in enumerate(packet.camera_ids):
             pts = fit.points_px[c]
             if not np.isfinite(pts[:, 0]).any():
@@ -98,7 +108,7 @@ class ShotMode:
             except ValueError as exc:
                 w.show_message(f"shot of {cid}: its frame is not kept ({exc})")
                 source = None
-            shot = Shot(pts, cid, packet.cameras[c], source)
+            shot = Shot(pts, cid, packet.cameras[c], source, moment)
             new.append(shot)
             views[id(shot)] = start.get(c)
         if not new:
@@ -149,6 +159,13 @@ class ShotMode:
             self.window.show_message("shots cleared (no key made)")
         return True
 
+    def rig(self):
+        """The project's locked rig (its cameras with rig poses), or None when fewer than two have one."""
+        cams = self.window.document.project.cameras
+        if sum(c.R_cam_from_rig is not None for c in cams) < 2:
+            return None
+        return ShotRig.from_cameras(cams)
+
     def _on_state(self, change):
         if change.attribute != "shots":
             return
@@ -167,7 +184,7 @@ class ShotMode:
                       None if self.out is None else self.out.result.pose, self._first_pose)
         pose = next((p for p in candidates if p is not None), None)
         t = time.perf_counter()
-        self.out = solve_shots(self.puppet, shot_set, start=self._start(shot_set, pose))
+        self.out = solve_shots(self.puppet, shot_set, start=self._start(shot_set, pose), rig=self.rig())
         self.costs_ms["shots"].append((time.perf_counter() - t) * 1e3)
         if self.out.result.pose is not None:
             self._views = {id(s): v for s, v in zip(shot_set, self.out.result.views)}
@@ -184,7 +201,7 @@ class ShotMode:
             return
         now = time.monotonic()
         if now - self._solved_at < LIVE_PERIOD_S:
-            self.window.view3d.set_live(self.joint_fit or self.window.live_fit)
+            self.window.view3d.set_live(self.joint_fit or self._shots_fit(packet))
             return
         self._solved_at = now
         fit = self.window.live_fit
@@ -204,7 +221,7 @@ class ShotMode:
         self.costs_ms["live"].append((time.perf_counter() - t) * 1e3)
         if not joint or joint.pose is None:
             self.joint, self.joint_fit = None, None
-            self.window.view3d.set_live(self.window.live_fit)
+            self.window.view3d.set_live(self._shots_fit(packet))
             return
         self.joint, self._live_rows = joint, rows
         self.joint_fit = FrameFit(packet.index, packet.time_s, points, joint, False)
@@ -212,6 +229,13 @@ class ShotMode:
         self.advice = shot_advice(self.puppet, points, cameras, joint)
         self.costs_ms["advice"].append((time.perf_counter() - t) * 1e3)
         self.window.view3d.set_live(self.joint_fit)
+
+    def _shots_fit(self, packet):
+        """The shots' own joint fit as a FrameFit (placed through the first shot), when the live frame is not in
+        it; the live fit when the shots have none."""
+        if self.out is None or self.out.result.pose is None:
+            return self.window.live_fit
+        return FrameFit(packet.index, packet.time_s, self.shots.points_px, self.out.result, False)
 
     def panel_packet(self, packet):
         """The packet the status panel shows: in shot mode, with the joint fit in place of the live one."""

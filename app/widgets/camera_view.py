@@ -24,14 +24,17 @@ class CameraView(QWidget):
         self.pan = QPointF(0.0, 0.0)
         self._drag_from = None
         self.paints = 0
+        self.captured_s = math.nan  # when the picture shown was captured (host monotonic clock), NaN unknown
         self.setMinimumSize(160, 120)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
 
-    def set_picture(self, image, status=None, skew_s=math.nan, source_size=None):
+    def set_picture(self, image, status=None, skew_s=math.nan, source_size=None, captured_s=math.nan):
         """Show ``image`` (a QImage, or None when this camera had no frame) with its CameraStatus; source_size :
-        the camera's frame size (width, height), when the picture was scaled to :meth:`display_size`."""
+        the camera's frame size (width, height), when the picture was scaled to :meth:`display_size`;
+        captured_s : when its frame was captured (the host's monotonic clock)."""
         if image is not None:
             self.image = image
+            self.captured_s = float(captured_s)
             self.source_size = tuple(source_size) if source_size is not None else (image.width(), image.height())
         if status is not None:
             self.fault = "" if status.state == "ok" else f"{status.state}: {status.reason}"

@@ -7,6 +7,12 @@ The solver's first answer is taken as the animator would see it; then each limb 
 each limb's clicks in the shorter direction (click or Shift+click), as an animator who sees the pose would. A problem is *reached* when, after
 that, every marker is within the tolerance (in the pelvis frame); a first answer whose torso is the mirror twin
 (pelvis, chest and head) cannot be mended by limb clicks and is counted apart.
+
+``picker_clicks`` counts the app's limb picker instead (app/widgets/limb_picker.py: every choice of every limb
+drawn as a little figure, one click on a figure sets that limb): from the first answer, each limb whose
+markers are off is set to the choice drawn nearest the truth, one click; should the polish not keep it, the
+next nearest, one more click each. So it is at most one click per limb that is wrong (<= 4) whenever the
+nearest drawing is the right one.
 """
 
 from __future__ import annotations
@@ -30,6 +36,36 @@ TOLERANCE = 0.05  # every marker within this share of the height: the right conf
 def _limb_error(skel, puppet, pose, truth, rows):
     P = skel.marker_positions(pose.R_local)[list(rows)]
     return float(np.linalg.norm(P - truth[list(rows)], axis=1).max()) / puppet.height_m if rows else 0.0
+
+
+def _picker_clicks(flipper, skel, puppet, result, truth, tolerance):
+    """Clicks with the app's limb picker (every choice of every limb drawn, one click picks one): per limb whose
+    markers are off, the choice whose drawing lies nearest the truth first, then the others in order of
+    nearness, one click each, until the limb is right. None when some limb cannot be made right."""
+    clicks, current = 0, result
+    for k, limb in enumerate(flipper.limbs):
+        if _limb_error(skel, puppet, current.pose, truth, limb.markers) < tolerance:
+            continue
+        joints_rows = [(n, m) for n, i in enumerate(limb.joints) for m in limb.markers
+                       if puppet.marker_joints[m] == i]
+        configs = flipper.configurations(current, k)
+        view = current.views[0]
+        want = truth @ view.R_cam_from_root.T + view.t_cam_from_root  # the truth's markers in that camera
+        order = np.argsort([sum(np.linalg.norm(c[n] - want[m]) for n, m in joints_rows) for c in configs])
+        own = flipper.codes(current)[k]
+        for code in order:
+            if code == own:
+                continue
+            clicks += 1
+            trial = flipper.flip(current, k, to=int(code))
+            if _limb_error(skel, puppet, trial.pose, truth, limb.markers) < tolerance:
+                current = trial
+                break
+        else:
+            return None
+    if _limb_error(skel, puppet, current.pose, truth, range(len(truth))) >= tolerance:
+        return None
+    return clicks
 
 
 def run(puppet: Puppet, *, n=60, seed=0, noise_px=0.5, scale=1.0, tolerance=TOLERANCE):
@@ -69,6 +105,7 @@ def run(puppet: Puppet, *, n=60, seed=0, noise_px=0.5, scale=1.0, tolerance=TOLE
                     current = counts[False][1]
                 either += min(c for c, _ in counts.values()) if counts else 0
             row["clicks_either_way"] = either
+            row["picker_clicks"] = _picker_clicks(flipper, skel, puppet, result, truth, tolerance)
             row["reached"] = _limb_error(skel, puppet, current.pose, truth, range(len(truth))) < tolerance
             row["clicks"] = clicks if row["reached"] else None
         rows.append(row)
@@ -88,6 +125,10 @@ def run(puppet: Puppet, *, n=60, seed=0, noise_px=0.5, scale=1.0, tolerance=TOLE
                                                                   if r["reached"]]) else None,
         "clicks_either_way_worst": max(e) if e else None,
         "limbs_clicked_worst": max((r["limbs_clicked"] for r in rows if r["reached"]), default=None),
+        "picker_reached": sum(r.get("picker_clicks") is not None for r in rows) / n,
+        "picker_clicks_median": statistics.median(pk) if (pk := [r["picker_clicks"] for r in rows
+                                                                 if r.get("picker_clicks") is not None]) else None,
+        "picker_clicks_worst": max(pk) if pk else None,
         "flip_ms_median": statistics.median(ms) if ms else None,
         "flip_ms_p95": float(np.percentile(ms, 95)) if ms else None,
     }

@@ -6,9 +6,13 @@
 error) and the solve time (the joint fit alone, and with the held-pose check).
 (c) The held-pose check on the same geometries: the share of sets flagged when a limb moved between two shots by
 5 % and 10 % of the height (``detected``), and of truly held sets (``false_alarms``); a detection counts when it
-names a marker that moved. ``rendered`` more orbit sets are drawn as images and detected (the detector's noise
+names a marker that moved; ``right_pair_10pct`` is the share of flagged 10 % moves whose every finding names a
+pair of shots the move happened between. ``rendered`` more orbit sets are drawn as images and detected (the detector's noise
 and misses instead of Gaussian noise). Poses are uniform within the joint limits (random_pose), 640x480, f = 600 px,
 ``noise_px`` Gaussian pixel noise.
+The ``rig`` rows are a locked rig of two cameras 40 degrees apart firing together plus one hand-held shot 45
+degrees further (:func:`puppetcam.synth.shots.rig_shots`), solved with the rig locked (``rig``) and, for
+comparison, with every shot a free view (``rig free``); their moves happen before the hand-held shot.
 """
 
 from __future__ import annotations
@@ -20,13 +24,12 @@ import numpy as np
 
 from ..model.kinematics import Skeleton
 from ..model.puppet import Puppet
-from ..shots import HeldPoseOptions, solve_shots
-from ..solve import solve
-from ..synth.shots import orbit_shots, turntable_shots
+from ..shots import HeldPoseOptions, fit_shots, solve_shots
+from ..synth.shots import orbit_shots, rig_shots, turntable_shots
 
 RIGHT_PCT = 5.0
 GEOMETRIES = (("orbit", 2, 20.0), ("orbit", 2, 45.0), ("orbit", 2, 90.0), ("orbit", 3, 45.0),
-              ("turntable", 2, 45.0), ("turntable", 3, 45.0))
+              ("turntable", 2, 45.0), ("turntable", 3, 45.0), ("rig", 3, 40.0), ("rig free", 3, 40.0))
 MOVES = (0.05, 0.10)
 RENDERED_GEOMETRIES = ((2, 45.0), (3, 45.0))
 
@@ -44,23 +47,35 @@ def _errors_pct(skel, puppet, result, truth_pose):
     return np.linalg.norm(P - skel.marker_positions(truth_pose.R_local), axis=1) / puppet.height_m * 100.0
 
 
+def _maker(kind):
+    if kind in ("orbit", "turntable"):
+        return orbit_shots if kind == "orbit" else turntable_shots
+
+    def make(puppet, rng, *, n_shots, spacing_deg, noise_px, move_fraction=0.0):
+        return rig_shots(puppet, rng, rig_deg=spacing_deg, hand_shots=n_shots - 2, hand_spacing_deg=45.0,
+                         noise_px=noise_px, move_fraction=move_fraction)
+    return make
+
+
 def run(puppet: Puppet, config: ShotsBenchConfig, *, progress=False):
     """Every geometry on ``config.problems`` seeded shot sets; the JSON-ready report."""
     skel = Skeleton(puppet)
     held = HeldPoseOptions(noise_px=config.noise_px)
     rows = []
     for kind, n, spacing in GEOMETRIES:
-        make = orbit_shots if kind == "orbit" else turntable_shots
+        make = _maker(kind)
         right, err, t_solve, t_check, false_alarm = [], [], [], [], []
         caught = {f: [] for f in MOVES}
+        placed = []
         for k in range(config.problems):
             seed = config.seed + k
             s = make(puppet, np.random.default_rng(seed), n_shots=n, spacing_deg=spacing, noise_px=config.noise_px)
+            rig = s.rig if kind == "rig" else None
             t0 = time.perf_counter()
-            out = solve_shots(puppet, s.shot_set, held=held)
+            out = solve_shots(puppet, s.shot_set, held=held, rig=rig)
             t_check.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            solve(puppet, s.shot_set.points_px, s.shot_set.cameras)
+            fit_shots(puppet, s.shot_set, rig=rig)
             t_solve.append(time.perf_counter() - t0)
             if out.result.pose is None:
                 right.append(False)
@@ -73,16 +88,20 @@ def run(puppet: Puppet, config: ShotsBenchConfig, *, progress=False):
             for f in MOVES:
                 m = make(puppet, np.random.default_rng([seed, int(f * 1000)]), n_shots=n, spacing_deg=spacing,
                          noise_px=config.noise_px, move_fraction=f)
-                o = solve_shots(puppet, m.shot_set, held=held)
+                o = solve_shots(puppet, m.shot_set, held=held, rig=rig and m.rig)
                 named = {j for mv in o.moved for j in mv.joints}
                 # a fit that fails outright is caught too: the shots cannot be one pose
                 caught[f].append((not o) or bool(named & set(m.moved_markers)))
+                if f == 0.10 and o.moved:
+                    # every finding between a shot before the move and one after it
+                    placed.append(all(mv.shots[0] < m.moved_before <= mv.shots[1] for mv in o.moved))
         rows.append({"geometry": kind, "shots": n, "spacing_deg": spacing,
                      "right_first_time": float(np.mean(right)),
                      "median_error_pct_height": float(np.median(err)),
                      "median_solve_ms": float(np.median(t_solve) * 1e3),
                      "median_solve_and_check_ms": float(np.median(t_check) * 1e3),
                      "false_alarms": float(np.mean(false_alarm)),
+                     "right_pair_10pct": float(np.mean(placed)) if placed else float("nan"),
                      **{f"detected_{round(f * 100)}pct": float(np.mean(caught[f])) for f in MOVES}})
         if progress:
             print(f"{kind} {n} x {spacing:g} deg done", flush=True)
@@ -134,16 +153,16 @@ def _rendered_row(puppet, skel, config, held, n, spacing):
 
 def format_table(report):
     head = (f"{'geometry':<10} {'shots':>5} {'deg':>4} {'right 1st':>9} {'med err%h':>9} {'solve ms':>8} "
-            f"{'+check ms':>9} {'moved 5%':>8} {'moved 10%':>9} {'false al.':>9}")
+            f"{'+check ms':>9} {'moved 5%':>8} {'moved 10%':>9} {'pair 10%':>8} {'false al.':>9}")
     lines = [head, "-" * len(head)]
     for r in report["rows"]:
         lines.append(f"{r['geometry']:<10} {r['shots']:>5} {r['spacing_deg']:>4.0f} {r['right_first_time']:>9.1%} "
                      f"{r['median_error_pct_height']:>9.3f} {r['median_solve_ms']:>8.2f} "
                      f"{r['median_solve_and_check_ms']:>9.2f} {r['detected_5pct']:>8.1%} {r['detected_10pct']:>9.1%} "
-                     f"{r['false_alarms']:>9.1%}")
+                     f"{r['right_pair_10pct']:>8.1%} {r['false_alarms']:>9.1%}")
     for r in report.get("rendered_rows", ()):
         lines.append(f"{'rendered':<10} {r['shots']:>5} {r['spacing_deg']:>4.0f} {r['right_first_time']:>9.1%} "
-                     f"{r['median_error_pct_height']:>9.3f} {'':>8} {'':>9} {'':>8} {'':>9} {r['false_alarms']:>9.1%}")
+                     f"{r['median_error_pct_height']:>9.3f} {'':>8} {'':>9} {'':>8} {'':>9} {'':>8} {r['false_alarms']:>9.1%}")
     c = report["config"]
     lines.append(f"{c['problems']} sets per geometry from seed {c['seed']}, {c['noise_px']} px noise; right = every "
                  f"marker within {c['right_within_pct_height']:g} % of the height")

@@ -18,6 +18,11 @@ the figures in docs/solver.md always used; the report also gives the 2 % figures
                        each limb's cycle, as ``puppetcam.bench.flips`` counts them) from the first answer to a
                        right pose, over the problems where clicks reach one; ``flips_reached`` is their share
                        (a first answer with the torso's mirror twin cannot be mended by limb clicks)
+
+A second table: held-out real poses again, one camera, one limb's end marker (wrist or ankle) hidden, solved
+with the pose prior as a term inside the LM fit off and at :data:`PRIOR_TERM_WEIGHT_PX`
+(``SolverOptions.pose_prior_weight_px``): ranked first right, right in the top 4 and the hidden marker's median
+error in the first answer (:func:`run_hidden_end`). Why the ranking misses: ``python -m puppetcam.bench.single_why``.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from ..solve.flips import LimbFlipper
 from ..synth import prior_clips
 from ..synth.problems import make_problem, random_pose
 
+PRIOR_TERM_WEIGHT_PX = 0.25  # chosen on training-clip poses by scripts/tune_prior_term.py (docs/solver.md)
 RIGHT_PCT = 5.0
 STRICT_PCT = 2.0
 POPULATIONS = ("held_out_real", "uniform")
@@ -110,6 +116,33 @@ def run_population(puppet: Puppet, poses, prior, *, seed=0, noise_px=0.5, progre
             "median_hypotheses": float(np.median(count)), **flip_figures}
 
 
+def run_hidden_end(puppet: Puppet, poses, weight_px, *, seed=0, noise_px=0.5):
+    """One camera, one limb's end marker (wrist or ankle, drawn per problem) hidden, solved with the pose prior
+    as a term inside the LM fit at ``weight_px`` (0: without it; the ranking uses the prior either way). Returns
+    ``ranked_first_right``, ``right_in_top4`` and ``median_hidden_err_pct``: the hidden marker's distance from
+    the truth in the first answer, in the pelvis frame, % of the height."""
+    rng = np.random.default_rng(seed)
+    skel = Skeleton(puppet)
+    ends = [puppet.marker_names.index(n) for n in ("l_wrist", "r_wrist", "l_ankle", "r_ankle")]
+    options = SolverOptions(pose_prior_weight_px=float(weight_px))
+    first, top4, hidden = [], [], []
+    for pose in poses:
+        pr = make_problem(puppet, rng, n_cameras=1, noise_px=noise_px, pose=pose)
+        m = ends[int(rng.integers(len(ends)))]
+        pts = pr.points_px.copy()
+        pts[:, m] = np.nan
+        result = solve(puppet, pts, pr.cameras, options=options)
+        err = hypothesis_errors_pct(skel, result, pose, puppet.height_m)
+        first.append(bool((err[:1] < RIGHT_PCT).any()))
+        top4.append(bool((err[:4] < RIGHT_PCT).any()))
+        if result:
+            d = skel.marker_positions(result.pose.R_local)[m] - skel.marker_positions(pose.R_local)[m]
+            hidden.append(float(np.linalg.norm(d)) / puppet.height_m * 100)
+    return {"problems": len(poses), "weight_px": float(weight_px), "ranked_first_right": float(np.mean(first)),
+            "right_in_top4": float(np.mean(top4)),
+            "median_hidden_err_pct": float(np.median(hidden)) if hidden else None}
+
+
 def population_poses(puppet: Puppet, population, n, rng):
     """``n`` poses of a population (see the module docstring): list of Pose."""
     if population == "held_out_real":
@@ -135,12 +168,17 @@ def run(puppet: Puppet, *, problems=200, seed=0, noise_px=0.5, prior=None, progr
                                  noise_px=noise_px, progress=progress, desc=f"{population} prior={with_prior}",
                                  flips=True)
             rows.append({"population": population, "prior": with_prior, **row})
+    hidden = []
+    poses = population_poses(puppet, "held_out_real", problems, np.random.default_rng([seed, 7]))
+    for w in (0.0, PRIOR_TERM_WEIGHT_PX):
+        hidden.append({"population": "held_out_real", **run_hidden_end(puppet, poses, w, seed=seed + 7000,
+                                                                          noise_px=noise_px)})
     return {"config": {"problems": problems, "seed": seed, "noise_px": noise_px, "width": 640, "height": 480,
                        "focal_px": 600.0, "elevation_deg": 20.0, "distance_heights": [2.0, 3.0],
                        "puppet": puppet.name, "right_pct_height": RIGHT_PCT, "strict_pct_height": STRICT_PCT,
                        "held_out_clips": list(prior_clips.HELD_OUT), "prior_source": prior.source,
                        "prior_ranking_weight_px": prior.ranking_weight_px},
-            "rows": rows}
+            "rows": rows, "hidden_end_rows": hidden}
 
 
 def format_table(report):
@@ -156,6 +194,14 @@ def format_table(report):
                      f"{100 * r['ranked_first_right_2pct']:>7.1f}% {100 * r['right_in_top4_2pct']:>7.1f}% "
                      f"{flips:>6} {reached:>8} {r['median_ms']:>10.2f} {r['p95_ms']:>8.2f}")
     c = report["config"]
+    if report.get("hidden_end_rows"):
+        lines += ["", "one limb's end marker hidden (held-out real poses), the prior as a term in the LM fit:",
+                  f"{'prior term':<12} {'first':>7} {'top4':>7} {'hidden marker err %h (median)':>30}"]
+        for r in report["hidden_end_rows"]:
+            term = "off" if r["weight_px"] == 0 else f"{r['weight_px']:g} px"
+            err = "-" if r["median_hidden_err_pct"] is None else f"{r['median_hidden_err_pct']:.2f}"
+            lines.append(f"{term:<12} {100 * r['ranked_first_right']:>6.1f}% {100 * r['right_in_top4']:>6.1f}% "
+                         f"{err:>30}")
     lines.append(f"(right: every marker within {c['right_pct_height']:g}% of the height of the truth in the pelvis "
                  f"frame; 2% columns with {c['strict_pct_height']:g}%; flips: median limb clicks from the first "
                  f"answer to a right pose where clicks reach one, reached: how often; {c['problems']} problems per "

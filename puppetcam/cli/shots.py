@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from ..shots.folder import MANIFEST_NAME
+from .options import add_bvh_names_argument
 
 
 def register(sub):
@@ -40,8 +41,12 @@ def register(sub):
     p.add_argument("--key-step", type=float, default=1.0, metavar="S", help="seconds between consecutive poses' keys")
     p.add_argument("--noise-px", type=float, default=None,
                    help="your detection's pixel noise, for the held-pose check's thresholds (default: 0.5)")
+    p.add_argument("--camera-noise", action="append", default=[], metavar="ID=PX",
+                   help="one camera's own pixel noise where cameras differ (repeatable): its shots weigh less in "
+                        "the joint fit and its thresholds scale with it, e.g. --camera-noise cam1=1.5")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate of the exported animation")
     p.add_argument("--height-m", type=float, default=None, help="export scale: the character's standing height")
+    add_bvh_names_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -60,6 +65,7 @@ def resolve_source(text):
 
 def run(args):
     from ..export.common import check_fps, check_height_m
+    from ..export.names import joint_names
     from ..markers.profile import load_profile
     from ..model import default_puppet_path, load_puppet
     from ..pipeline.outputs import write_shot_outputs
@@ -73,13 +79,29 @@ def run(args):
     if not args.key_step > 0 or args.key_step == float("inf"):
         raise ValueError(f"--key-step must be a positive number of seconds, got {args.key_step!r}")
     held = None
-    if args.noise_px is not None:
-        if not 0 < args.noise_px <= 50:
+    per_camera = {}
+    for text in args.camera_noise:
+        cid, _, px = text.partition("=")
+        try:
+            value = float(px)
+        except ValueError:
+            value = None
+        if not cid or value is None or not 0 < value <= 50:
+            raise ValueError(f"--camera-noise must be ID=PX with PX from 0 to 50 pixels, got {text!r}")
+        per_camera[cid] = value
+    if args.noise_px is not None or per_camera:
+        if args.noise_px is not None and not 0 < args.noise_px <= 50:
             raise ValueError(f"--noise-px must be from 0 to 50 pixels, got {args.noise_px!r}")
-        held = HeldPoseOptions(noise_px=args.noise_px)
+        held = HeldPoseOptions(**({} if args.noise_px is None else {"noise_px": args.noise_px}),
+                               camera_noise_px=per_camera)
     puppet = load_puppet(args.puppet or default_puppet_path())
+    joint_names(puppet, args.bvh_names)  # a puppet the names do not cover: before any work
     profile = [load_profile(p) for p in args.colours] if args.colours else None
     folder = load_shot_folder(resolve_source(args.source))
+    unknown = sorted(set(per_camera) - set(folder.camera_ids))
+    if unknown:
+        raise ValueError(f"--camera-noise names camera {unknown[0]!r}, not one of the folder's "
+                         f"({', '.join(folder.camera_ids)})")
     out = Path(args.out)
     n, m = len(folder.poses), folder.n_shots
     print(f"keying {n} held pose{'s' * (n != 1)} from {m} shot{'s' * (m != 1)} in {folder.folder}")
@@ -87,7 +109,8 @@ def run(args):
         bar.enabled = bar.enabled and not args.quiet
         report = key_shots(folder, puppet, profile=profile, calibrations=args.calibration,
                            key_step_s=args.key_step, project_dir=out, held=held, progress=bar)
-    paths = write_shot_outputs(report, out, name=args.name, fps=args.fps, height_m=args.height_m)
+    paths = write_shot_outputs(report, out, name=args.name, fps=args.fps, height_m=args.height_m,
+                               bvh_names=args.bvh_names)
     print(report.summary())
     print()
     for what, path in paths.items():

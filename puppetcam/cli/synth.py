@@ -61,7 +61,8 @@ def register(sub):
     p.add_argument("--frames", type=int, default=60, help="with --scenario: frame-sets to render")
     p.add_argument("--shots", type=int, default=0, metavar="N",
                    help="render a shot set instead: N images of one held pose (1 to 16) from one camera moved "
-                        "--spacing degrees around it (or --turntable), as shot01.png ... and truth.json")
+                        "--spacing degrees around it (or --turntable), as shot01.png ..., truth.json and the "
+                        "camera's calibration cam0.calib.yaml")
     p.add_argument("--spacing", type=float, default=45.0, help="with --shots: degrees between shots")
     p.add_argument("--turntable", action="store_true",
                    help="with --shots: the camera fixed, the puppet turned between shots")
@@ -140,10 +141,12 @@ def _shots(args, puppet):
     synthetic = make(puppet, rng, n_shots=args.shots, spacing_deg=args.spacing, width=args.width,
                      height=args.height, focal_px=600.0 * args.width / 640.0, move_fraction=args.move,
                      pose=pose_from_angles(puppet, key_poses(puppet, rng, 1)[0]))
-    folder = write_shot_folder(args.out, puppet, synthetic, rng, overwrite=args.overwrite)
+    folder = write_shot_folder(args.out, puppet, synthetic, rng, overwrite=args.overwrite, calib_dir=args.calib_dir)
     moved = f", {synthetic.moved_joint} moved before shot {synthetic.moved_before + 1}" if args.move else ""
+    calib = folder / f"{synthetic.shot_set[0].camera_id}.calib.yaml"
     print(f"wrote {folder}: {args.shots} shots {args.spacing:g} degrees apart"
-          f"{' on a turntable' if args.turntable else ''}{moved}")
+          f"{' on a turntable' if args.turntable else ''}{moved}; the camera's true intrinsics in {calib.name} "
+          f"(puppetcam shots {folder} --calibration {calib})")
     return 0
 
 

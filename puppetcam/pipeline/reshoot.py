@@ -10,7 +10,6 @@ the key and its shot set stay as they were: nothing is changed in place, the cal
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -20,9 +19,11 @@ from ..capture.spec import source_from_spec, source_kind
 from ..markers.detector import MarkerDetector
 from ..markers.profile import default_profile
 from ..model.puppet import Puppet
+from ..project.document import resolve_path
 from ..shots import ShotSet, solve_shots
 from ..shots.shotset import check_puppet
 from ..timeline import Keyframe, keyframe_from_solve
+from .remeasure import reference_shot, resolve_each
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
 
@@ -52,12 +53,11 @@ def read_frame(src, camera_id="cam0", *, index=0, base=None):
         if image is None:
             raise MissingShotFrame(index, "its kept image", "the image does not decode")
         return image
-    path = Path(src.path)
-    if base is not None and not path.is_absolute():
-        path = Path(base) / path
+    if source_kind(src.path) == "device":
+        raise MissingShotFrame(index, src.path, "a live camera's frame cannot be read again (keep its image instead)")
+    # relative to the project's folder, as its recordings are (never to the current directory)
+    path = resolve_path(src.path, base)
     kind = source_kind(os.fspath(path))
-    if kind == "device":
-        raise MissingShotFrame(index, path, "a live camera's frame cannot be read again (keep its image instead)")
     if kind != "images" and not path.exists():
         raise MissingShotFrame(index, path, "no such file")
     if path.suffix.lower() in IMAGE_SUFFIXES and kind != "images":
@@ -121,3 +121,23 @@ def resolve_key(puppet: Puppet, key: Keyframe, *, profiles=None, base=None, opti
                               R_world_from_cam=R_world_from_cam, t_world_from_cam=t_world_from_cam,
                               interpolation=key.interpolation, source_frames=key.source_frames)
     return new.replace(review=key.review, shots=fresh), out
+
+
+def resolve_keys_from_frames(puppet: Puppet, keys, world, *, profiles=None, base=None, progress=None):
+    """Solve every key of ``keys`` (a snapshot of a timeline's keys: this may run in another thread) that has a
+    shot set again from its frames, detected afresh with ``profiles`` (a ColourProfile for every camera, or
+    {camera id: ColourProfile}; None: the puppet's colours): what new colours change. ``world`` is the project's
+    WorldFrame (the root is placed through the shot of its reference camera, else the first shot); ``base``
+    resolves relative frame paths (the project's folder). ``progress(done, total)`` after each key.
+
+    Returns a :class:`puppetcam.pipeline.remeasure.Resolved`: the keys solved again by time, the times of keys
+    with no shot set (kept), and per key that could not be solved again (a frame gone, a fit that failed) its
+    time and why; those keys stay as they were. Nothing is changed here:
+    :class:`puppetcam.timeline.ReplaceKeys` puts the new keys in, undoably.
+    """
+    def solve(key):
+        new, _ = resolve_key(puppet, key, profiles=profiles, base=base, reference_shot=reference_shot(key.shots, world),
+                             R_world_from_cam=world.R_world_from_cam, t_world_from_cam=world.t_world_from_cam)
+        return new
+
+    return resolve_each(keys, solve, progress=progress)

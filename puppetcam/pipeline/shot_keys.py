@@ -104,7 +104,8 @@ class ShotsReport:
         shared, own = project_profiles(self.camera_ids, self.profiles)
         extra = {} if fps is None else {"fps": fps}
         return Project.for_puppet(self.timeline.puppet, name=name, timeline=self.timeline,
-                                  cameras=[CameraEntry(cid, cam) for cid, cam in zip(self.camera_ids, self.cameras)],
+                                  cameras=[CameraEntry(cid, cam, *self.folder.rig_poses.get(cid, (None, None)))
+                                           for cid, cam in zip(self.camera_ids, self.cameras)],
                                   colour_profile=shared, camera_colour_profiles=own, **extra)
 
 
@@ -186,6 +187,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
     profiles = camera_profiles(profile, len(ids), puppet)
     detectors = {cid: MarkerDetector(p or default_profile(puppet), puppet.marker_names) for cid, p in zip(ids, profiles)}
     rows, poses, keys, notes = [], [], [], []
+    rig = folder.rig  # the manifest's locked rig: its shots of one moment solve as one block
     for n_pose, pose in enumerate(folder.poses):
         shots, files, pose_rows = [], [], []
         for sf in pose.shots:
@@ -211,7 +213,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
                              "right? --colours)")
             else:
                 source_path = _relative(path, project_dir)
-                shots.append(Shot(points, sf.camera, cam, FrameSource(source_path, sf.frame)))
+                shots.append(Shot(points, sf.camera, cam, FrameSource(source_path, sf.frame), sf.moment))
                 files.append(label)
                 pose_rows.append(ShotRow(pose.name, label, found, True, math.nan))
             if progress is not None:
@@ -221,7 +223,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
             note = "no shot with markers: not keyed"
         else:
             shot_set = ShotSet(tuple(shots))
-            result = solve_shots(puppet, shot_set, options=options, held=held)
+            result = solve_shots(puppet, shot_set, options=options, held=held, rig=rig)
             if not result:
                 note = f"not keyed: {result.message}"
             else:

@@ -10,7 +10,6 @@ undo included. Cameras, sources and the world frame are frozen values. The file 
 from __future__ import annotations
 
 import copy
-import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -22,7 +21,8 @@ from ..capture.device import DeviceMode
 from ..events import Observable
 from ..markers import ColourProfile
 from ..model.camera import Intrinsics
-from ..model.puppet import Puppet, load_puppet, puppet_from_dict
+from ..model.puppet import Puppet, load_puppet, puppet_from_dict, same_puppet
+from ..model.puppet_writer import puppet_to_dict
 from ..model.views import checked_transform
 from ..timeline import R_WORLD_FROM_CAMERA_DEFAULT, Timeline
 
@@ -94,14 +94,24 @@ class SourceEntry:
             raise ValueError(f"only a device source has a mode (a DeviceMode), got {self.mode!r} for {self.kind!r}")
 
 
+def resolve_path(path, folder=None) -> Path:
+    """A file a project names, to open: a relative ``path`` joined to ``folder`` (the project file's folder),
+    never to the current directory; an absolute path, or any path when ``folder`` is None (a project with no
+    file yet), as it is."""
+    path = Path(path)
+    if folder is None or path.is_absolute():
+        return path
+    return Path(folder).absolute() / path
+
+
 def resolve_source(entry: SourceEntry, project_file=None) -> SourceEntry:
     """``entry`` with the path to open: a recording's relative path joined to the folder of ``project_file`` (the
-    project file the entry was read from), never to the current directory. Absolute paths, live cameras (an index
-    or a device path) and any entry of a project with no file yet (``project_file`` None) come back as they are."""
+    project file the entry was read from, :func:`resolve_path`). Absolute paths, live cameras (an index or a
+    device path) and any entry of a project with no file yet (``project_file`` None) come back as they are."""
     if entry.kind == "device" or project_file is None or Path(entry.path).is_absolute():
         return entry
-    folder = Path(project_file).absolute().parent
-    return SourceEntry(entry.kind, str(folder / entry.path), entry.camera_id, entry.mode)
+    path = resolve_path(entry.path, Path(project_file).absolute().parent)
+    return SourceEntry(entry.kind, str(path), entry.camera_id, entry.mode)
 
 
 @dataclass(frozen=True)
@@ -122,23 +132,6 @@ class WorldFrame:
         object.__setattr__(self, "t_world_from_cam", t)
 
 
-def _deg(rad):
-    return [float(math.degrees(v)) for v in rad]
-
-
-def _same_puppet(a: Puppet, b: Puppet):
-    if (a.name, a.height_m, len(a.joints)) != (b.name, b.height_m, len(b.joints)):
-        return False
-    for ja, jb in zip(a.joints, b.joints):
-        if (ja.name, ja.parent, ja.dof, ja.euler, ja.marker, ja.colour_hex) != \
-                (jb.name, jb.parent, jb.dof, jb.euler, jb.marker, jb.colour_hex):
-            return False
-        if not all(np.array_equal(x, y) for x, y in ((ja.offset_m, jb.offset_m), (ja.axis, jb.axis),
-                                                      (ja.limits, jb.limits), (ja.sigma, jb.sigma))):
-            return False
-    return True
-
-
 def cameras_from_rig(rig):
     """Project cameras from a :class:`puppetcam.calibration.rig_file.RigCalibration` (its intrinsics and poses in
     the rig frame). Returns (cameras, rig_reference) for :class:`Project`."""
@@ -153,28 +146,9 @@ def definition_from_puppet(puppet: Puppet) -> dict:
     if src is not None and src.is_file():
         with open(src, "rb") as fh:
             doc = tomllib.load(fh)
-        if _same_puppet(puppet_from_dict(doc, source=str(src)), puppet):
+        if same_puppet(puppet_from_dict(doc, source=str(src)), puppet):
             return doc
-    joints = []
-    for j in puppet.joints:
-        entry = {"name": j.name}
-        if j.parent >= 0:
-            entry["parent"] = puppet.joints[j.parent].name
-            entry["offset_m"] = [float(v) for v in j.offset_m]
-        entry["dof"] = j.dof
-        if j.dof == "hinge":
-            entry["axis"] = [float(v) for v in j.axis]
-            entry["limits_deg"] = _deg(j.limits[0])
-            entry["sigma_deg"] = float(math.degrees(j.sigma[0]))
-        elif j.dof == "ball":
-            entry["euler"] = j.euler
-            entry["limits_deg"] = [_deg(row) for row in j.limits]
-            entry["sigma_deg"] = _deg(j.sigma)
-        entry["marker"] = bool(j.marker)
-        entry["colour_hex"] = j.colour_hex
-        joints.append(entry)
-    return {"format": "puppetcam.puppet", "version": 1, "name": puppet.name, "height_m": float(puppet.height_m),
-            "joints": joints}
+    return puppet_to_dict(puppet)
 
 
 @dataclass(frozen=True)
@@ -238,6 +212,24 @@ class Project(Observable):
         self.fps = fps
         self.colour_profile = colour_profile
         self.camera_colour_profiles = camera_colour_profiles or {}
+
+    def set_puppet(self, puppet: Puppet):
+        """Use ``puppet`` (a measured figure: the same joints with other bone lengths and marker offsets) from now
+        on: its definition is embedded (version 2 when it has marker offsets), the timeline animates it, and the
+        subscribers get a ProjectChange("puppet"). ValueError, and nothing changed, when its joints or markers
+        differ from the project's (the keys and the colour profiles are for those)."""
+        if not isinstance(puppet, Puppet):
+            raise ValueError(f"puppet must be a Puppet, got {type(puppet).__name__}")
+        if puppet.marker_names != self.puppet.marker_names:
+            raise ValueError(f"puppet {puppet.name!r} has other markers than the project's {self.puppet.name!r}")
+        old = self.puppet
+        definition = definition_from_puppet(puppet)
+        rebuilt = puppet_from_dict(copy.deepcopy(definition), source=puppet.source or "<project>")
+        self.timeline.use_puppet(rebuilt)  # raises before anything changed when the joints differ
+        self.puppet_definition = definition
+        self.puppet = rebuilt
+        if not same_puppet(old, rebuilt):
+            self._emit(ProjectChange("puppet", old, rebuilt))
 
     def _set(self, attribute, value):
         """Store a checked setting and tell the subscribers when it changed."""

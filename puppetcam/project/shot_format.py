@@ -3,7 +3,9 @@
 Each shot is an object: ``camera`` (id), the camera's intrinsics (``width``, ``height``, ``K``, ``dist``,
 ``calibrated``), ``points_px`` (M rows of [x, y], null for a missing marker) and ``source``: ``{"path": ...,
 "frame": n}`` for a frame of a file, ``{"image_base64": ...}`` for a live camera's encoded image (PNG or JPEG, at
-most :data:`puppetcam.shots.MAX_IMAGE_BYTES` once decoded), or null when the frame was not kept.
+most :data:`puppetcam.shots.MAX_IMAGE_BYTES` once decoded), or null when the frame was not kept; ``moment``
+(optional, a string) for shots a rig's cameras took at one instant. A version-4 reader that predates ``moment``
+ignores it, which only solves such shots with free views again.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ def shots_document(shot_set: ShotSet) -> list:
         out.append({"camera": s.camera_id, "width": c.width, "height": c.height, "K": c.K.tolist(),
                     "dist": c.dist.tolist(), "calibrated": bool(c.calibrated),
                     "points_px": [None if np.isnan(p[0]) else [float(p[0]), float(p[1])] for p in s.points_px],
-                    "source": src})
+                    "source": src, **({} if s.moment is None else {"moment": s.moment})})
     return out
 
 
@@ -61,7 +63,8 @@ def read_shots(r, doc, where, n_markers) -> ShotSet:
                 frame = r.integer(src_doc, "frame", sw, default=0, lo=0, hi=MAX_FRAME_INDEX)
                 with r.checking(sw):
                     source = FrameSource(path, frame)
+        moment = r.string(s, "moment", w, default=None, nonempty=True, max_len=200)
         with r.checking(w):
-            shots.append(Shot(pts, camera, intr, source))
+            shots.append(Shot(pts, camera, intr, source, moment))
     with r.checking(where):
         return ShotSet(tuple(shots))

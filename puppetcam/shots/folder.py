@@ -2,9 +2,11 @@
 
 Three layouts are read, tried in this order:
 
-* a manifest ``shots.json`` (``"format": "puppetcam.shots"``, version 1) listing the held poses, each with its
-  shots (an image file, or a frame of a video: ``{"file": "take.avi", "frame": 212}``), the camera of each shot
-  and the cameras' calibration files, all paths relative to the folder (the bundled ``sample_videos/shots``);
+* a manifest ``shots.json`` (``"format": "puppetcam.shots"``, version 1 or 2) listing the held poses, each with
+  its shots (an image file, or a frame of a video: ``{"file": "take.avi", "frame": 212}``), the camera of each
+  shot and the cameras' calibration files, all paths relative to the folder (the bundled ``sample_videos/shots``);
+  version 2 adds a locked rig: a camera's ``R_cam_from_rig`` and ``t_cam_from_rig``, and a shot's ``moment``
+  (shots of rig cameras with one moment were taken together, see :mod:`puppetcam.shots.rig`);
 * subfolders of images: one held pose per subfolder (sorted by name), its images the shots;
 * images in the folder itself: one held pose (what ``puppetcam synth --shots`` writes).
 
@@ -16,25 +18,31 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..fields import FieldReader
 from .shotset import MAX_FRAME_INDEX, MAX_PATH, MAX_SHOTS
 
 MANIFEST_NAME = "shots.json"
 MANIFEST_FORMAT = "puppetcam.shots"
-MANIFEST_VERSION = 1
+MANIFEST_VERSION = 2
+MANIFEST_READS = (1, 2)
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 MAX_POSES = 1000
+MAX_RIG_M = 1e4  # a camera 10 km from the rig's reference is no rig
 DEFAULT_CAMERA = "cam0"
 
 
 @dataclass(frozen=True)
 class ShotFile:
     """One shot on disk: ``path`` relative to the folder (or absolute), ``frame`` its index in a video (0 for
-    an image), ``camera`` the id of the camera that took it."""
+    an image), ``camera`` the id of the camera that took it, ``moment`` the label it shares with the shots taken
+    at the same instant (None: its own)."""
 
     path: str
     frame: int = 0
     camera: str = DEFAULT_CAMERA
+    moment: str | None = None
 
 
 @dataclass(frozen=True)
@@ -49,12 +57,30 @@ class HeldPose:
 class ShotFolder:
     """A folder of shots: ``folder`` (absolute), ``poses`` (HeldPose values, in key order), ``calibrations``
     ({camera id: calibration path relative to the folder, or None}, in camera order), ``layout`` ("manifest",
-    "subfolders" or "images")."""
+    "subfolders" or "images"), ``rig_poses`` ({camera id: (R_cam_from_rig (3, 3), t_cam_from_rig (3,))} of the
+    cameras of a locked rig; empty: none)."""
 
     folder: Path
     poses: tuple
     calibrations: dict
     layout: str
+    rig_poses: dict = None
+
+    def __post_init__(self):
+        if self.rig_poses is None:
+            object.__setattr__(self, "rig_poses", {})
+
+    @property
+    def rig(self):
+        """The :class:`~puppetcam.shots.ShotRig` of ``rig_poses``, or None when fewer than two cameras have one."""
+        if len(self.rig_poses) < 2:
+            return None
+        from ..model.views import Rig
+        from .rig import ShotRig
+
+        ids = tuple(self.rig_poses)
+        return ShotRig(ids, Rig(np.stack([self.rig_poses[c][0] for c in ids]),
+                                np.stack([self.rig_poses[c][1] for c in ids])))
 
     @property
     def camera_ids(self):
@@ -115,18 +141,22 @@ def read_manifest(path) -> ShotFolder:
     from ..fileio import read_versioned_json
 
     path = Path(path).absolute()
-    doc = read_versioned_json(path, MANIFEST_FORMAT, MANIFEST_VERSION, what="shot manifest")
+    doc = read_versioned_json(path, MANIFEST_FORMAT, MANIFEST_READS, what="shot manifest")
     r = FieldReader(path)
+    v2 = doc["version"] >= 2
     r.known(doc, {"format", "version", "cameras", "poses", "note"})
-    calibrations = {}
+    calibrations, rig_poses = {}, {}
     for n, c in enumerate(r.list(doc, "cameras", "", default=[], max_len=64)):
         w = f"cameras[{n}]"
         r.object(c, None, w)
-        r.known(c, {"id", "calibration"}, w)
+        r.known(c, {"id", "calibration"} | ({"R_cam_from_rig", "t_cam_from_rig"} if v2 else set()), w)
         cid = r.string(c, "id", w, nonempty=True, max_len=200)
         if cid in calibrations:
             raise r.fail(f"{w}.id", f"camera {cid!r} is listed twice")
         calibrations[cid] = r.string(c, "calibration", w, default=None, nonempty=True, max_len=MAX_PATH)
+        if "R_cam_from_rig" in c or "t_cam_from_rig" in c:
+            rig_poses[cid] = (r.rotation(c, "R_cam_from_rig", w),
+                              r.array(c, "t_cam_from_rig", w, shape=(3,), lo=-MAX_RIG_M, hi=MAX_RIG_M))
     first = next(iter(calibrations), DEFAULT_CAMERA)
     poses, names = [], set()
     for n, p in enumerate(r.list(doc, "poses", "", min_len=1, max_len=MAX_POSES)):
@@ -137,31 +167,56 @@ def read_manifest(path) -> ShotFolder:
         if name in names:
             raise r.fail(f"{w}.name", f"pose {name!r} is listed twice")
         names.add(name)
-        shots = []
+        shots, taken = [], {}
         for m, s in enumerate(r.list(p, "shots", w, min_len=1, max_len=MAX_SHOTS)):
             sw = f"{w}.shots[{m}]"
             r.object(s, None, sw)
-            r.known(s, {"file", "frame", "camera"}, sw)
+            r.known(s, {"file", "frame", "camera"} | ({"moment"} if v2 else set()), sw)
             camera = r.string(s, "camera", sw, default=first, nonempty=True, max_len=200)
             if calibrations and camera not in calibrations:
                 raise r.fail(f"{sw}.camera", f"{camera!r} is not one of the cameras listed ({', '.join(calibrations)})")
+            moment = r.string(s, "moment", sw, default=None, nonempty=True, max_len=200)
+            if moment is not None and (camera, moment) in taken:
+                raise r.fail(f"{sw}.moment", f"camera {camera!r} already took shot {taken[camera, moment] + 1} of "
+                                             f"this pose at moment {moment!r}: a camera takes one frame at a time")
+            if moment is not None:
+                taken[camera, moment] = m
             shots.append(ShotFile(r.string(s, "file", sw, nonempty=True, max_len=MAX_PATH),
-                                  r.integer(s, "frame", sw, default=0, lo=0, hi=MAX_FRAME_INDEX), camera))
+                                  r.integer(s, "frame", sw, default=0, lo=0, hi=MAX_FRAME_INDEX), camera, moment))
         poses.append(HeldPose(name, tuple(shots)))
     if not calibrations:
         calibrations = {c: None for p in poses for c in dict.fromkeys(s.camera for s in p.shots)}
-    return ShotFolder(path.parent, tuple(poses), calibrations, "manifest")
+    if len(rig_poses) == 1:
+        raise r.fail(f"cameras[{list(calibrations).index(next(iter(rig_poses)))}].R_cam_from_rig",
+                     "is the only camera with a pose in the rig: a locked rig needs two or more")
+    return ShotFolder(path.parent, tuple(poses), calibrations, "manifest", rig_poses)
 
 
-def manifest_document(poses, calibrations, *, note="") -> dict:
-    """The ``shots.json`` document for ``poses`` (HeldPose values) and ``calibrations`` ({camera id: path or
-    None}); paths as given (relative to the folder)."""
-    doc = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION}
+def manifest_document(poses, calibrations, *, note="", rig_poses=None) -> dict:
+    """The ``shots.json`` document for ``poses`` (HeldPose values), ``calibrations`` ({camera id: path or
+    None}) and ``rig_poses`` ({camera id: (R_cam_from_rig, t_cam_from_rig)}, optional); paths as given (relative
+    to the folder). Version 1 unless a rig or a moment needs version 2 (older readers keep reading the rest)."""
+    rig_poses = rig_poses or {}
+    v2 = bool(rig_poses) or any(s.moment is not None for p in poses for s in p.shots)
+    doc = {"format": MANIFEST_FORMAT, "version": 2 if v2 else 1}
     if note:
         doc["note"] = note
-    doc["cameras"] = [{"id": cid} if path is None else {"id": cid, "calibration": path}
-                      for cid, path in calibrations.items()]
-    doc["poses"] = [{"name": p.name, "shots": [{"file": s.path, "camera": s.camera} if not s.frame else
-                                               {"file": s.path, "frame": s.frame, "camera": s.camera}
-                                               for s in p.shots]} for p in poses]
+    cameras = []
+    for cid, path in calibrations.items():
+        cam = {"id": cid} if path is None else {"id": cid, "calibration": path}
+        if cid in rig_poses:
+            R, t = rig_poses[cid]
+            cam.update(R_cam_from_rig=[[float(x) for x in row] for row in R], t_cam_from_rig=[float(x) for x in t])
+        cameras.append(cam)
+    doc["cameras"] = cameras
+
+    def shot(s):
+        out = {"file": s.path}
+        if s.frame:
+            out["frame"] = s.frame
+        out["camera"] = s.camera
+        if s.moment is not None:
+            out["moment"] = s.moment
+        return out
+    doc["poses"] = [{"name": p.name, "shots": [shot(s) for s in p.shots]} for p in poses]
     return doc

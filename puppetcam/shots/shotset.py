@@ -82,12 +82,16 @@ class Shot:
     camera_id : the camera that took it (shots of one camera share its intrinsics)
     intrinsics : that camera's :class:`~puppetcam.model.Intrinsics`
     source : where the frame came from (None: not kept, the shot cannot be detected again)
+    moment : a label shared by shots taken at the same instant (a rig's cameras firing together), or None; with
+        a locked rig (:class:`~puppetcam.shots.ShotRig`) such shots share one pose block, the rig's relative
+        poses fixed, instead of a free view each
     """
 
     points_px: np.ndarray
     camera_id: str
     intrinsics: Intrinsics
     source: FrameSource | None = None
+    moment: str | None = None
 
     def __post_init__(self):
         pts = np.array(self.points_px, dtype=float)
@@ -106,6 +110,10 @@ class Shot:
             raise ValueError(f"intrinsics must be an Intrinsics, got {type(self.intrinsics).__name__}")
         if self.source is not None and not isinstance(self.source, FrameSource):
             raise ValueError(f"source must be a FrameSource or None, got {type(self.source).__name__}")
+        if self.moment is not None and (not isinstance(self.moment, str) or not self.moment
+                                        or len(self.moment) > 200):
+            raise ValueError(f"moment must be None or a non-empty string (at most 200 characters), got "
+                             f"{self.moment!r:.80}")
 
     @property
     def n_found(self):
@@ -120,7 +128,7 @@ class Shot:
         if not isinstance(other, Shot):
             return NotImplemented
         a, b = self.intrinsics, other.intrinsics
-        return (self.camera_id == other.camera_id and self.source == other.source
+        return (self.camera_id == other.camera_id and self.source == other.source and self.moment == other.moment
                 and np.array_equal(self.points_px, other.points_px, equal_nan=True)
                 and np.array_equal(a.K, b.K) and np.array_equal(a.dist, b.dist)
                 and (a.width, a.height, a.calibrated) == (b.width, b.height, b.calibrated))
@@ -134,7 +142,8 @@ class ShotSet:
 
     shots : tuple of 1..MAX_SHOTS :class:`Shot`, in the order they were taken (messages count them from 1)
     Checked when made (ValueError naming the shot and field): every shot has the same number of markers (one
-    puppet), sees at least one, and one camera id keeps one image size; live images at most MAX_IMAGE_BYTES each.
+    puppet), sees at least one, and one camera id keeps one image size; one camera takes at most one shot per
+    moment; live images at most MAX_IMAGE_BYTES each.
     """
 
     shots: tuple
@@ -148,6 +157,7 @@ class ShotSet:
                 raise ValueError(f"shot {n + 1}: must be a Shot, got {type(s).__name__}")
         M = shots[0].points_px.shape[0]
         sizes = {}
+        taken = {}
         for n, s in enumerate(shots):
             if s.points_px.shape[0] != M:
                 raise ValueError(f"shot {n + 1}: points_px has {s.points_px.shape[0]} markers but shot 1 has {M}: "
@@ -159,6 +169,11 @@ class ShotSet:
             if first[1] != size:
                 raise ValueError(f"shot {n + 1}: intrinsics of camera {s.camera_id!r} are for a {size[0]}x{size[1]} "
                                  f"image but shot {first[0] + 1} of that camera is {first[1][0]}x{first[1][1]}")
+            if s.moment is not None:
+                before = taken.setdefault((s.camera_id, s.moment), n)
+                if before != n:
+                    raise ValueError(f"shot {n + 1}: camera {s.camera_id!r} already took shot {before + 1} at moment "
+                                     f"{s.moment!r}: a camera takes one frame at a time (give the shots other moments)")
         object.__setattr__(self, "shots", shots)
 
     def __len__(self):
@@ -187,6 +202,10 @@ class ShotSet:
     @property
     def camera_ids(self):
         return tuple(s.camera_id for s in self.shots)
+
+    @property
+    def moments(self):
+        return tuple(s.moment for s in self.shots)
 
     def adding(self, shot: Shot) -> "ShotSet":
         """A new set with ``shot`` appended (checked like a new set)."""

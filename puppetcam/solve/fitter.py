@@ -7,11 +7,13 @@ import math
 import numpy as np
 
 from ..model.kinematics import Pose, Skeleton
+from ..model.pose_prior import pose_prior_for
 from ..model.puppet import Puppet
 from ..model.views import View
 from . import kernel
 from .limits import canonicalise
 from .lm import LMSettings, levenberg_marquardt
+from .prior_rows import prior_arrays
 from .result import SolveResult, SolverOptions
 from .state import State, n_params, prior_weights
 
@@ -62,10 +64,24 @@ class Fitter:
                                sigma_view_t=options.sigma_view_t_height * puppet.height_m)
         lm = options.lm
         self.settings = LMSettings(**{**lm.__dict__, "huber_px": options.huber_px})
+        self.prior_rows = None
+        if options.pose_prior_weight_px > 0:
+            prior = pose_prior_for(puppet, options.pose_prior)
+            if prior is not None:
+                self.prior_rows = prior_arrays(self.skel, prior, options.pose_prior_weight_px)
+
+    def too_few_markers(self):
+        """The failed result when the markers give fewer measurements than the fit has unknowns, else None."""
+        n_obs = int(self.problem.obs_camera.size)
+        n_unknown = n_params(self.skel, self.problem.n_blocks)
+        if 2 * n_obs < n_unknown:
+            return failed_result(self.problem, f"too few markers: {n_obs} marker observations give {2 * n_obs} "
+                                               f"measurements for {n_unknown} unknowns", n_obs, "none")
+        return None
 
     def fit(self, state, *, max_iterations=None):
         return levenberg_marquardt(self.skel, self.problem, state, self.w, self.settings,
-                                   max_iterations=max_iterations)
+                                   max_iterations=max_iterations, pose_prior_rows=self.prior_rows)
 
     def rms(self, outcome):
         if not np.isfinite(outcome.cost) or outcome.residual_px is None or not len(outcome.residual_px):

@@ -44,6 +44,7 @@ import numpy as np
 from . import init
 from .fitter import Fitter
 from .result import SolveResult, SolverOptions
+from .init import joint_points
 from .single_view import _limbs
 from .solver import build_problem
 
@@ -152,9 +153,12 @@ class LimbFlipper:
         return rays
 
     def _geometry(self, result):
-        """(joint origins (N, 3), rays) of ``result``, kept for the last result asked about."""
+        """(joint points (N, 3): centres, or the markers' centres off them (:func:`~.init.joint_points`),
+        rays) of ``result``, kept for the last result asked about."""
         if self._last is None or self._last[0] is not result:
-            self._last = (result, self.fitter.skel.forward(result.pose.R_local)[1], self._rays(result))
+            skel = self.fitter.skel
+            # a joint's point: its marker's centre when that sits off the centre (the ray goes through the marker)
+            self._last = (result, joint_points(skel, *skel.forward(result.pose.R_local)), self._rays(result))
         return self._last[1], self._last[2]
 
     def _tree(self, result, limb):
@@ -206,6 +210,21 @@ class LimbFlipper:
                                                                    for sides, _ in options), "; ".join(reasons)))
         return tuple(out)
 
+    def configurations(self, result: SolveResult, which):
+        """Limb ``which``'s configurations in ``result``'s view, in cycle order (index = code): a tuple of
+        ndarray (J, 3), the limb's joints (its ball at the torso first, tree order) in the first camera's frame,
+        what a picker draws each choice from (x right, z the depth)."""
+        _check(result)
+        limb = self.limb(which)
+        options, _, _ = self._tree(result, limb)
+        origin, _ = self._geometry(result)
+        view = result.views[0]
+        out = []
+        for _, pos in options:
+            P = np.array([pos.get(i, origin[i]) for i in limb.joints])
+            out.append(P @ view.R_cam_from_root.T + view.t_cam_from_root)
+        return tuple(out)
+
     def codes(self, result: SolveResult):
         """The pose's configuration: one code (index into the limb's cycle) per limb, a tuple of int."""
         return tuple(c.code for c in self.choices(result))
@@ -240,7 +259,8 @@ class LimbFlipper:
 
     def _landed(self, result, limb, options):
         """Which of ``options`` (another pose's tree of the limb) ``result``'s limb is nearest."""
-        _, origin = self.fitter.skel.forward(result.pose.R_local)
+        skel = self.fitter.skel
+        origin = joint_points(skel, *skel.forward(result.pose.R_local))
         joints = [i for i in limb.joints[1:] if i in self._row_of]
         return _nearest(options, [origin[i] for i in joints], joints)
 

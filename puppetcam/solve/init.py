@@ -18,11 +18,15 @@ import cv2
 import numpy as np
 
 from ..model.kinematics import Skeleton
-from ..model.rotations import compact_axis_angle_from_matrix
+from ..model.rotations import compact_axis_angle_from_matrix, matrix_from_axis_angle, matrix_from_compact_axis_angle
 from . import kernel_init
 from .limits import violations
 
 MIN_PNP_POINTS = 3  # P3P; four or more: SQPnP and its mirror twin
+REACH_SAMPLES = 4  # hinge angles at which an off-centre marker's distance from its parent is tried
+TWIST_STARTS = 4  # quarter turns of each ball about its bone tried by pose_from_points with offsets
+TWIST_GATE = 0.003  # a limb whose markers fit within this share of the height needs no other twist
+OFFSET_ITERATIONS = 5  # Gauss-Newton steps of pose_from_points for markers off their joints' centres
 PRIOR_WEIGHT = 0.05  # radians of limit violation that one prior sigma from rest is worth
 _EYE = np.eye(3)
 
@@ -119,22 +123,179 @@ def triangulate(uv, observed, R, t):
     return points.reshape(batch + points.shape[1:]), rms.reshape(batch + rms.shape[1:])
 
 
-def pose_from_points(skel: Skeleton, points, *, min_bend=math.radians(8.0)):
+def pose_from_points(skel: Skeleton, points, *, min_bend=math.radians(8.0), exact=False):
     """Analytic internal pose from marker positions in the root frame, joints in tree order.
 
     points : (M, 3), NaN where unknown. A ball joint turns its bone onto the observed direction of its child
     marker; when that child is a hinge with a marker beyond it, the ball's twist puts the hinge axis
     perpendicular to the limb's plane (the hinge then only bends). A ball with two or more child markers is
     fitted by Kabsch. A hinge bends its bone onto its child. Joints whose child markers are unknown stay at
-    rest. Returns (R_local (N, 3, 3), hinge (N,)).
+    rest. Markers off their joints' centres (a version 2 puppet): the analytic angles take them for the centres
+    (off by about the offsets; the LM polish that follows corrects that); with ``exact`` a Gauss-Newton fit from
+    there, each limb twisted by quarter turns, puts the model's markers onto the points. The solver's starts use
+    the analytic angles: as starts the exact fit measured no better (two cameras, 30 random puppets: 28 solved
+    against 30) and ten times slower. Returns (R_local (N, 3, 3), hinge (N,)).
     """
     n = len(skel.parent)
     target = np.full((n, 3), np.nan)
     target[skel.marker_joints] = points
     known = np.all(np.isfinite(target), axis=1)
-    return kernel_init.pose_from_points(skel.parent, skel.offset, skel.dof_code, skel.hinge_axis_all,
-                                        skel.child_ptr, skel.child_idx, np.nan_to_num(target), known,
-                                        math.sin(min_bend))
+    args = (skel.parent, skel.offset, skel.dof_code, skel.hinge_axis_all, skel.child_ptr, skel.child_idx)
+    R_local, hinge = kernel_init.pose_from_points(*args, np.nan_to_num(target), known, math.sin(min_bend))
+    if skel.has_marker_offsets and exact:
+        # markers off their joints' centres: the analytic angles (which take the markers for the centres) are a
+        # start; a few Gauss-Newton steps on the internal DOFs put the model's markers onto the points
+        R_local, hinge = _fit_with_twists(skel, R_local, hinge, np.asarray(points, dtype=float))
+    return R_local, hinge
+
+
+def _limb_groups(skel):
+    """Per limb hanging off the torso: (the joints whose angles it sets (its ball first), its marker rows)."""
+    puppet = skel.puppet
+    rigid = puppet.rigid_joints()
+    top = {}
+    for i, j in enumerate(puppet.joints):
+        if not rigid[i]:
+            top[i] = top.get(j.parent, i) if not rigid[j.parent] else i
+    groups = {}
+    for i, root in top.items():
+        groups.setdefault(root, [puppet.joints[root].parent]).append(i)
+    row_of = {int(j): m for m, j in enumerate(skel.marker_joints)}
+    return [(joints, [row_of[i] for i in joints if i in row_of]) for joints in groups.values()]
+
+
+def _fit_with_twists(skel, R_local, hinge, points):
+    """:func:`fit_to_points` from the analytic start turned about each ball's bone by quarter turns (how a limb
+    twists about itself is what the centres-only angles get wrong), each limb keeping its best start."""
+    puppet = skel.puppet
+    seen = np.all(np.isfinite(points), axis=1)
+    groups = _limb_groups(skel)
+    fits = []
+    for k in range(TWIST_STARTS):
+        if k == 1 and all(fits[0][2][rows].sum() < len(rows) * (TWIST_GATE * puppet.height_m) ** 2
+                          for _, rows in groups):
+            break  # every limb fits from the analytic start (to the depth options' own accuracy): no other twist
+        R0 = np.array(R_local)
+        if k:
+            for i in skel.ball_joints:
+                kids = puppet.children(i)
+                if kids:
+                    bone = max((puppet.joints[c].offset_m for c in kids), key=lambda o: float(np.linalg.norm(o)))
+                    n = float(np.linalg.norm(bone))
+                    if n > 1e-12:
+                        R0[i] = R0[i] @ matrix_from_axis_angle(bone / n, 2.0 * math.pi * k / TWIST_STARTS)
+        R_fit, h_fit = fit_to_points(skel, R0, hinge, points)
+        err = np.where(seen, np.sum((skel.marker_positions(R_fit) - np.nan_to_num(points)) ** 2, axis=1), 0.0)
+        fits.append((R_fit, h_fit, err))
+    R_best, h_best = np.array(fits[0][0]), np.array(fits[0][1])
+    for joints, rows in groups:
+        k = int(np.argmin([f[2][rows].sum() for f in fits])) if rows else 0
+        R_best[joints[1:]] = fits[k][0][joints[1:]]
+        h_best[joints[1:]] = fits[k][1][joints[1:]]
+        if puppet.joints[joints[0]].dof != "fixed":
+            R_best[joints[0]] = fits[k][0][joints[0]]
+    return R_best, h_best
+
+
+def fit_to_points(skel: Skeleton, R_local, hinge, points, *, iterations=OFFSET_ITERATIONS):
+    """Internal pose whose markers lie nearest ``points`` (M, 3) in the root frame (NaN rows ignored), from
+    (R_local (N, 3, 3), hinge (N,)): damped Gauss-Newton on the DOF columns of the :class:`Skeleton`. A DOF no
+    known point depends on stays where it is. Returns (R_local, hinge), new arrays."""
+    R_local = np.array(R_local, dtype=float)
+    hinge = np.array(hinge, dtype=float)
+    seen = np.all(np.isfinite(points), axis=1)
+    if not seen.any():
+        return R_local, hinge
+    target = points[seen]
+
+    def cost_of(R):
+        return float(np.sum((skel.marker_positions(R)[seen] - target) ** 2))
+
+    cost = cost_of(R_local)
+    mu = 1e-6
+    for _ in range(iterations):
+        R_world, origin = skel.forward(R_local)
+        J = skel.marker_jacobian(R_world, origin)[seen]  # (m, D, 3)
+        r = (target - skel.markers_from_frames(R_world, origin)[seen]).reshape(-1)
+        A = np.transpose(J, (0, 2, 1)).reshape(-1, J.shape[1])  # (3m, D)
+        H = A.T @ A
+        g = A.T @ r
+        scale = max(float(np.trace(H)) / max(len(g), 1), 1e-300)
+        for _ in range(6):
+            dx = np.linalg.solve(H + mu * scale * np.eye(len(g)), g)
+            R_new, h_new = _step(skel, R_local, hinge, dx)
+            new = cost_of(R_new)
+            if new < cost:
+                R_local, hinge, cost, mu = R_new, h_new, new, max(mu * 0.3, 1e-9)
+                break
+            mu *= 10.0
+        else:
+            break
+        if cost < (1e-7 * skel.puppet.height_m) ** 2:
+            break
+    return R_local, hinge
+
+
+def _step(skel, R_local, hinge, dx):
+    """The pose moved by dx along the Skeleton's DOF columns (ball: on the right, hinge: its angle)."""
+    R_local = R_local.copy()
+    hinge = hinge.copy()
+    for i, d in zip(skel.ball_joints, skel.ball_cols):
+        R_local[i] = R_local[i] @ matrix_from_compact_axis_angle(dx[d:d + 3])
+    for i, d, a in zip(skel.hinge_joints, skel.hinge_cols, skel.hinge_axes):
+        hinge[i] += dx[d]
+        R_local[i] = matrix_from_axis_angle(a, hinge[i])
+    return R_local, hinge
+
+
+def limb_reach(skel, R_local=None):
+    """Per joint below the torso, the distance from its parent's point to its own (in the pose ``R_local``,
+    default rest), where a joint's point is its marker's centre when it carries a marker and its centre is not
+    fixed to the torso, else the joint's centre: the sphere radius a one-view depth choice puts a marker on.
+    Equal to the bone lengths when the markers sit at the joint centres. Returns {joint: metres}."""
+    puppet = skel.puppet
+    if R_local is None:
+        R_local = np.tile(np.eye(3), (len(puppet.joints), 1, 1))
+    points = joint_points(skel, *skel.forward(R_local))
+    return {i: float(np.linalg.norm(points[i] - points[j.parent])) for i, j in enumerate(puppet.joints)
+            if j.parent >= 0}
+
+
+def limb_reaches(skel, *, samples=REACH_SAMPLES):
+    """Per joint below the torso, the distances from its parent's point to its own that a one-view depth choice
+    tries (see :func:`limb_reach`): {joint: tuple of metres}. The distance depends only on the joint's own
+    rotation; a hinge whose marker sits off its centre swings the marker toward or away from the parent as it
+    bends, so its distance is taken at ``samples`` angles across its range (distinct to half a percent of the
+    height); every other joint has its rest distance."""
+    puppet = skel.puppet
+    rest = np.tile(np.eye(3), (len(puppet.joints), 1, 1))
+    reach = limb_reach(skel, rest)
+    off = dict(zip((int(i) for i in skel.marker_joints), puppet.off_centre_markers()))
+    out = {}
+    for i, r in reach.items():
+        j = puppet.joints[i]
+        radii = [r]
+        if j.dof == "hinge" and off.get(i, False):
+            for theta in np.linspace(j.limits[0, 0], j.limits[0, 1], samples):
+                R_local = rest.copy()
+                R_local[i] = matrix_from_axis_angle(j.axis, float(theta))
+                d = limb_reach(skel, R_local)[i]
+                if all(abs(d - x) > 0.005 * puppet.height_m for x in radii):
+                    radii.append(d)
+        out[i] = tuple(radii)
+    return out
+
+
+def joint_points(skel, R_world, origin):
+    """Per joint, the point a one-view depth choice places (N, 3): the marker's centre for a joint with a marker
+    whose centre is not fixed to the torso, else the joint's centre (see :func:`limb_reach`)."""
+    rigid = np.array(skel.puppet.rigid_joints())
+    out = np.array(origin)
+    markers = skel.markers_from_frames(R_world, origin)
+    for m, i in enumerate(skel.marker_joints):
+        if not rigid[i]:
+            out[i] = markers[m]
+    return out
 
 
 def torso_hypotheses(skel: Skeleton, uv, observed, rigid_rows, model_rigid, *, R_cam_from_rig=None,
@@ -243,6 +404,7 @@ def complete_from_single_views(skel: Skeleton, points, uv, observed, R, t):
     puppet = skel.puppet
     rigid = puppet.rigid_joints()
     row_of = {int(j): m for m, j in enumerate(skel.marker_joints)}
+    reach = limb_reach(skel) if skel.has_marker_offsets else None
     others = {}
     for m, i in enumerate(skel.marker_joints):
         i = int(i)
@@ -259,7 +421,7 @@ def complete_from_single_views(skel: Skeleton, points, uv, observed, R, t):
         cam = -R[c].T @ t[c]
         d = R[c].T @ np.r_[uv[c, m], 1.0]
         d /= np.linalg.norm(d)
-        length = float(np.linalg.norm(puppet.joints[i].offset_m))
+        length = float(np.linalg.norm(puppet.joints[i].offset_m)) if reach is None else reach[i]
         options = [cam + s for s in ray_sphere(d, centre - cam, length)]
         scored = []
         for X in options:

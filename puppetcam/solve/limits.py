@@ -64,10 +64,13 @@ def violations(skel: Skeleton, R_local, hinge):
 def canonicalise(skel: Skeleton, state: State):
     """Final validation, in place: flip out-of-range hinges whose parent is a ball joint.
 
-    Returns the joint indices that were flipped. Only flips that reduce the pair's total violation are kept.
+    Returns the joint indices that were flipped. Only flips that reduce the pair's total violation are kept,
+    and, for a puppet with markers off their joints' centres, only those that leave every marker where it was
+    (the half turn about the bone moves a marker that sits off it).
     """
     joints = skel.puppet.joints
     flipped = []
+    tolerance = 1e-9 * skel.puppet.height_m
     for h in _hinges_outside(skel, state.hinge):
         jh = joints[h]
         b = jh.parent
@@ -88,6 +91,13 @@ def canonicalise(skel: Skeleton, state: State):
         theta = centre + float(wrap_angle(theta - centre))
         after = joint_violation(joints[b], R_b, 0.0) + joint_violation(jh, None, theta)
         if after < before - 1e-12:
+            if skel.has_marker_offsets:
+                trial = np.array(state.R_local)
+                trial[b] = R_b
+                trial[h] = matrix_from_axis_angle(jh.axis, theta)
+                moved = np.abs(skel.marker_positions(trial) - skel.marker_positions(state.R_local)).max()
+                if moved > tolerance:
+                    continue
             state.R_local[b] = R_b
             state.hinge[h] = theta
             state.R_local[h] = matrix_from_axis_angle(jh.axis, theta)

@@ -27,6 +27,7 @@ LIMB_OPTIONS_MAX = 16
 TORSO_CANDIDATES = 2
 LIMIT_PENALTY_PX_PER_RAD = 20.0
 FIT_GATE = 2.0  # see rank_distinct
+SAME_POINT_M = 1e-3  # depth options of one marker closer than this are one
 DISTINCT_FRACTION = 0.02  # poses whose markers all lie closer than this share of the height are the same
 
 
@@ -43,8 +44,11 @@ def _limbs(puppet, rigid_position):
     return list(groups.values())
 
 
-def _limb_options(puppet, limb, known, rays):
-    """Every combination of near/far depths for the limb's markers: list of {joint: camera-frame point}."""
+def _limb_options(puppet, limb, known, rays, reach=None):
+    """Every combination of near/far depths for the limb's markers: list of {joint: camera-frame point}.
+
+    reach : {joint: distances from its parent's point to try} (:func:`puppetcam.solve.init.limb_reaches`), default
+    the bone's length (markers at the centres)."""
     options = [{}]
     for i in limb:
         j = puppet.joints[i]
@@ -54,7 +58,15 @@ def _limb_options(puppet, limb, known, rays):
             if parent is None or rays.get(i) is None:
                 grown.append(opt)
                 continue
-            grown += [{**opt, i: X} for X in init.ray_sphere(rays[i], parent, float(np.linalg.norm(j.offset_m)))]
+            if reach is None:
+                grown += [{**opt, i: X} for X in init.ray_sphere(rays[i], parent, float(np.linalg.norm(j.offset_m)))]
+                continue
+            points = []
+            for radius in reach[i]:  # a marker off its joint's centre: several distances (init.limb_reaches)
+                for X in init.ray_sphere(rays[i], parent, radius):
+                    if all(np.linalg.norm(X - Y) > SAME_POINT_M for Y in points):
+                        points.append(X)
+            grown += [{**opt, i: X} for X in points]
         options = grown[:LIMB_OPTIONS_MAX]
     return options
 
@@ -86,8 +98,9 @@ def _start_states(fitter, R, t, n_starts):
         return pts
 
     per_limb = []  # per limb, per depth option: (limit score, limit + prior score, option)
+    reach = init.limb_reaches(skel) if skel.has_marker_offsets else None
     for limb in _limbs(puppet, rigid_position):
-        options = _limb_options(puppet, limb, known, rays)
+        options = _limb_options(puppet, limb, known, rays, reach)
         poses = [init.pose_from_points(skel, points_of(opt)) for opt in options]
         limits = np.array([init.implausibility(skel, R_local, hinge) for R_local, hinge in poses])
         with_prior = limits.copy()

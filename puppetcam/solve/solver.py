@@ -24,7 +24,6 @@ from .limits import violations
 from .residuals import Problem
 from .result import Rig, SolveResult, SolverOptions
 from .single_view import solve_single_view
-from .state import n_params
 
 log = logging.getLogger(__name__)
 MAX_POINT_PX = 1e6
@@ -137,16 +136,15 @@ def solve(puppet: Puppet, points_px: ArrayLike, cameras: Sequence[Intrinsics], *
     options = options or SolverOptions()
     problem = build_problem(puppet, points_px, cameras, rig)
     fitter = Fitter(puppet, problem, options)
-    n_obs = int(problem.obs_camera.size)
-    n_unknown = n_params(fitter.skel, problem.n_blocks)
-    if 2 * n_obs < n_unknown:
-        return failed_result(problem, f"too few markers: {n_obs} marker observations give {2 * n_obs} "
-                                      f"measurements for {n_unknown} unknowns", n_obs, "none")
+    too_few = fitter.too_few_markers()
+    if too_few is not None:
+        return too_few
     if problem.free_views:
         few = [c for c in range(problem.n_cameras) if problem.observed[c].sum() < 3]
         if few:
             return failed_result(problem, f"camera(s) {few} see fewer than 3 markers: their views are "
-                                          "undetermined; leave them out of this solve", n_obs, "none")
+                                          "undetermined; leave them out of this solve",
+                                 int(problem.obs_camera.size), "none")
 
     if isinstance(start, str):
         if start != "neutral":

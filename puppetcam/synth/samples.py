@@ -76,7 +76,8 @@ def make_shot_sample(folder, puppet: Puppet, rng, calib_root):
         make = turntable_shots if turntable else orbit_shots
         pose = pose_from_angles(puppet, key_poses(puppet, rng, 1)[0])  # as `puppetcam synth --shots` draws them
         synthetic = make(puppet, rng, n_shots=n_shots, spacing_deg=spacing, pose=pose)
-        write_shot_folder(folder / name, puppet, synthetic, rng, overwrite=True, suffix=".jpg")
+        write_shot_folder(folder / name, puppet, synthetic, rng, overwrite=True, suffix=".jpg",
+                          calibrations=False)  # the sample's one calibration sits beside its manifest
         camera = synthetic.cameras[0]
         poses.append(HeldPose(name, tuple(ShotFile(f"{name}/shot{n + 1:02d}.jpg") for n in range(n_shots))))
     text = intrinsics_yaml(camera, camera_name="synthetic cam0", calibration_time=FIXED_TIME)

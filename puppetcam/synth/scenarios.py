@@ -60,7 +60,7 @@ class Scenario:
     motion: str = "keyframes"
     fps: float = 30.0
     speed: float = 1.0
-    marker_radius_m: float = 0.008
+    marker_radius_m: float | None = 0.008  # None: each marker at the puppet's own marker_radius_m
     rods: bool = False
     light: str = "front"
     shadows: bool = False
@@ -84,7 +84,9 @@ class Scenario:
         return 0.5 * self.width / math.tan(math.radians(self.hfov_deg) / 2.0)
 
     def look(self):
-        return rod_look(self.marker_radius_m) if self.rods else Look(marker_radius_m=self.marker_radius_m)
+        if self.rods:  # rods are sized by the marker radius (the bundled 8 mm when each marker has its own)
+            return rod_look(self.marker_radius_m if self.marker_radius_m is not None else 0.008)
+        return Look(marker_radius_m=self.marker_radius_m)
 
 
 SCENARIOS = {s.name: s for s in (

@@ -4,6 +4,7 @@
 :func:`turntable_shots` keeps the camera fixed and turns the figure about its vertical axis (the puppet on a
 turntable). Both give image points with Gaussian noise (fast), and with ``move_fraction`` one limb moved
 between two shots by that share of the figure's height (what the held-pose check must catch).
+:func:`rig_shots` is a locked rig of two cameras firing together plus a hand-held camera elsewhere.
 :func:`render_shots` draws the shots as images, so detection can run on them. Frame 0's root frame is the
 world: y up, the figure facing +z.
 """
@@ -32,6 +33,7 @@ class SyntheticShots:
     views : per shot the figure's true view; azimuth_deg : (S,) where the camera stood relative to the figure
     moved_joint : the joint whose DOFs changed ("" when the pose was held); moved_markers : the marker names that
     moved with it; moved_before : the first shot (0-based) that saw the moved pose (0 when held)
+    rig : the true :class:`~puppetcam.shots.ShotRig` of :func:`rig_shots` (None otherwise)
     """
 
     shot_set: ShotSet
@@ -43,6 +45,7 @@ class SyntheticShots:
     moved_joint: str = ""
     moved_markers: tuple = ()
     moved_before: int = 0
+    rig: object = None
 
     @property
     def pose(self) -> Pose:
@@ -99,20 +102,80 @@ def turntable_shots(puppet: Puppet, rng: np.random.Generator, *, n_shots=2, spac
                   [camera_id] * n_shots)
 
 
-def _shots(puppet, rng, views, az, pose, noise_px, camera, move_fraction, camera_ids):
+def rig_shots(puppet: Puppet, rng: np.random.Generator, *, rig_deg=40.0, n_moments=1, hand_shots=1,
+              hand_spacing_deg=45.0, noise_px=0.5, pose=None, elevation_deg=10.0, distance_heights=2.5, width=640,
+              height=480, focal_px=600.0, move_fraction=0.0) -> SyntheticShots:
+    """A locked rig of two cameras (``rig0``, ``rig1``, ``rig_deg`` apart around the figure, both aimed at it)
+    that fire together ``n_moments`` times, the whole rig carried ``hand_spacing_deg`` further round between
+    moments, then ``hand_shots`` shots of a hand-held camera ``hand`` moved ``hand_spacing_deg`` further each.
+
+    Shots are in that order, a moment's two shots labelled with ``moment`` "1", "2", ...; the true rig (rig0's
+    frame) is ``.rig``. move_fraction : when > 0, a limb moves between two moments (or before a hand-held shot),
+    never between the two shots of one moment.
+    """
+    from ..shots.rig import ShotRig
+    from ..model.views import Rig
+
+    if not (isinstance(n_moments, int) and n_moments >= 1) or not (isinstance(hand_shots, int) and hand_shots >= 0):
+        raise ValueError(f"n_moments must be >= 1 and hand_shots >= 0, got {n_moments!r}, {hand_shots!r}")
+    if 2 * n_moments + hand_shots > 16:
+        raise ValueError(f"{2 * n_moments + hand_shots} shots: a shot set holds at most 16")
+    if not 0 < rig_deg <= 180:
+        raise ValueError(f"rig_deg must be in (0, 180], got {rig_deg!r}")
+    h = puppet.height_m
+    start = rng.uniform(0.0, 360.0)
+    e = math.radians(elevation_deg)
+
+    def camera_at(az_deg, target, d):
+        a = math.radians(az_deg)
+        return look_at(target + d * np.array([math.cos(e) * math.sin(a), math.sin(e), math.cos(e) * math.cos(a)]),
+                       target)
+
+    # the rig's own geometry, fixed once: rig1 relative to rig0
+    d0, d1 = (distance_heights * h * rng.uniform(0.9, 1.1, 2))
+    v0, v1 = camera_at(0.0, np.zeros(3), d0), camera_at(rig_deg, np.zeros(3), d1)
+    R_rel = v1.R_cam_from_root @ v0.R_cam_from_root.T
+    t_rel = v1.t_cam_from_root - R_rel @ v0.t_cam_from_root
+    rig = ShotRig(("rig0", "rig1"), Rig(np.stack([np.eye(3), R_rel]), np.stack([np.zeros(3), t_rel])))
+    views, az, ids, moments = [], [], [], []
+    for k in range(n_moments):
+        a = start + k * hand_spacing_deg
+        c, s_ = math.cos(math.radians(a)), math.sin(math.radians(a))
+        R_turn = np.array([[c, 0.0, -s_], [0.0, 1.0, 0.0], [s_, 0.0, c]])  # the rig carried round by a
+        R0 = v0.R_cam_from_root @ R_turn
+        t0 = v0.t_cam_from_root + R0 @ rng.normal(0.0, 0.03 * h, 3)
+        views += [View(R0, t0), View(R_rel @ R0, R_rel @ t0 + t_rel)]
+        az += [a, a + rig_deg]
+        ids += ["rig0", "rig1"]
+        moments += [str(k + 1)] * 2
+    for k in range(hand_shots):
+        a = start + rig_deg + (n_moments + k) * hand_spacing_deg
+        views.append(camera_at(a, rng.normal(0.0, 0.03 * h, 3), distance_heights * h * rng.uniform(0.9, 1.1)))
+        az.append(a)
+        ids.append("hand")
+        moments.append(None)
+    cuts = [s for s in range(1, len(views)) if moments[s] is None or moments[s] != moments[s - 1]]
+    out = _shots(puppet, rng, views, az, pose, noise_px, pinhole(width, height, focal_px), move_fraction, ids,
+                 moments=moments, cuts=cuts)
+    return SyntheticShots(**{**out.__dict__, "rig": rig})
+
+
+def _shots(puppet, rng, views, az, pose, noise_px, camera, move_fraction, camera_ids, *, moments=None, cuts=None):
     S = len(views)
     pose = random_pose(puppet, rng) if pose is None else pose
     poses = [pose] * S
+    moments = [None] * S if moments is None else moments
     moved_joint, moved_markers, before = "", (), 0
     if move_fraction > 0:
-        if S < 2:
-            raise ValueError("move_fraction needs at least two shots: a move happens between shots")
-        before = int(rng.integers(1, S))
+        if S < 2 or (cuts is not None and not cuts):
+            raise ValueError("move_fraction needs at least two shots (two moments): a move happens between shots")
+        # any shot but the first may see the moved pose; with moments only one that starts a moment
+        before = int(rng.integers(1, S)) if cuts is None else int(rng.choice(cuts))
         moved, moved_joint, moved_markers = move_limb(puppet, pose, rng, fraction=move_fraction)
         poses = [pose] * before + [moved] * (S - before)
     clean = np.concatenate([project_points(puppet, p, [v], [camera]) for p, v in zip(poses, views)])
     noisy = clean + rng.normal(0.0, noise_px, clean.shape)
-    shots = ShotSet(tuple(Shot(noisy[s], camera_ids[s], camera, FrameSource(f"synthetic:{s}", s))
+    shots = ShotSet(tuple(Shot(noisy[s], camera_ids[s], camera, FrameSource(f"synthetic:{s}", s), moments[s])
                           for s in range(S)))
     return SyntheticShots(shots, tuple(poses), tuple(views), (camera,) * S, np.asarray(az, dtype=float), clean,
                           moved_joint, moved_markers, before)
@@ -188,11 +251,16 @@ TRUTH_VERSION = 1
 
 
 def write_shot_folder(folder, puppet: Puppet, synthetic: SyntheticShots, rng: np.random.Generator, *,
-                      overwrite=False, suffix=".png", jpeg_quality=90):
+                      overwrite=False, suffix=".png", jpeg_quality=90, calibrations=True, calib_dir=None):
     """Render the shots into ``folder``: ``shot01.png`` ... and ``truth.json`` (``"format":
     "puppetcam.shots-truth"``: per shot the true angles, view, exact and noisy marker pixels, and what moved).
 
     suffix : ".png" (lossless) or ".jpg" (at ``jpeg_quality``: a tenth of the bytes, what a webcam snapshot is)
+    calibrations : also write each camera's true intrinsics as ``<camera id>.calib.yaml`` (OpenCV FileStorage, as
+        synthetic sessions carry ``camN.calib.yaml``), named in ``truth.json``; False for folders whose parent
+        holds the calibration (the shots sample)
+    calib_dir : also write them there as ``<folder name>_<camera id>.yaml`` (as ``synth --calib-dir`` does for
+        sessions)
     Returns the folder."""
     import json
     from pathlib import Path
@@ -229,5 +297,23 @@ def write_shot_folder(folder, puppet: Puppet, synthetic: SyntheticShots, rng: np
            "markers": list(puppet.marker_names), "moved_joint": synthetic.moved_joint,
            "moved_markers": list(synthetic.moved_markers), "moved_before_shot": synthetic.moved_before + 1
            if synthetic.moved_joint else None, "shots": entries}
+    if calibrations or calib_dir is not None:
+        from ..calibration.yaml_io import intrinsics_yaml
+        from .session import FIXED_TIME
+
+        cams = {}
+        for shot in synthetic.shot_set:
+            cams.setdefault(shot.camera_id, shot.intrinsics)
+        names = {}
+        for cid, cam in cams.items():
+            text = intrinsics_yaml(cam, camera_name=f"synthetic {cid}", calibration_time=FIXED_TIME)
+            if calibrations:
+                names[cid] = f"{cid}.calib.yaml"
+                atomic_write_text(folder / names[cid], text)
+            if calib_dir is not None:
+                Path(calib_dir).mkdir(parents=True, exist_ok=True)
+                atomic_write_text(Path(calib_dir) / f"{folder.name}_{cid}.yaml", text)
+        if names:
+            doc["calibrations"] = names
     atomic_write_text(folder / "truth.json", json.dumps(doc, indent=1) + "\n")
     return folder

@@ -147,6 +147,45 @@ class ReplaceKey(Command):
         return KeyEdit((timeline[self.index],), (self.key,))
 
 
+def checked_replacements(resolved):
+    """``resolved`` ({key time in seconds: Keyframe at that time}) as a dict, checked (ValueError naming the time)."""
+    resolved = dict(resolved or {})
+    for t, key in resolved.items():
+        if not isinstance(key, Keyframe) or not math.isclose(key.time_s, t, abs_tol=1e-9):
+            raise ValueError(f"resolved[{t!r}] must be a Keyframe at that time")
+    return resolved
+
+
+def replacement_edit(timeline: Timeline, resolved: dict) -> KeyEdit:
+    """The KeyEdit putting ``resolved`` (checked by :func:`checked_replacements`) in place of the keys at their
+    times; ValueError when a time has no key (the timeline changed since the keys were solved again)."""
+    old = []
+    for t in sorted(resolved):
+        i = timeline.index_at(t)
+        if i is None:
+            raise ValueError(f"there is no key at {t:.3f} s to replace (the timeline changed since the keys "
+                             "were solved again)")
+        old.append(timeline[i])
+    return KeyEdit(tuple(old), tuple(resolved[t] for t in sorted(resolved)))
+
+
+class ReplaceKeys(Command):
+    """Put keys solved again in place of the keys at their times, in one edit: ``resolved`` is {key time in
+    seconds: the new Keyframe at that time} (:func:`puppetcam.pipeline.reshoot.resolve_keys_from_frames`)."""
+
+    kind = "replace"
+
+    def __init__(self, resolved, *, text=None):
+        self.resolved = checked_replacements(resolved)
+        if not self.resolved:
+            raise ValueError("resolved must hold at least one key")
+        n = len(self.resolved)
+        super().__init__(text or f"re-solve {n} key{'s' if n != 1 else ''}")
+
+    def _edit(self, timeline):
+        return replacement_edit(timeline, self.resolved)
+
+
 class ReplacePose(ReplaceKey):
     """Give key ``index`` a new pose (and optionally a new root placement); its time, mode and sources stay."""
 

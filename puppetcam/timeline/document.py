@@ -126,6 +126,22 @@ class Timeline(Observable):
             self._check(k)
             self._add(k)
 
+    def use_puppet(self, puppet: Puppet):
+        """Animate ``puppet`` from now on: the same joints (names, parents, types, hinge axes) with other
+        proportions or marker offsets, a measured figure in place of its template. The keys stay as they are
+        (they hold rotations, which do not depend on the bone lengths); the exports take the new lengths.
+        ValueError, and nothing changed, when the joints differ."""
+        old = self.puppet
+        if not isinstance(puppet, Puppet):
+            raise ValueError(f"puppet must be a Puppet, got {type(puppet).__name__}")
+        same = (len(puppet.joints) == len(old.joints)
+                and all((a.name, a.parent, a.dof) == (b.name, b.parent, b.dof) and np.array_equal(a.axis, b.axis)
+                        for a, b in zip(puppet.joints, old.joints)))
+        if not same:
+            raise ValueError(f"puppet {puppet.name!r} has other joints than the timeline's {old.name!r} (names, "
+                             "parents, types or hinge axes differ): its keys cannot be kept")
+        self.puppet = puppet
+
     # --- reading -------------------------------------------------------------------------------------------------
     @property
     def keys(self):

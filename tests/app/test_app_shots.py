@@ -147,11 +147,97 @@ def test_a_moved_pose_is_reported_and_asked_about(qtbot, tmp_path, yes):
                             camera_id="orbit")
     window.view_state.shots = synthetic.shot_set
     held = window.status_panel.shots.held.text()
-    assert "the puppet moved between shots 1 and 3" in held
+    assert synthetic.moved_before == 1  # the limb moved after the first shot
+    assert "the puppet moved between shots 1 and 2" in held
     made = window.capture_key()
     assert window.answers.questions[-1][0] == "Key the shots anyway?"
     tl = window.document.project.timeline
     if yes:
-        assert made and tl[0].review.startswith("the puppet moved between shots 1 and 3")
+        assert made and tl[0].review.startswith("the puppet moved between shots 1 and 2")
     else:
         assert not made and len(tl) == 0 and window.view_state.shots is not None
+
+
+def test_the_live_view_shows_the_shots_plus_the_live_frame(qtbot, tmp_path, monkeypatch):
+    from app.widgets.view3d import live_joints, result_joints
+
+    window = make_window(qtbot, tmp_path)
+    packet = held_frame(qtbot, window)
+    puppet, world, skel = window.document.project.puppet, window.document.project.world, window.view3d.skeleton
+    live = window.live_fit
+    # two shots of the live pose from elsewhere (another camera moved around the puppet)
+    synthetic = orbit_shots(puppet, np.random.default_rng(5), n_shots=2, spacing_deg=60, pose=live.result.pose,
+                            noise_px=0.3, camera_id="orbit")
+    window.view_state.shots = synthetic.shot_set
+    mode = window.shot_mode
+    mode._solved_at = -np.inf
+    mode.on_frame(packet)
+    joint, shown = mode.joint, mode.joint_fit
+    assert joint and len(joint.views) == 2 + 2  # the shots, then both live cameras
+    assert shown.result is joint
+    np.testing.assert_array_equal(shown.points_px[:2], synthetic.shot_set.points_px)
+    np.testing.assert_array_equal(shown.points_px[2:], live.points_px)
+    np.testing.assert_array_equal(window.view3d.live, live_joints(skel, shown, world))
+    assert window.status_panel.shots.advice.text().startswith("2 shots with the live frame: ")
+    # a live frame no pose fits with the shots: the shots' own joint fit stays in view (placed as before, through
+    # the first shot), not the live fit alone
+    failed = replace(joint, success=False, pose=None)
+    monkeypatch.setattr("app.shot_mode.solve", lambda *a, **k: failed)
+    mode._solved_at = -np.inf
+    mode.on_frame(packet)
+    assert mode.joint is None and mode.joint_fit is None
+    kw = dict(R_world_from_cam=world.R_world_from_cam, t_world_from_cam=world.t_world_from_cam)
+    np.testing.assert_array_equal(window.view3d.live, result_joints(skel, mode.out.result, **kw))
+    assert np.abs(window.view3d.live - live_joints(skel, live, world)).max() > 1e-3 * puppet.height_m
+    mode.on_frame(packet)  # between solves too
+    np.testing.assert_array_equal(window.view3d.live, result_joints(skel, mode.out.result, **kw))
+
+
+def test_one_press_of_several_cameras_is_one_moment(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path)
+    held_frame(qtbot, window)
+    assert window.add_shot() and window.add_shot()
+    assert window.view_state.shots.moments == ("1", "1", "2", "2")
+    assert window.shot_mode.out  # no rig in the project: free views, still fitted
+    assert window.shot_mode.out.blocks.units == ((0,), (1,), (2,), (3,))
+
+
+def test_keys_are_solved_again_from_their_shots_undoably(qtbot, tmp_path):
+    """Key > Re-solve keys from their shots: a key keyed from shots whose points a wrong colour left swapped is
+    detected afresh in its frames with the project's colours and solved again, in a thread; the new key goes in
+    as one undoable edit, and undo gives the old key back."""
+    window = make_window(qtbot, tmp_path)
+    held_frame(qtbot, window)
+    assert window.add_shot()
+    window.capture_key()
+    tl = window.document.project.timeline
+    names = list(window.document.project.puppet.marker_names)
+    a, b = names.index("l_wrist"), names.index("r_wrist")
+    swap = np.arange(len(names))
+    swap[[a, b]] = swap[[b, a]]
+    stale = tl[0].replace(shots=ShotSet(tuple(s.replace(points_px=s.points_px[swap]) for s in tl[0].shots)))
+    from app.undo import push
+    from puppetcam.timeline import ReplaceKey
+
+    push(window.document.undo, tl, ReplaceKey(0, stale))
+    window.stop_capture()  # the re-solve reads the frames from the files, not from the cameras
+
+    window.actions["resolve_shots"].trigger()
+    assert window.resolve_job is not None
+    qtbot.waitUntil(lambda: window.resolve_job is None, timeout=60000)
+    assert any("1 key(s) re-solved" in m for m in window.messages), window.messages
+    new = tl[0]
+    assert new is not stale and new.shots is not None
+    for s_new, s_old in zip(new.shots, stale.shots):  # the wrists found where their own colours are
+        assert np.allclose(s_new.points_px[a], s_old.points_px[b], atol=1.5, equal_nan=True)
+    assert window.document.undo.undoText().startswith("re-solve 1 key")
+    window.actions["undo"].trigger()
+    assert tl[0] == stale
+
+
+def test_re_solving_without_keys_from_shots_says_why(qtbot, tmp_path):
+    window = make_window(qtbot, tmp_path, start=False)
+    assert window.actions["resolve_shots"].isEnabled()
+    window.actions["resolve_shots"].trigger()
+    assert window.resolve_job is None
+    assert window.answers.warnings and "No key was made from shots" in window.answers.warnings[-1][1]

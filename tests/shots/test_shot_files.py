@@ -92,3 +92,69 @@ def test_malformed_shots_are_named(tmp_path, change, field):
     path.write_text(json.dumps(doc))
     with pytest.raises(FileFormatError, match=r"timeline\.keys\[0\]\." + field.replace("[", r"\[").replace("]", r"\]")):
         load_project(path)
+
+
+def test_shot_paths_resolve_against_the_project_folder_like_its_recordings(tmp_path, monkeypatch):
+    from puppetcam.pipeline.reshoot import read_frame
+    from puppetcam.project.document import resolve_path
+
+    (tmp_path / "proj" / "shots").mkdir(parents=True)
+    image = np.full((48, 64, 3), 7, np.uint8)
+    cv2.imwrite(str(tmp_path / "proj" / "shots" / "a.png"), image)
+    elsewhere = tmp_path / "elsewhere"
+    (elsewhere / "shots").mkdir(parents=True)
+    cv2.imwrite(str(elsewhere / "shots" / "a.png"), image + 100)
+    monkeypatch.chdir(elsewhere)  # the same relative path from the current directory is another file
+    assert resolve_path("shots/a.png", tmp_path / "proj") == tmp_path / "proj" / "shots" / "a.png"
+    assert resolve_path(tmp_path / "x.png", tmp_path / "proj") == tmp_path / "x.png"
+    assert np.array_equal(read_frame(FrameSource("shots/a.png"), base=tmp_path / "proj"), image)
+    # a live camera's index is never joined to the folder: it is named as what it is
+    with pytest.raises(MissingShotFrame, match="a live camera's frame cannot be read again"):
+        read_frame(FrameSource("0", 3), base=tmp_path / "proj")
+
+
+def test_keys_solved_again_from_their_frames_go_in_and_out_undoably(tmp_path):
+    """After new colours: every key with a shot set is detected afresh from its frames and solved again
+    (resolve_keys_from_frames), a key without shots is kept, a key whose frame is gone is reported by file and
+    kept; ReplaceKeys puts the new keys in as one edit and its undo restores the timeline exactly."""
+    from puppetcam.pipeline.reshoot import resolve_keys_from_frames
+    from puppetcam.project.document import WorldFrame
+    from puppetcam.timeline import ReplaceKeys, UndoStack
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    good, truth = _rendered_key(tmp_path / "a")
+    # its points as a wrong colour profile left them: the two wrists' colours taken for each other, the fit bent
+    names = list(PUPPET.marker_names)
+    swap = np.arange(len(names))
+    a, b = names.index("l_wrist"), names.index("r_wrist")
+    swap[[a, b]] = swap[[b, a]]
+    bent = ShotSet(tuple(s.replace(points_px=s.points_px[swap]) for s in good.shots))
+    stale = keyframe_from_solve(1.0, solve_shots(PUPPET, bent).result).replace(shots=good.shots)
+    gone, _ = _rendered_key(tmp_path / "b")
+    gone = gone.replace(time_s=2.0)
+    (tmp_path / "b" / "shot0.png").unlink()
+    plain = keyframe_from_solve(0.0, solve_shots(PUPPET, bent).result)  # a key of one live frame: no shots
+    timeline = Timeline(PUPPET, [plain, stale, gone])
+    before = timeline.keys
+
+    out = resolve_keys_from_frames(PUPPET, timeline.keys, WorldFrame())
+    assert sorted(out.resolved) == [1.0] and out.kept == (0.0,)
+    assert [t for t, _ in out.failed] == [2.0] and "shot0.png" in out.failed[0][1]
+    assert "1 key(s) re-solved" in out.summary()
+    skel = Skeleton(PUPPET)
+
+    def err(key):
+        return np.median(np.linalg.norm(skel.marker_positions(key.pose.R_local)
+                                        - skel.marker_positions(truth.pose.R_local), axis=1)) / PUPPET.height_m
+
+    assert err(out.resolved[1.0]) < 0.01 and err(stale) > 2 * err(out.resolved[1.0])
+
+    stack = UndoStack(timeline)
+    stack.push(ReplaceKeys(out.resolved))
+    assert timeline.keys[1] == out.resolved[1.0] and timeline.keys[0] == plain and timeline.keys[2] == gone
+    stack.undo()
+    assert timeline.keys == before
+    with pytest.raises(ValueError, match="no key at 5.000 s"):
+        ReplaceKeys({5.0: out.resolved[1.0].replace(time_s=5.0)}).do(timeline)
+    assert timeline.keys == before

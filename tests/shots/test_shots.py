@@ -183,3 +183,33 @@ def test_a_move_with_the_marker_missing_in_one_shot_names_shots_that_saw_it():
             for j in m.joints:
                 r = PUPPET.marker_names.index(j)
                 assert all(np.isfinite(shots[k].points_px[r, 0]) for k in m.shots), (seed, m)
+
+
+@pytest.mark.parametrize("make", [orbit_shots, turntable_shots])
+@pytest.mark.parametrize("n_shots", [3, 4])
+def test_a_move_is_placed_between_the_shots_it_happened_between(make, n_shots):
+    # every shot explains a moved marker better alone; the one that explains it worst is not the one that moved
+    for seed in range(300, 310):
+        s = make(PUPPET, np.random.default_rng(seed), n_shots=n_shots, spacing_deg=45.0, move_fraction=0.10)
+        out = solve_shots(PUPPET, s.shot_set)
+        assert out.moved, (seed, out.message)
+        for m in out.moved:
+            assert m.shots[0] < s.moved_before <= m.shots[1], (seed, s.moved_before, out.message)
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_rendered_moves_name_the_right_pair(seed):
+    # `puppetcam synth --shots 3 --move 0.12 --seed 1` and 3 named shots 1 and 2 for a move before shot 3
+    from puppetcam.markers.detector import MarkerDetector
+    from puppetcam.markers.profile import default_profile
+
+    rng = np.random.default_rng(seed)
+    s = orbit_shots(PUPPET, rng, n_shots=3, spacing_deg=45.0, move_fraction=0.12,
+                    pose=pose_from_angles(PUPPET, key_poses(PUPPET, rng, 1)[0]))
+    images, _ = render_shots(PUPPET, s, rng)
+    detector = MarkerDetector(default_profile(PUPPET), PUPPET.marker_names)
+    shots = ShotSet(tuple(sh.replace(points_px=detector.detect(im).points_px) for sh, im in zip(s.shot_set, images)))
+    out = solve_shots(PUPPET, shots)
+    assert s.moved_before == 2 and out.moved
+    assert [m.shots for m in out.moved] == [(1, 2)], out.message
+    assert set(out.moved[0].joints) & set(s.moved_markers) and out.moved[0].joints[0] in s.moved_markers

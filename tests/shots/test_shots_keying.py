@@ -34,7 +34,7 @@ def _joint_error_pct(pose, truth):
 @pytest.fixture(scope="module")
 def keyed(tmp_path_factory):
     out = tmp_path_factory.mktemp("keyed")
-    assert main(["shots", "shots", "--out", str(out), "--quiet"]) == 0
+    assert main(["shots", "shots", "--out", str(out), "--quiet", "--bvh-names", "mixamo"]) == 0
     return out
 
 
@@ -46,6 +46,7 @@ def test_the_sample_keyed_through_the_cli_is_within_half_a_percent_of_the_height
         assert _joint_error_pct(key.pose, _truth_pose(name)) < 0.5, name
         assert key.review == ""  # held, and more than one shot: nothing to look at
     assert (keyed / "shots.bvh").is_file() and (keyed / "shots.gltf").is_file() and (keyed / "shots.json").is_file()
+    assert (keyed / "shots.bvh").read_text().splitlines()[1] == "ROOT Hips"  # --bvh-names mixamo
     rows = (keyed / "shots.csv").read_text().splitlines()
     assert rows[0].startswith("pose,file,markers") and len(rows) == 9 and all(r.endswith(",held") for r in rows[1:])
 
@@ -159,6 +160,7 @@ def test_a_pose_that_moved_between_shots_is_keyed_with_the_check_s_verdict(tmp_p
     assert main(["shots", str(shots), "--out", str(tmp_path / "out"), "--quiet",
                  "--calibration", str(SAMPLE / "cam0.calib.yaml")]) == 0
     text = capsys.readouterr().out
-    assert "the puppet moved between shot02.png and shot03.png (r_elbow" in text
+    # the elbow joint turned: the wrist marker is the one that moved (truth.json's moved_markers), named first
+    assert "the puppet moved between shot02.png and shot03.png (r_wrist" in text
     key = load_project(tmp_path / "out" / "shots.puppetcam").timeline.keys[0]
     assert "the puppet moved between shots 2 and 3" in key.review  # the app shows the key as wanting a look

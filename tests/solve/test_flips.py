@@ -25,6 +25,10 @@ def test_cycling_reaches_the_truth_from_the_first_answer(puppet):
     assert summary["reached"] >= 0.9
     assert summary["clicks_worst"] <= 3 * 4
     assert all(r["clicks"] is None or r["clicks"] <= 3 * r["limbs_clicked"] for r in rows)
+    # the picker: one click per limb that is off when the nearest drawing is the right one, never more than cycling
+    assert summary["picker_reached"] >= 0.9
+    assert summary["picker_clicks_worst"] <= 4
+    assert all(r["picker_clicks"] is None or r["clicks"] is None or r["picker_clicks"] <= r["clicks"] for r in rows)
 
 
 def test_flipping_one_limb_keeps_the_others(puppet):

@@ -1,39 +1,19 @@
 """Flipping a limb of the live one-camera fit in the 3D view: a click on the limb or its key cycles it, the other
 limbs stay, the view state holds the configuration, Capture keys the flipped pose."""
 
-import math
-
 import numpy as np
 import pytest
 from PyQt6.QtCore import QPointF, Qt
 
-from app.threads.capture_worker import Packet
 from app.view_state import ViewState
-from app_helpers import make_window
-from puppetcam.capture import CameraStatus
+from app_helpers import make_window, one_camera_packet, show_packet
 from puppetcam.model import Skeleton
-from puppetcam.pipeline import FrameFit
-from puppetcam.solve import solve
 from puppetcam.solve.flips import LimbFlipper
-from puppetcam.synth.problems import make_problem
 
 
 @pytest.fixture(scope="module")
 def live():
-    from puppetcam.model import default_puppet
-
-    puppet = default_puppet()
-    pr = make_problem(puppet, np.random.default_rng(3), n_cameras=1, noise_px=0.5)
-    result = solve(puppet, pr.points_px, pr.cameras)
-    fit = FrameFit(7, 0.25, pr.points_px, result, False)
-    status = (CameraStatus("cam0", "ok", "", 1, 0, 0, 0),)
-    return puppet, pr, Packet(7, 0.25, (None,), fit, status, math.nan, tuple(pr.cameras), ("cam0",), 0)
-
-
-def _show(window, packet):
-    window.packet = packet
-    window.view3d.set_live(window.live_fit)
-    window.flips.sync()
+    return one_camera_packet()
 
 
 def _left_forearm_point(view):
@@ -56,7 +36,7 @@ def test_view_state_limbs_are_evented_and_checked():
 def test_clicking_a_limb_cycles_it_and_capture_keys_the_flip(qtbot, tmp_path, live):
     puppet, pr, packet = live
     window = make_window(qtbot, tmp_path, start=False)
-    _show(window, packet)
+    show_packet(window, packet)
     flipper = LimbFlipper(puppet, pr.points_px, pr.cameras)
     before = window.view_state.limbs
     assert before == flipper.codes(packet.fit.result)
@@ -85,7 +65,7 @@ def test_clicking_a_limb_cycles_it_and_capture_keys_the_flip(qtbot, tmp_path, li
 def test_number_keys_cycle_a_limb_and_shift_goes_back(qtbot, tmp_path, live):
     puppet, _, packet = live
     window = make_window(qtbot, tmp_path, start=False)
-    _show(window, packet)
+    show_packet(window, packet)
     before = window.view_state.limbs
     window.view3d.setFocus()
     qtbot.keyClick(window.view3d, Qt.Key.Key_3)
@@ -102,7 +82,7 @@ def test_number_keys_cycle_a_limb_and_shift_goes_back(qtbot, tmp_path, live):
 def test_setting_the_view_state_flips_the_live_pose(qtbot, tmp_path, live):
     _, _, packet = live
     window = make_window(qtbot, tmp_path, start=False)
-    _show(window, packet)
+    show_packet(window, packet)
     codes = list(window.view_state.limbs)
     codes[3] = (codes[3] + 1) % 2
     window.view_state.limbs = tuple(codes)
