@@ -14,6 +14,9 @@ Plays two file-backed cameras (the 'walk' sample's 640x480 videos with their cal
   timer that does nothing, for comparison.
 - each frame handler and camera/3D-view paint (wall time of the Python call);
 - the frames shown per second (new frame-sets reaching the camera views).
+- **latency** (a second run, ``--latency-seconds``): the same videos delivered like live cameras
+  (:mod:`app.bench_latency`), and per picture the time from its frame's capture timestamp to the end of its first
+  paint in its camera view: median and p95, judged against 50 ms (on top of the camera's own delay).
 
 Run it under a real or virtual X server (``xvfb-run -a puppetcam bench app``); without a display it uses Qt's
 offscreen platform, which paints the same widgets but composes no screen.
@@ -35,7 +38,9 @@ from puppetcam.cli.bench import show_report
 # the views cannot show more frames than the 30 fps sources give: that rate is met when the count over the run
 # is within 0.5 % of it (a frame or two lost at the start and end of the measuring window)
 TARGETS = {"camera_frames_shown_per_s": (">=", 29.85, "30 (the sources' rate, within 0.5 %)"),
-           "gui_busy_own_longest_ms": ("<=", 50.0, "50")}
+           "gui_busy_own_longest_ms": ("<=", 50.0, "50"),
+           "latency_median_ms": ("<=", 50.0, "50 on top of the camera's delay"),
+           "latency_p95_ms": ("<=", 50.0, "50 on top of the camera's delay")}
 
 
 def timed_application_class():
@@ -168,8 +173,40 @@ def _ms(values, q=None):
     return 1000.0 * (float(a.max()) if q is None else float(np.quantile(a, q)))
 
 
-def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
-    """The report (a dict) of one benchmark run. isolate : solver in its own process (the app's default)."""
+def _latency(app, walk, seconds, isolate, window_for):
+    """The latency run: a new window on the paced cameras, warmed up, then ``seconds`` of paints recorded."""
+    from . import bench_latency
+    from .widgets.camera_view import CameraView
+
+    from .threads.capture_worker import CaptureWorker
+
+    record, worker = [], []
+    undo = [bench_latency.painted_latencies(CameraView, record),
+            bench_latency.published_latencies(CaptureWorker, worker)]
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            window = window_for(Path(tmp))
+            window.start_capture(opener=bench_latency.paced_opener(walk))
+            _wait_for(app, lambda: window.packet is not None and not window.packet.fit.failed)
+            _run_for(app, 1.0)
+            record.clear()
+            worker.clear()
+            t0 = time.perf_counter()
+            _run_for(app, seconds)
+            elapsed = time.perf_counter() - t0
+            shown, solved = len(record), len(worker)
+            window.stop_capture()
+            window.close()
+    finally:
+        for u in undo:
+            u()
+    return {**bench_latency.summary(record, worker), "latency_seconds": elapsed,
+            "latency_pictures_painted_per_s": shown / elapsed, "latency_sets_solved_per_s": solved / elapsed}
+
+
+def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None, latency_seconds=10.0):
+    """The report (a dict) of one benchmark run. isolate : solver in its own process (the app's default);
+    latency_seconds : how long the latency run records (0: none)."""
     from PyQt6.QtWidgets import QApplication
 
     from puppetcam.data import sample_session
@@ -229,6 +266,17 @@ def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
     finally:
         for u in undo:
             u()
+
+    def window_for(folder):
+        w = MainWindow(Document(autosave_dir=folder), confirm=lambda title, text: True,
+                       inform=lambda title, text: print(f"{title}: {text}", file=sys.stderr), isolate=isolate)
+        w.resize(1600, 1000)
+        w.show()
+        calm_garbage_collector()
+        return w
+    latency = (_latency(app, walk, latency_seconds, isolate, window_for) if latency_seconds > 0
+               else {**_no_latency(), "latency_seconds": 0.0, "latency_pictures_painted_per_s": math.nan,
+                     "latency_sets_solved_per_s": math.nan})
     platform = app.platformName()
     return {
         "config": {"seconds": elapsed, "solver": "process" if isolate else "worker thread", "platform": platform,
@@ -257,7 +305,13 @@ def run(seconds=15.0, *, isolate=True, idle_seconds=5.0, session=None):
         "gui_handler_p99_ms": _ms(handlers, 0.99),
         "gui_handler_mean_ms": 1000.0 * float(np.mean(handlers)) if handlers else math.nan,
         "last_fit_failed": bool(failed),
+        **latency,
     }
+
+
+def _no_latency():
+    from .bench_latency import summary
+    return summary([])
 
 
 def format_table(report):
@@ -275,7 +329,11 @@ def format_table(report):
                        ("gui_event_longest_ms", "longest event ms"),
                        ("idle_busy_longest_ms", "idle: busy longest ms"), ("idle_busy_p99_ms", "idle: busy p99 ms"),
                        ("gui_handler_longest_ms", "handler longest ms"), ("gui_handler_p99_ms", "handler p99 ms"),
-                       ("gui_handler_mean_ms", "handler mean ms")):
+                       ("gui_handler_mean_ms", "handler mean ms"),
+                       ("latency_median_ms", "latency median ms"), ("latency_p95_ms", "latency p95 ms"),
+                       ("latency_max_ms", "latency max ms"),
+                       ("latency_to_fit_median_ms", "  to fit ready median"),
+                       ("latency_to_fit_p95_ms", "  to fit ready p95")):
         value = report[key]
         target = TARGETS.get(key)
         verdict = ""
@@ -285,6 +343,9 @@ def format_table(report):
         rows.append((label, f"{value:.3f}{verdict}" if key == "gui_busy_fraction" else f"{value:.1f}{verdict}"))
     rows.append(("stretches over 50 ms", f"{report['gui_busy_over_50ms']} of {report['gui_busy_stretches']} "
                                          f"(idle: {report['idle_busy_over_50ms']})"))
+    rows.append(("latency run", f"{report['latency_frames']} pictures painted in {report['latency_seconds']:.1f} s "
+                                f"from 2 paced file cameras (capture stamp to the end of the paint), "
+                                f"{report['latency_sets_solved_per_s']:.1f} sets solved /s"))
     return "\n".join(f"{k:<24}{v}" for k, v in rows)
 
 
@@ -293,17 +354,21 @@ def register(kinds):
     """Add ``puppetcam bench app`` (through the ``puppetcam.bench`` entry point)."""
     import argparse
     p = kinds.add_parser(
-        "app", help="the desktop app live: camera views' refresh rate, how long the GUI thread is busy",
+        "app", help="the desktop app live: camera views' refresh rate, how long the GUI thread is busy, latency",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Opens the app's main window on the 'walk' sample's two 640x480 videos playing at 30 fps "
                     "with detection and solving on, and measures the frames shown per second and the GUI "
                     "thread's busy stretches (every event timed in QApplication.notify, with the wait for a core "
-                    "taken out), also with the app idle for comparison. Run it under an X server "
+                    "taken out), also with the app idle for comparison; then, with the videos delivered like live "
+                    "cameras, the latency from each frame's capture timestamp to its fit painted (median, p95). "
+                    "Run it under an X server "
                     "(xvfb-run -a puppetcam bench app); without one it uses Qt's offscreen platform. See "
                     "app/bench.py.")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
     p.add_argument("--seconds", type=float, default=15.0, help="how long the cameras play while measuring")
     p.add_argument("--idle-seconds", type=float, default=5.0, help="how long the idle baseline is measured first")
+    p.add_argument("--latency-seconds", type=float, default=10.0,
+                   help="how long the latency run (the videos paced like live cameras) records; 0 skips it")
     p.add_argument("--thread", action="store_true",
                    help="solve in the capture worker's thread instead of the solver process (the app's default)")
     p.set_defaults(func=main)
@@ -313,7 +378,10 @@ def main(args):
     """``puppetcam bench app`` (args: seconds, idle_seconds, thread, json)."""
     if args.seconds <= 0 or args.idle_seconds <= 0:
         raise ValueError(f"--seconds and --idle-seconds must be positive, got {args.seconds}, {args.idle_seconds}")
+    if not args.latency_seconds >= 0:
+        raise ValueError(f"--latency-seconds must be 0 or more, got {args.latency_seconds}")
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
-    report = run(args.seconds, isolate=not args.thread, idle_seconds=args.idle_seconds)
+    report = run(args.seconds, isolate=not args.thread, idle_seconds=args.idle_seconds,
+                 latency_seconds=args.latency_seconds)
     return show_report(sys.modules[__name__], report, args.json)

@@ -65,6 +65,9 @@ def add_arguments(parser):
                              "opened project keeps its own; Play > Frame rate changes it)")
     parser.add_argument("--autosave-dir", default=None,
                         help="where an untitled project autosaves (default: ~/.local/share/puppetcam)")
+    parser.add_argument("--stream", metavar="[HOST:]PORT", default=None,
+                        help="stream every solved frame and key live (docs/stream.md), e.g. to the Blender add-on "
+                             "('puppetcam blender-addon'); 9350 is the add-on's default")
     parser.add_argument("--no-layout", action="store_true",
                         help="start with the default window layout and do not save it (the layout is kept "
                              "between runs otherwise)")

@@ -34,24 +34,37 @@ def make_window(args):
     from puppetcam.pipeline.sources import SourceSpec
     from .dialogs.sources_dialog import start_sources
 
+    spec = source_spec(args)
+    sample = None
+    if spec is None and not args.project and args.sample.lower() != "none":
+        # a wrong --sample stops here, before any window, naming the bundled recordings
+        sample = SourceSpec.sample(args.sample)
     autosave_dir = Path(args.autosave_dir) if args.autosave_dir else Path.home() / ".local/share/puppetcam"
     doc = Document(autosave_dir=autosave_dir)
     settings = None
     if not getattr(args, "no_layout", False):
         from PyQt6.QtCore import QSettings
         settings = QSettings("puppetcam", "puppetcam")  # the platform's place (~/.config/puppetcam on Linux)
-    window = MainWindow(doc, fps=args.fps, settings=settings)
-    spec = source_spec(args)
+    window = MainWindow(doc, fps=args.fps, settings=settings, stream=start_stream(args, doc.project.puppet))
     if args.project:
         window.open_project(args.project)
     elif doc.recovery_available(None) and window.confirm(
             "Recover", "An untitled project was autosaved and not saved (the app may have crashed). Recover it?"):
         doc.recover(None)
     if spec is None and window.worker is None and args.sample.lower() != "none":
-        spec = SourceSpec.sample(args.sample)
+        spec = sample or SourceSpec.sample(args.sample)
     if spec is not None:
         start_sources(window, spec)  # live cameras that do not open are reported by name
     return window
+
+
+def start_stream(args, puppet):
+    """The started Publisher of ``--stream`` (None without it); a port in use is an OSError saying so."""
+    if not getattr(args, "stream", None):
+        return None
+    from puppetcam.stream import Publisher, parse_address
+    host, port = parse_address(args.stream)
+    return Publisher(puppet, host=host, port=port, source="puppetcam app").start()
 
 
 def calm_garbage_collector():

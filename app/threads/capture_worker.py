@@ -35,7 +35,9 @@ class Packet:
     """One processed frame-set: index, source time, the cameras' pictures (QImage or None), the FrameFit,
     the capture status (CameraStatus per camera), the set's skew, the cameras' Intrinsics and ids, how
     many times the source has looped, and (``frames``) each camera's frame number in its source, which a shot
-    taken of this frame-set keeps."""
+    taken of this frame-set keeps. ``captured_s``: when the frame-set was captured on the host's monotonic clock
+    (a live camera's stamp of the set's oldest frame, taken as its grab returned; a file's: when its frames were
+    read, a file having no grab), NaN when not known: the start of the app's latency (``puppetcam bench app``)."""
 
     index: int
     time_s: float
@@ -50,6 +52,7 @@ class Packet:
     adopted: int = 0  # how many chosen poses (flipped limbs) the tracker had adopted before this frame
     limbs: tuple = ()  # the fit's per-limb depth configuration (puppetcam.solve.flips), () without a pose
     frames: tuple = ()  # each camera's frame number in its source (None where it had none): where a shot came from
+    captured_s: float = float("nan")
 
 
 class CaptureWorker(QThread):
@@ -61,6 +64,8 @@ class CaptureWorker(QThread):
         {camera id: ColourProfile}, colours learned for one camera, which it is tracked with instead
     loop : start files again when they end; pace : play files at their fps (False: as fast as possible)
     isolate : detect and solve in a separate process, so the solver never holds the GUI thread's GIL
+    publisher : a started :class:`puppetcam.stream.Publisher`: every solved frame is streamed from this thread
+        (it never blocks), with the cameras' ids so the world's reference camera is found
     """
 
     frame_ready = pyqtSignal()
@@ -69,8 +74,9 @@ class CaptureWorker(QThread):
     ended = pyqtSignal()
 
     def __init__(self, opener, puppet, *, profile=None, camera_profiles=None, loop=True, pace=True,
-                 tracker_options=None, isolate=False, parent=None):
+                 tracker_options=None, isolate=False, publisher=None, parent=None):
         super().__init__(parent)
+        self.publisher = publisher
         self._opener = opener
         self.puppet = puppet
         self.profile = profile or default_profile(puppet)
@@ -232,6 +238,7 @@ class CaptureWorker(QThread):
             fs = multi.read()
             while fs is not None and fs.index < skip_to and not self._stop.is_set():
                 fs = multi.read()  # seeking: decode up to the frame sought without solving
+            read_at = time.monotonic()
             if fs is None:
                 return "end"
             states = tuple((s.state, s.reason) for s in fs.status)
@@ -256,14 +263,19 @@ class CaptureWorker(QThread):
             cams = self._cams
             times = [f.timestamp_s for f in fs.frames if f is not None]
             time_s = float(min(times)) if times else 0.0
+            # live cameras stamp with the host's monotonic clock: the set is as old as its oldest frame
+            captured_s = float(min(times)) if multi.live and times else read_at
             fit, overlays = self._solver.step(images, fs.index, time_s)
+            if self.publisher is not None:
+                self.publisher.camera_ids = ids
+                self.publisher.publish_frame(fit)
             with self._lock:
                 sizes = self._display_sizes
             pictures = tuple(None if o is None else to_qimage(fit_picture(o, sizes[c] if c < len(sizes) else None))
                              for c, o in enumerate(overlays))
             packet = Packet(fs.index, time_s, pictures, fit, fs.status, fs.skew_s, tuple(cams), ids, loops,
                             tuple(images), self._adopted, tuple(self._solver.limb_codes),
-                            tuple(None if f is None else f.index for f in fs.frames))
+                            tuple(None if f is None else f.index for f in fs.frames), captured_s)
             self._publish(packet)
             n_rate += 1
             now = time.monotonic()

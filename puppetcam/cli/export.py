@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..export.names import CONVENTIONS
+from .options import add_bvh_names_argument
+
 
 def register(sub):
     p = sub.add_parser(
@@ -25,6 +28,11 @@ def register(sub):
     p.add_argument("--height-m", type=float, default=None,
                    help="scale the figure to this standing height in metres, 0.001 to 1000 (default: the puppet's "
                         "own size)")
+    add_bvh_names_argument(p)
+    p.add_argument("--gltf-names", choices=list(CONVENTIONS), default="puppet",
+                   help="joint (bone) names in the glTF, as --bvh-names")
+    p.add_argument("--no-gltf-mesh", dest="gltf_mesh", action="store_false",
+                   help="glTF without the generated body (a box per bone) bound to the skin")
     p.add_argument("--gltf-sampling", choices=["auto", "sampled"], default="auto",
                    help="auto: keys with STEP/LINEAR when every key uses that mode, else samples at --fps")
     p.set_defaults(func=_run)
@@ -34,6 +42,7 @@ def _run(args):
     from ..export.bvh import write_bvh
     from ..export.common import check_fps, check_height_m
     from ..export.gltf import write_gltf
+    from ..export.names import joint_names
     from ..export.tables import write_csv, write_json
     from ..project import load_project
 
@@ -43,14 +52,19 @@ def _run(args):
     check_height_m(args.height_m, name="--height-m")
     project = load_project(args.project)
     timeline = project.timeline
+    if args.bvh:
+        joint_names(timeline.puppet, args.bvh_names)  # a puppet the table does not cover: before any file
+    if args.gltf:
+        joint_names(timeline.puppet, args.gltf_names)
     if len(timeline) == 0:
         raise ValueError(f"{args.project}: the timeline has no keys: nothing to export")
     options = {"fps": args.fps, "height_m": args.height_m}
     if args.bvh:
-        n = write_bvh(args.bvh, timeline, **options)
+        n = write_bvh(args.bvh, timeline, names=args.bvh_names, **options)
         print(f"wrote {args.bvh} ({n} frames at {args.fps:g} fps)")
     if args.gltf:
-        files = write_gltf(args.gltf, timeline, sampling=args.gltf_sampling, embed=not args.gltf_bin, **options)
+        files = write_gltf(args.gltf, timeline, sampling=args.gltf_sampling, embed=not args.gltf_bin,
+                           mesh=args.gltf_mesh, names=args.gltf_names, **options)
         print(f"wrote {', '.join(str(f) for f in files)}")
     if args.json:
         n = write_json(args.json, timeline, **options)

@@ -9,7 +9,8 @@ puppet joint, so each joint's channels are its local rotation ``R_local`` as int
 degrees: ``R = Rz(z) @ Rx(x) @ Ry(y)``, the channel order being the order the rotations apply in, which is how
 Blender, bvhio and MotionBuilder read BVH. The root's rotation and position are its placement in the world frame
 (y up). Euler angles are made continuous from frame to frame (no jumps of 360 degrees, the nearer of the two
-Euler solutions) so that importers that interpolate between frames turn the short way.
+Euler solutions) so that importers that interpolate between frames turn the short way. ``names`` writes the
+joints under another convention's names (Mixamo's: :mod:`puppetcam.export.names`).
 
 The file is built as a :class:`BvhDocument` (hierarchy plus a motion table) and then serialised. A value the file
 cannot hold (a NaN or an infinity, e.g. a position too large for the scale) is refused with a ValueError naming the
@@ -29,6 +30,7 @@ from ..model.puppet import Puppet
 from ..model.rotations import euler_from_matrix
 from ..timeline import Samples, Timeline
 from .common import DEFAULT_FPS, check_export, check_finite, sample_for_export
+from .names import joint_names
 
 ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
 JOINT_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
@@ -93,9 +95,12 @@ def channel_names(puppet: Puppet):
     return [f"{puppet.joints[i].name} {c}" for i in order for c in (ROOT_CHANNELS if i == 0 else JOINT_CHANNELS)]
 
 
-def bvh_document(puppet: Puppet, samples: Samples, *, scale=1.0) -> BvhDocument:
-    """The file of ``samples`` (ValueError naming the joint, channel and time of a value that is not finite)."""
+def bvh_document(puppet: Puppet, samples: Samples, *, scale=1.0, names="puppet") -> BvhDocument:
+    """The file of ``samples`` with the joints named by the convention ``names``
+    (:func:`puppetcam.export.names.joint_names`; ValueError naming the joint, channel and time of a value that is
+    not finite)."""
     order = depth_first(puppet)
+    file_names = joint_names(puppet, names)
 
     def build(i):
         j = puppet.joints[i]
@@ -104,7 +109,7 @@ def bvh_document(puppet: Puppet, samples: Samples, *, scale=1.0) -> BvhDocument:
         if not kids:
             stub = np.asarray(j.offset_m, dtype=float) * END_SITE_FRACTION
             end = stub * scale if np.linalg.norm(stub) > 0 else np.array([0.0, 0.1 * puppet.height_m * scale, 0.0])
-        return BvhJoint(j.name, np.asarray(j.offset_m, dtype=float) * scale,
+        return BvhJoint(file_names[i], np.asarray(j.offset_m, dtype=float) * scale,
                         ROOT_CHANNELS if i == 0 else JOINT_CHANNELS, tuple(build(k) for k in kids), end)
 
     for j in puppet.joints:
@@ -151,7 +156,7 @@ def format_bvh(doc: BvhDocument) -> str:
 
 
 def write_bvh(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAULT_FPS,
-              height_m: float | None = None) -> int:
+              height_m: float | None = None, names: str = "puppet") -> int:
     """Sample ``timeline`` at ``fps`` and write it as BVH (atomically).
 
     Parameters
@@ -164,6 +169,9 @@ def write_bvh(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAU
         Frames per second of the motion.
     height_m : float, optional
         Scale the figure to this standing height in metres (default: the puppet's own size).
+    names : {"puppet", "mixamo", "mixamorig"}, default "puppet"
+        The joint names written: the puppet's own, Mixamo's (``Hips``, ``LeftArm``, ...) or Mixamo's with the
+        ``mixamorig:`` prefix of its downloaded rigs (:mod:`puppetcam.export.names`, docs/export.md).
 
     Returns
     -------
@@ -174,7 +182,8 @@ def write_bvh(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAU
     ------
     ValueError
         Before anything is written, for an fps, height_m or frame count out of bounds
-        (:mod:`puppetcam.export.common`) or a value that is not finite.
+        (:mod:`puppetcam.export.common`), a value that is not finite, an unknown ``names`` or a puppet with
+        joints that convention has no name for.
 
     Examples
     --------
@@ -188,8 +197,13 @@ def write_bvh(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAU
     49
     >>> open("rest.bvh").readline().strip()
     'HIERARCHY'
+    >>> puppetcam.export.write_bvh("rest_mixamo.bvh", timeline, names="mixamo")
+    61
+    >>> open("rest_mixamo.bvh").read().splitlines()[1]
+    'ROOT Hips'
     """
     fps, scale = check_export(timeline, fps=fps, height_m=height_m, kind="bvh")
-    doc = bvh_document(timeline.puppet, sample_for_export(timeline, fps), scale=scale)
+    joint_names(timeline.puppet, names)  # before the sampling
+    doc = bvh_document(timeline.puppet, sample_for_export(timeline, fps), scale=scale, names=names)
     atomic_write_text(path, format_bvh(doc))
     return doc.motion.shape[0]

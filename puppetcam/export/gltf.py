@@ -1,9 +1,18 @@
 """glTF 2.0 export (.gltf with the buffer embedded as base64 or in a .bin beside it, or binary .glb).
 
 One node per joint, parented like the puppet, each with its rest offset as translation (times the export
-scale); the root node carries the figure's placement in the world frame (y up, as glTF wants). One animation
-with a rotation channel per joint (quaternions, stored x, y, z, w as glTF orders them: the only place puppetcam
-writes that order) and a translation channel for the root.
+scale); the root node's animation carries the figure's placement in the world frame (y up, as glTF wants). One
+animation with a rotation channel per joint (quaternions, stored x, y, z, w as glTF orders them: the only place
+puppetcam writes that order) and a translation channel for the root.
+
+**Skin.** The joint nodes are a glTF skin (``skins[0]``: the joints in puppet order, the root as ``skeleton``, an
+inverse bind matrix per joint) and, with ``mesh=True`` (the default), a generated body bound to it
+(:mod:`puppetcam.export.gltf_mesh`: a box per bone, every vertex following one joint, ``JOINTS_0``/``WEIGHTS_0``
+and normals) on a node of its own at the scene's root, as glTF asks of a skinned mesh. Blender 5's importer makes
+an armature of the skin with or without the mesh (of joint nodes without a skin it made empties); three.js and
+game engines show a skeleton only through a skinned mesh. ``mesh=False`` leaves the body out (the validator then
+notes the skin as possibly unused, an info). The nodes' own transforms are the bind pose (the rest pose standing
+on the floor), so a viewer that does not play the animation shows the figure at rest, its body in place.
 
 **Interpolation.** A glTF sampler has one interpolation for all its keys, a puppetcam key one per segment:
 
@@ -40,8 +49,11 @@ from ..fileio import atomic_write_bytes, atomic_write_text
 from ..model.batch_rotations import concatenate_quaternions, normalise_quaternions, smooth_quaternion_trajectory
 from ..timeline import Timeline
 from .common import DEFAULT_FPS, check_finite, check_fps, check_frames, export_scale
+from .gltf_mesh import bind_positions, puppet_mesh
+from .names import joint_names
 
-FLOAT = 5126
+FLOAT, UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT = 5126, 5121, 5123, 5125
+ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963  # bufferView targets of vertex attributes and of indices
 SAMPLINGS = ("auto", "sampled")
 STEP_EDGE_S = 1e-4  # a stepped segment's last sample, this long before the next key
 
@@ -91,8 +103,10 @@ def _sample_times(timeline: Timeline, fps):
     return t[keep]
 
 
-def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto") -> GltfAsset:
+def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto", mesh=True,
+               names="puppet") -> GltfAsset:
     puppet = timeline.puppet
+    node_names = joint_names(puppet, names)
     mode = _choose(timeline, sampling)
     times_s = _sample_times(timeline, fps) if mode == "SAMPLED" else timeline.times
     check_frames(timeline, fps, kind="glb", frames=len(times_s))
@@ -117,14 +131,16 @@ def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto
 
     chunks, views, accessors = [], [], []
 
-    def add_view(data: bytes):
+    def add_view(data: bytes, target=None):
         offset = sum(len(c) for c in chunks)
         chunks.append(_pad4(data))
         views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(data)})
+        if target is not None:
+            views[-1]["target"] = target
         return len(views) - 1
 
-    def add_accessor(view, array, kind, minmax=False):
-        acc = {"bufferView": view, "componentType": FLOAT, "count": int(array.shape[0]), "type": kind}
+    def add_accessor(view, array, kind, minmax=False, component=FLOAT):
+        acc = {"bufferView": view, "componentType": component, "count": int(array.shape[0]), "type": kind}
         if minmax:
             a = array.reshape(array.shape[0], -1)
             acc["min"] = [float(v) for v in a.min(axis=0)]
@@ -143,30 +159,72 @@ def gltf_asset(timeline: Timeline, *, fps=DEFAULT_FPS, scale=1.0, sampling="auto
     samplers.append({"input": time_acc, "output": acc, "interpolation": interp})
     channels.append({"sampler": len(samplers) - 1, "target": {"node": 0, "path": "translation"}})
 
+    # the nodes' own transforms: the bind pose (rest rotations are the identity, glTF's default)
+    bind_at = bind_positions(puppet, scale=scale).astype(np.float32)
     nodes = []
     for i, j in enumerate(puppet.joints):
-        node = {"name": j.name, "rotation": [float(v) for v in q_xyzw[0, i]]}
-        node["translation"] = ([float(v) for v in root_t[0]] if i == 0
-                               else [float(v) for v in offsets[i]])
+        node = {"name": node_names[i], "translation": [float(v) for v in (bind_at[0] if i == 0 else offsets[i])]}
         kids = list(puppet.children(i))
         if kids:
             node["children"] = kids
         nodes.append(node)
+    # the inverse bind matrices: every joint frame is parallel to the world's at bind, so each is a translation
+    # by minus the joint's bind position (column major, as glTF stores a MAT4)
+    ibm = np.tile(np.eye(4, dtype=np.float32), (N, 1, 1))
+    ibm[:, :3, 3] = -bind_positions(puppet, scale=scale)
+    ibm_cols = np.ascontiguousarray(ibm.transpose(0, 2, 1))
+    skin = {"name": puppet.name, "joints": list(range(N)), "skeleton": 0,
+            "inverseBindMatrices": add_accessor(add_view(ibm_cols.tobytes()), ibm_cols, "MAT4")}
+    scene_nodes = [0]
+    meshes = []
+    body = puppet_mesh(puppet, scale=scale) if mesh else None
+    if body is not None and len(body.indices):
+        meshes.append({"name": f"{puppet.name} body", "primitives": [_primitive(body, N, add_view, add_accessor)]})
+        nodes.append({"name": f"{puppet.name} body", "mesh": 0, "skin": 0})
+        scene_nodes.append(len(nodes) - 1)
     buffer = b"".join(chunks)
     doc = {
         "asset": {"version": "2.0", "generator": f"puppetcam {__version__}",
-                  "extras": {"format": "puppetcam.gltf", "version": 1, "puppet": puppet.name,
+                  # version 2: the joints are a skin, the nodes' own transforms the bind pose, the body a mesh
+                  "extras": {"format": "puppetcam.gltf", "version": 2, "puppet": puppet.name,
                              "interpolation": mode.lower(), "fps": float(fps) if mode == "SAMPLED" else None,
-                             "scale": scale, "world": "y up, metres times scale"}},
+                             "scale": scale, "world": "y up, metres times scale", "body": bool(meshes)}},
         "scene": 0,
-        "scenes": [{"name": puppet.name, "nodes": [0]}],
+        "scenes": [{"name": puppet.name, "nodes": scene_nodes}],
         "nodes": nodes,
+        "skins": [skin],
         "animations": [{"name": "puppetcam", "samplers": samplers, "channels": channels}],
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [{"byteLength": len(buffer)}],
     }
+    if meshes:
+        doc["meshes"] = meshes
     return GltfAsset(doc, buffer)
+
+
+def _primitive(body, n_joints, add_view, add_accessor):
+    """The body's triangles: positions (with the bounds glTF requires), normals, one joint per vertex with
+    weight 1 (the other three slots joint 0 with weight 0: the validator warns of a zero weight on another joint)."""
+    positions = body.positions.astype(np.float32)
+    normals = body.normals.astype(np.float32)
+    V = len(positions)
+    jtype, jcomp = (np.uint8, UNSIGNED_BYTE) if n_joints <= 256 else (np.uint16, UNSIGNED_SHORT)
+    joints = np.zeros((V, 4), jtype)
+    joints[:, 0] = body.joints
+    weights = np.zeros((V, 4), np.float32)
+    weights[:, 0] = 1.0
+    itype, icomp = (np.uint16, UNSIGNED_SHORT) if V < 65535 else (np.uint32, UNSIGNED_INT)
+    indices = body.indices.astype(itype)
+    attributes = {
+        "POSITION": add_accessor(add_view(positions.tobytes(), ARRAY_BUFFER), positions, "VEC3", minmax=True),
+        "NORMAL": add_accessor(add_view(normals.tobytes(), ARRAY_BUFFER), normals, "VEC3"),
+        "JOINTS_0": add_accessor(add_view(joints.tobytes(), ARRAY_BUFFER), joints, "VEC4", component=jcomp),
+        "WEIGHTS_0": add_accessor(add_view(weights.tobytes(), ARRAY_BUFFER), weights, "VEC4"),
+    }
+    return {"attributes": attributes, "mode": 4,
+            "indices": add_accessor(add_view(indices.tobytes(), ELEMENT_ARRAY_BUFFER), indices, "SCALAR",
+                                    component=icomp)}
 
 
 def glb_bytes(asset: GltfAsset) -> bytes:
@@ -179,7 +237,8 @@ def glb_bytes(asset: GltfAsset) -> bytes:
 
 
 def write_gltf(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFAULT_FPS,
-               height_m: float | None = None, sampling: str = "auto", embed: bool = True) -> list[Path]:
+               height_m: float | None = None, sampling: str = "auto", embed: bool = True,
+               mesh: bool = True, names: str = "puppet") -> list[Path]:
     """Write ``timeline`` as a glTF 2.0 skinned animation, atomically.
 
     Parameters
@@ -192,11 +251,16 @@ def write_gltf(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFA
         The sampling rate where the animation is sampled (see ``sampling``).
     height_m : float, optional
         Scale the figure to this standing height in metres (default: the puppet's own size).
-    sampling : {"auto", "keys", "sampled"}, default "auto"
+    sampling : {"auto", "sampled"}, default "auto"
         Store the keys with glTF's own interpolation where it reproduces them, or samples at ``fps``
         (see :func:`gltf_asset`).
     embed : bool, default True
         For ``.gltf``: the buffer embedded as base64, or (False) in ``NAME.bin`` beside it.
+    mesh : bool, default True
+        Add the generated body bound to the skin (a box per bone), which importers need to make an armature;
+        False writes the skin and the animated joint nodes alone.
+    names : {"puppet", "mixamo", "mixamorig"}, default "puppet"
+        The joint nodes' (and so the bones') names, as :func:`puppetcam.export.write_bvh` takes them.
 
     Returns
     -------
@@ -228,7 +292,11 @@ def write_gltf(path: str | os.PathLike, timeline: Timeline, *, fps: float = DEFA
         raise ValueError(f"{path}: a glTF file must end in .gltf or .glb")
     if len(timeline) == 0:
         raise ValueError("the timeline has no keys: nothing to export")
-    asset = gltf_asset(timeline, fps=check_fps(fps), scale=export_scale(timeline.puppet, height_m), sampling=sampling)
+    if not isinstance(mesh, bool):
+        raise ValueError(f"mesh must be True or False, got {mesh!r}")
+    joint_names(timeline.puppet, names)  # an unknown convention, or a puppet it does not cover: before the work
+    asset = gltf_asset(timeline, fps=check_fps(fps), scale=export_scale(timeline.puppet, height_m), sampling=sampling,
+                       mesh=mesh, names=names)
     if suffix == ".glb":
         atomic_write_bytes(path, glb_bytes(asset))
         return [path]

@@ -44,9 +44,12 @@ def draw_fit(image, puppet: Puppet, camera: Intrinsics, view, pose, *, measured_
     if img.ndim != 3 or img.shape[2] != 3:
         raise ValueError(f"image must be (H, W, 3) uint8 BGR, got shape {img.shape}")
     sk = Skeleton(puppet)
-    _, origin = sk.forward(pose.R_local)
+    R_world, origin = sk.forward(pose.R_local)
     X = origin @ view.R_cam_from_root.T + view.t_cam_from_root
     joints_px = camera.project(X)
+    # the model's markers where they sit (off the joint centres for a version 2 puppet with offsets)
+    markers_px = camera.project(sk.markers_from_frames(R_world, origin) @ view.R_cam_from_root.T
+                                + view.t_cam_from_root)
     shift = 4  # fixed-point bits for sub-pixel drawing
     f = float(1 << shift)
 
@@ -64,9 +67,9 @@ def draw_fit(image, puppet: Puppet, camera: Intrinsics, view, pose, *, measured_
                            cv2.LINE_AA, shift)
                 cv2.circle(img, pt(measured_px[m]), int(r * f), (40, 40, 40), 1, cv2.LINE_AA, shift)
     for m, i in enumerate(puppet.marker_joints):
-        if np.all(np.isfinite(joints_px[i])):
+        if np.all(np.isfinite(markers_px[m])):
             res = np.nan if residuals_px is None else residuals_px[m]
-            cv2.circle(img, pt(joints_px[i]), int((r + 3) * f), residual_colour(res), max(1, r // 3), cv2.LINE_AA,
+            cv2.circle(img, pt(markers_px[m]), int((r + 3) * f), residual_colour(res), max(1, r // 3), cv2.LINE_AA,
                        shift)
     if label:
         cv2.putText(img, label, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)

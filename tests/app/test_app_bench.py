@@ -12,7 +12,7 @@ def test_the_app_benchmark_measures_a_live_window(tmp_path):
     out_json = tmp_path / "app.json"
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
     out = subprocess.run([sys.executable, "-m", "puppetcam", "bench", "app", "--seconds", "2", "--idle-seconds",
-                          "0.5", "--thread", "--json", str(out_json)], capture_output=True, text=True, timeout=240,
+                          "0.5", "--latency-seconds", "2", "--thread", "--json", str(out_json)], capture_output=True, text=True, timeout=240,
                          env=env)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "frames shown /s" in out.stdout and "GUI busy longest ms" in out.stdout
@@ -24,6 +24,11 @@ def test_the_app_benchmark_measures_a_live_window(tmp_path):
     assert math.isfinite(busy) and report["gui_busy_median_ms"] <= report["gui_busy_p99_ms"] <= busy
     assert report["gui_event_longest_ms"] <= busy + 1e-6  # a stretch holds at least its longest event
     assert 0.0 < report["gui_busy_fraction"] < 1.0
+    # the latency run: pictures of the paced cameras painted, each at least as old as its fit took
+    assert "latency median ms" in out.stdout and report["latency_frames"] > 5
+    assert 0.0 < report["latency_median_ms"] <= report["latency_p95_ms"] <= report["latency_max_ms"] < 10_000
+    assert 0.0 < report["latency_to_fit_median_ms"] <= report["latency_to_fit_p95_ms"]
+    assert report["latency_to_fit_median_ms"] <= report["latency_max_ms"]
 
 
 def test_the_app_benchmark_refuses_bad_options():

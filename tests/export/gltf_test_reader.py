@@ -37,10 +37,13 @@ def read(path):
 def accessor(doc, buffer, index):
     acc = doc["accessors"][index]
     view = doc["bufferViews"][acc["bufferView"]]
-    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc["type"]]
-    assert acc["componentType"] == 5126
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc["type"]]
+    dtype = {5126: "<f4", 5121: "u1", 5123: "<u2", 5125: "<u4"}[acc["componentType"]]
     start = view["byteOffset"] + acc.get("byteOffset", 0)
-    a = np.frombuffer(buffer, dtype="<f4", count=acc["count"] * width, offset=start).astype(float)
+    a = np.frombuffer(buffer, dtype=dtype, count=acc["count"] * width, offset=start)
+    a = a.astype(float) if acc["componentType"] == 5126 else a.astype(int)
+    if acc["type"] == "MAT4":  # column major
+        return a.reshape(acc["count"], 4, 4).transpose(0, 2, 1)
     return a.reshape(acc["count"], width) if width > 1 else a
 
 
@@ -55,6 +58,21 @@ def _sample(times, values, interpolation, t, rotation):
         wa, wb = a[:, [3, 0, 1, 2]], b[:, [3, 0, 1, 2]]
         return quaternion_slerp_batch(wa, wb, u)[:, [1, 2, 3, 0]]
     return a + u[:, None] * (b - a)
+
+
+def node_world_matrices(doc):
+    """(nodes, 4, 4) world matrices of the nodes' own transforms (no animation)."""
+    n = len(doc["nodes"])
+    local = np.tile(np.eye(4), (n, 1, 1))
+    for i, node in enumerate(doc["nodes"]):
+        q = np.array(node.get("rotation", [0, 0, 0, 1]), float)
+        local[i, :3, :3] = matrices_from_quaternions(q[None, [3, 0, 1, 2]])[0]
+        local[i, :3, 3] = node.get("translation", [0, 0, 0])
+    parent = {c: p for p, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
+    world = np.empty_like(local)
+    for i in range(n):  # parents are listed first by puppetcam
+        world[i] = world[parent[i]] @ local[i] if i in parent else local[i]
+    return world
 
 
 def node_world_positions(doc, buffer, t):

@@ -4,6 +4,7 @@ import pytest
 from puppetcam.export.bvh import bvh_document, euler_tracks, format_bvh, write_bvh
 from puppetcam.export.common import export_scale
 from puppetcam.model.rotations import matrix_from_axis_angle, matrix_from_euler
+from puppetcam.timeline import Timeline
 from export_helpers import export_timeline, fk_world_positions
 
 bvhio = pytest.importorskip("bvhio", reason="bvhio (the third-party BVH reader) is in the test extras")
@@ -62,3 +63,51 @@ def test_hierarchy_follows_the_puppet(puppet, rng):
     text = format_bvh(doc)
     assert text.count("JOINT ") == len(puppet.joints) - 1
     assert text.count("End Site") == sum(1 for i in range(len(puppet.joints)) if not puppet.children(i))
+
+
+@pytest.mark.parametrize("names", ["mixamo", "mixamorig"])
+def test_mixamo_names_keep_the_motion(tmp_path, puppet, rng, names):
+    """The same motion under Mixamo's names: bvhio finds each renamed joint where puppetcam's joint is."""
+    from puppetcam.export.names import MIXAMO, joint_names
+
+    tl = export_timeline(puppet, rng)
+    write_bvh(tmp_path / "plain.bvh", tl, fps=12)
+    write_bvh(tmp_path / "named.bvh", tl, fps=12, names=names)
+    file_names = joint_names(puppet, names)
+    assert file_names[puppet.index("l_shoulder")].endswith("LeftArm") and len(set(file_names)) == len(file_names)
+    assert set(MIXAMO) == set(puppet.joint_names)
+    got = _read_positions(tmp_path / "named.bvh", file_names)
+    want = _read_positions(tmp_path / "plain.bvh", puppet.joint_names)
+    assert np.array_equal(got, want)
+    text = (tmp_path / "named.bvh").read_text()
+    assert text.splitlines()[1] == f"ROOT {file_names[0]}" and "pelvis" not in text
+
+
+def test_names_the_puppet_lacks_are_refused_by_name(tmp_path, puppet, rng):
+    from dataclasses import replace
+
+    tl = export_timeline(puppet, rng)
+    with pytest.raises(ValueError, match="names must be one of puppet, mixamo, mixamorig, got 'rigify'"):
+        write_bvh(tmp_path / "x.bvh", tl, names="rigify")
+    tail = replace(puppet.joints[-1], name="tail")
+    other = replace(puppet, joints=puppet.joints[:-1] + (tail,))
+    with pytest.raises(ValueError, match=r"joints the mixamo names do not cover: tail .*names='puppet'"):
+        write_bvh(tmp_path / "x.bvh", Timeline(other, list(tl.keys)), names="mixamo")
+    assert not (tmp_path / "x.bvh").exists()
+
+
+def test_the_export_command_writes_the_names_asked_for(tmp_path, puppet, rng):
+    from puppetcam.cli import main
+    from puppetcam.project import Project, save_project
+
+    project = tmp_path / "p.puppetcam"
+    save_project(project, Project.for_puppet(puppet, timeline=export_timeline(puppet, rng)))
+    out = tmp_path / "out.bvh"
+    assert main(["export", str(project), "--bvh", str(out), "--bvh-names", "mixamorig", "--gltf",
+                 str(tmp_path / "out.glb"), "--no-gltf-mesh", "--gltf-names", "mixamo"]) == 0
+    assert out.read_text().splitlines()[1] == "ROOT mixamorig:Hips"
+    from gltf_test_reader import read
+
+    doc, _ = read(tmp_path / "out.glb")
+    assert "meshes" not in doc and len(doc["skins"]) == 1
+    assert [n["name"] for n in doc["nodes"][:3]] == ["Hips", "Spine", "Head"]
