@@ -6,6 +6,8 @@ Layout of a session folder::
     cam0.avi, cam1.avi      one video per camera (MJPG or FFV1 in AVI)
     cam0.calib.yaml         a copy of the camera's calibration, when one was given
     cam0.timestamps.tsv     while recording only: each frame's set and time as it reaches the video
+    puppet.toml             optional: the puppet the session was recorded with (a measured one, as
+                            ``puppetcam calibrate puppet`` writes), replayed with when no other is given
 
 The manifest lists, per camera, its video, frame size, rate, calibration file and one timestamp per *set*
 (lockstep read) in seconds from the start of the session, ``null`` where the camera had no frame in that set;
@@ -34,9 +36,17 @@ from .video import VideoFileSource
 
 logger = logging.getLogger(__name__)
 
+SESSION_PUPPET_NAME = "puppet.toml"
+
 __all__ = ["CODECS", "MANIFEST_NAME", "SESSION_FORMAT", "SESSION_VERSION", "RecordedCameraSource", "Session",
            "SessionCamera", "dumps_manifest", "load_session", "manifest_document", "open_session",
-           "recover_session"]
+           "recover_session", "session_puppet"]
+
+
+def session_puppet(folder):
+    """The puppet file a session folder carries (``puppet.toml`` beside its manifest), or None."""
+    path = Path(folder) / SESSION_PUPPET_NAME
+    return path if path.is_file() and (Path(folder) / MANIFEST_NAME).is_file() else None
 
 
 def load_session(folder):

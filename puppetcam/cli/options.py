@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 from ..calibration.board import BoardSpec, aruco_dictionary_names, load_board_json
+from ..export.names import CONVENTIONS
 
 
 def parse_assignments(values, option, allowed=None):
@@ -57,3 +58,42 @@ def board_from_args(args):
     cols, rows = parse_squares(args.squares)
     return BoardSpec(kind=args.kind, squares_x=cols, squares_y=rows, square_m=args.square_mm / 1000.0,
                      marker_m=args.marker_mm / 1000.0, dictionary=args.dictionary, legacy=args.legacy)
+
+
+def add_bvh_names_argument(parser):
+    """``--bvh-names``: the naming convention of the BVH's joints (puppetcam.export.names)."""
+    parser.add_argument("--bvh-names", choices=list(CONVENTIONS), default="puppet",
+                        help="joint names in the BVH: the puppet's own, Mixamo's (Hips, LeftArm, ...) or Mixamo's "
+                             "with the mixamorig: prefix of its downloaded rigs (docs/export.md)")
+
+
+def add_replay_arguments(parser):
+    """The options of a replay that ``puppetcam replay`` and ``puppetcam batch`` share (``--keys``, ``--nth``,
+    ``--calibration``, ``--colours``, ``--puppet``, ``--overlay``, ``--fps``, ``--height-m``, ``--bvh-names``);
+    :func:`replay_options` reads them back."""
+    parser.add_argument("--keys", choices=["holds", "every", "nth"], default="holds", help="which frames become keys")
+    parser.add_argument("--nth", type=int, default=10, help="with --keys nth: every this many frames")
+    parser.add_argument("--calibration", action="append", metavar="YAML",
+                        help="intrinsics YAML per camera, in order (default: the session's, else a 60 degree FOV "
+                             "guess)")
+    parser.add_argument("--colours", action="append", metavar="PROFILE",
+                        help="marker colour profile ('puppetcam colours learn'): once for every camera, or once per "
+                             "camera in camera order (cameras see hues differently); default: the puppet's colours")
+    parser.add_argument("--puppet", metavar="FILE",
+                        help="puppet definition (default: the session's own puppet.toml if it carries one, else the "
+                             "bundled mannequin)")
+    parser.add_argument("--overlay", action="store_true", help="also write overlay videos and pictures of the fit")
+    parser.add_argument("--fps", type=float, default=30.0, help="frame rate of the exported animation")
+    parser.add_argument("--height-m", type=float, default=None, help="export scale: the character's standing height")
+    add_bvh_names_argument(parser)
+
+
+def replay_options(args):
+    """The checked :class:`~puppetcam.batch.ReplayOptions` of :func:`add_replay_arguments`' options (ValueError
+    naming the option)."""
+    from ..batch.spec import ReplayOptions
+
+    return ReplayOptions(keys=args.keys, nth=args.nth, calibrations=tuple(args.calibration) if args.calibration
+                         else None, colours=tuple(args.colours) if args.colours else None, puppet=args.puppet,
+                         overlay=args.overlay, fps=args.fps, height_m=args.height_m,
+                         bvh_names=args.bvh_names).check()

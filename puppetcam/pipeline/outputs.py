@@ -30,16 +30,17 @@ def frames_csv(report: ReplayReport) -> str:
     return buf.getvalue()
 
 
-def write_project(project, out_dir, *, name="animation", fps=30.0, height_m=None):
+def write_project(project, out_dir, *, name="animation", fps=30.0, height_m=None, bvh_names="puppet"):
     """Save ``project`` into ``out_dir`` (created) as ``name.puppetcam``, and when it has keys its timeline as
-    BVH, glTF and a JSON table; returns {what: path}."""
+    BVH (its joints named by the convention ``bvh_names``: :mod:`puppetcam.export.names`), glTF and a JSON table;
+    returns {what: path}."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"project": out / f"{name}.puppetcam"}
     save_project(paths["project"], project)
     if len(project.timeline):
         paths["bvh"] = out / f"{name}.bvh"
-        write_bvh(paths["bvh"], project.timeline, fps=fps, height_m=height_m)
+        write_bvh(paths["bvh"], project.timeline, fps=fps, height_m=height_m, names=bvh_names)
         paths["gltf"] = out / f"{name}.gltf"
         write_gltf(paths["gltf"], project.timeline, fps=fps, height_m=height_m)
         paths["json"] = out / f"{name}.json"
@@ -60,25 +61,29 @@ def shots_csv(report: ShotsReport) -> str:
     return buf.getvalue()
 
 
-def write_shot_outputs(report: ShotsReport, out_dir, *, name="shots", fps=30.0, height_m=None):
+def write_shot_outputs(report: ShotsReport, out_dir, *, name="shots", fps=30.0, height_m=None, bvh_names="puppet"):
     """Write a keyed shot folder's results into ``out_dir``: the project (keys with their shot sets), the
     animation files and ``shots.csv``; returns {what: path}. Key the folder with ``project_dir=out_dir`` so the
     shot sources are relative to the project."""
     out = Path(out_dir)
-    paths = write_project(report.to_project(name=name), out, name=name, fps=fps, height_m=height_m)
+    paths = write_project(report.to_project(name=name, fps=fps), out, name=name, fps=fps, height_m=height_m,
+                          bvh_names=bvh_names)
     paths["shots"] = out / "shots.csv"
     atomic_write_text(paths["shots"], shots_csv(report))
     return paths
 
 
-def write_outputs(report: ReplayReport, out_dir, *, name="animation", fps=30.0, height_m=None, overlay=None):
+def write_outputs(report: ReplayReport, out_dir, *, name="animation", fps=30.0, height_m=None, overlay=None,
+                  bvh_names="puppet"):
     """Write the replay's results into ``out_dir`` (created); returns {what: path}.
 
     overlay : an :class:`~puppetcam.export.overlay.OverlayVideo` that watched the replay (its videos and the
     best frame-set's pictures are listed too)
     """
     out = Path(out_dir)
-    animation = write_project(report.to_project(name=name), out, name=name, fps=fps, height_m=height_m)
+    # the project keeps the frame rate its animation files were written at
+    animation = write_project(report.to_project(name=name, fps=fps), out, name=name, fps=fps, height_m=height_m,
+                              bvh_names=bvh_names)
     paths = {"project": animation.pop("project")}  # listed in the order replay always printed them
     paths["frames"] = out / "frames.csv"
     atomic_write_text(paths["frames"], frames_csv(report))

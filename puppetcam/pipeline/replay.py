@@ -11,6 +11,7 @@ import logging
 import math
 import os
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from ..project import CameraEntry, Project, SourceEntry
 from ..timeline import Timeline
 from .keys import key_selector
 from .framefit import FrameFit
+from .parallel import Prefetch, check_workers, default_workers, detection_pool
 from .review import reviewer
 from .tracker import Tracker
 
@@ -54,7 +56,8 @@ class ReplayReport:
     """timeline : the keys made; rows : one FrameRow per frame-set; cameras : their Intrinsics; camera_ids : in
     order; paths : what was replayed (a session folder, or one video per camera); is_session : which;
     profiles : per camera the colour profile it was tracked with (None: the puppet's own colours); warnings :
-    what the replay had to work around (a calibration made at another image size)."""
+    what the replay had to work around (a calibration made at another image size); calibration_files : per camera
+    the intrinsics YAML given for it (absolute), None for the session's own or a guess."""
 
     timeline: Timeline
     rows: tuple
@@ -64,6 +67,7 @@ class ReplayReport:
     is_session: bool
     profiles: tuple = ()
     warnings: tuple = ()
+    calibration_files: tuple = ()
 
     @property
     def source(self):
@@ -87,6 +91,11 @@ class ReplayReport:
         """Frame-sets in which some camera should have had a frame and had none."""
         return sum(bool(r.fell_out) for r in self.rows)
 
+    @property
+    def fell_out_cameras(self):
+        """The ids of the cameras that fell out of some frame-set, sorted."""
+        return tuple(sorted({c for r in self.rows for c in r.fell_out}))
+
     def summary(self):
         """A short table: frames, keys, mean RMS, the failed frames and the sets a camera fell out of."""
         failed = [r for r in self.rows if r.failed]
@@ -96,17 +105,17 @@ class ReplayReport:
             lines.append(f"  frame {r.index} ({r.time_s:.2f} s): {r.reason}")
         if len(failed) > 5:
             lines.append(f"  ... and {len(failed) - 5} more")
-        out = [r for r in self.rows if r.fell_out]
-        if out:
-            cams = sorted({c for r in out for c in r.fell_out})
-            lines.append(f"{'camera fell out':<14}{len(out)} frame-sets ({', '.join(cams)}: damaged, truncated or "
-                         f"lost video; solved from the other cameras, flagged in frames.csv)")
+        if self.fell_out_frames:
+            cams = ", ".join(self.fell_out_cameras)
+            lines.append(f"{'camera fell out':<14}{self.fell_out_frames} frame-sets ({cams}: damaged, truncated or "
+                         "lost video; solved from the other cameras, flagged in frames.csv)")
         lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
     def to_project(self, *, name: str = "animation", fps: float | None = None) -> Project:
         """The replay as a :class:`~puppetcam.project.Project`: the puppet, the timeline, every camera with the
-        intrinsics it was tracked with, the sources (absolute paths) and the colour profiles.
+        intrinsics it was tracked with (and the calibration file given for it), the sources (absolute paths) and
+        the colour profiles.
 
         Parameters
         ----------
@@ -137,7 +146,8 @@ class ReplayReport:
         extra = {} if fps is None else {"fps": fps}
         return Project.for_puppet(
             self.timeline.puppet, name=name, timeline=self.timeline, sources=sources,
-            cameras=[CameraEntry(cid, cam) for cid, cam in zip(self.camera_ids, self.cameras)],
+            cameras=[CameraEntry(cid, cam, calibration_file=f) for cid, cam, f in
+                     zip(self.camera_ids, self.cameras, self.calibration_files or [None] * len(self.cameras))],
             colour_profile=shared, camera_colour_profiles=own, **extra)
 
 
@@ -236,7 +246,8 @@ def camera_profiles(profile, n_cameras, puppet: Puppet):
 
 def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = "holds", nth: int = 10,
            profile=None, calibrations: PathLike | Sequence[PathLike | None] | None = None, progress=None,
-           on_frame: Callable | None = None, tracker_options: dict | None = None) -> ReplayReport:
+           on_frame: Callable | None = None, tracker_options: dict | None = None,
+           on_key: Callable | None = None, workers: int | None = None) -> ReplayReport:
     """Replay a recording through the tracker and key it.
 
     Parameters
@@ -263,6 +274,17 @@ def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = 
         keep nothing heavy.
     tracker_options : dict, optional
         Keyword options for :class:`Tracker`.
+    on_key : callable, optional
+        Called with each :class:`~puppetcam.timeline.Keyframe` as soon as it is made (a live stream's key events).
+    workers : int, optional
+        How many threads work on the take. 1: the calling thread reads, detects and solves, one step after the
+        other. N >= 2: the next frame-sets are decoded on a thread of their own (a few ahead, in order) and up
+        to N of a frame-set's cameras are detected at once (the calling thread does one of them); the solves
+        stay in frame order on the calling thread, since each frame's search goes around the previous frame's
+        solve. The result is the same to the last bit whatever ``workers`` is, and ``on_frame``, ``on_key`` and
+        ``progress`` are called on the calling thread, in frame order. Every thread has ended when replay
+        returns or raises. Default: the cores this process may use, at most one per camera (at least 2 where
+        there are two cores), see :func:`puppetcam.pipeline.parallel.default_workers`.
 
     Returns
     -------
@@ -273,7 +295,8 @@ def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = 
     Raises
     ------
     ValueError
-        A path that is not a path, calibrations or profiles that do not match the cameras, no frames.
+        A path that is not a path, calibrations or profiles that do not match the cameras, no frames, ``workers``
+        not a whole number >= 1.
 
     Examples
     --------
@@ -287,8 +310,13 @@ def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = 
     mean RMS px   0...
     failed frames 0
     """
+    workers = None if workers is None else check_workers(workers)
     paths = _as_paths(paths)
     multi, cams, camera_ids = open_sources(paths, calibrations=calibrations)
+    workers = default_workers(len(camera_ids)) if workers is None else workers
+    given = [None] * len(camera_ids) if calibrations is None else \
+        _as_paths(calibrations, name="calibrations", allow_none=True)
+    calibration_files = tuple(None if c is None else str(c.resolve()) for c in given)
     profiles = camera_profiles(profile, len(camera_ids), puppet)
     detectors = [MarkerDetector(p or default_profile(puppet), puppet.marker_names) for p in profiles]
     # a doubtful fit is keyed with the fit check's note, as the app keys one
@@ -297,34 +325,47 @@ def replay(paths: PathLike | Sequence[PathLike], puppet: Puppet, *, keys: str = 
     made = []
     warned = []
     tracker = None
-    with multi:
+    with ExitStack() as stack:  # closed in reverse: the detection threads, the decoding thread, the videos
+        stack.enter_context(multi)
         props = multi.properties()
         cams = _fit_calibrations(cams, camera_ids, props, warned)
-        for frame_set in multi:
+        frame_sets = multi if workers == 1 else stack.enter_context(Prefetch(multi))
+        pool = detection_pool(workers, len(camera_ids))
+        if pool is not None:
+            stack.callback(pool.shutdown, cancel_futures=True)
+        for frame_set in frame_sets:
             images = [None if f is None else f.image for f in frame_set.frames]
             if tracker is None:
                 # a video without calibration gets the default guess for the size it delivers
                 cams = [c if c is not None else _guess(cid, props.get(cid), img, warned)
                         for c, cid, img in zip(cams, camera_ids, images)]
-                tracker = Tracker(puppet, cams, detectors, **(tracker_options or {}))
+                tracker = Tracker(puppet, cams, detectors, executor=pool, **(tracker_options or {}))
             times = [f.timestamp_s for f in frame_set.frames if f is not None]
             # a set where every camera dropped its frame still gets a time, right after the last one
             time_s = float(min(times)) if times else (rows[-1].time_s + 1e-3 if rows else 0.0)
             fit = tracker.step(images, index=frame_set.index, time_s=time_s)
             rows.append(_row(fit, frame_set.fell_out))
-            made += selector.feed(fit)
+            new = selector.feed(fit)
+            made += new
+            if on_key is not None:
+                for key in new:
+                    on_key(key)
             if on_frame is not None:
                 on_frame(fit, images, tracker.cameras)
             if progress is not None:
                 progress.update(1)
-    made += selector.finish()
+    last = selector.finish()
+    made += last
+    if on_key is not None:
+        for key in last:
+            on_key(key)
     if tracker is None:
         raise ValueError(f"{paths[0]}: no frames to replay")
     timeline = Timeline(puppet, made)
     paths = tuple(Path(p) for p in paths)
     is_session = len(paths) == 1 and (paths[0] / MANIFEST_NAME).is_file()
     return ReplayReport(timeline, tuple(rows), tuple(cams), tuple(camera_ids), paths, is_session, tuple(profiles),
-                        tuple(warned))
+                        tuple(warned), calibration_files)
 
 
 def _fit_calibrations(cams, camera_ids, properties, warned):

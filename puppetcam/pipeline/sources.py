@@ -8,7 +8,7 @@ from pathlib import Path
 from ..calibration.yaml_io import load_intrinsics
 from ..capture import DeviceMode, MultiCapture, source_from_spec
 from ..capture.session import MANIFEST_NAME, load_session
-from ..data import SAMPLES_DIR
+from ..data import sample_session, sample_sessions
 from ..model import Intrinsics
 from ..project import SourceEntry
 from ..project.document import resolve_source
@@ -51,9 +51,17 @@ class SourceSpec:
 
     @classmethod
     def sample(cls, name=DEFAULT_SAMPLE):
-        """A bundled sample session (sample_videos/NAME, see :mod:`puppetcam.data`); a wrong name is reported when
-        the capture opens it, not here."""
-        return cls(paths=(str(SAMPLES_DIR / name),))
+        """A bundled sample recording (:func:`puppetcam.data.sample_session`).
+
+        ValueError naming the bundled recordings for a name that is not one (the shot folder ``"shots"`` is no
+        recording: ``puppetcam shots`` keys it); FileNotFoundError when the samples are not installed."""
+        recordings = sample_sessions("recording")
+        if name not in recordings:
+            shots = f" ({name!r} is a shot folder: key it with 'puppetcam shots {name}')" \
+                if name in sample_sessions("shots") else ""
+            raise ValueError(f"unknown sample recording {name!r}; the bundled ones are {', '.join(recordings)}"
+                             f"{shots}")
+        return cls(paths=(str(sample_session(name)),))
 
     @property
     def is_session(self):

@@ -61,11 +61,14 @@ class Tracker:
     roi_margin_px : search only this far around predicted markers (None: the whole image)
     recover : search the whole images and solve cold when tracking around the predictions fails (see above)
     adapt_colours : follow each camera's hues as its white balance drifts
+    executor : a :class:`concurrent.futures.Executor` (threads) to detect a frame-set's cameras on alongside the
+        calling thread, which does one of them (None: one after the other). The results are the same: the
+        detectors keep no state while detecting, and each camera's detection is put back in camera order.
     """
 
     def __init__(self, puppet: Puppet, cameras, detector, *, options: SolverOptions | None = None,
                  rig: Rig | None = None, lock_rig_after: int | None = 15, roi_margin_px: float | None = 40.0,
-                 recover: bool = True, adapt_colours: bool = True):
+                 recover: bool = True, adapt_colours: bool = True, executor=None):
         self.puppet = puppet
         self._skeleton = skeleton(puppet)
         self.cameras = list(cameras)
@@ -95,6 +98,7 @@ class Tracker:
         self.roi_margin_px = roi_margin_px
         self.recover = bool(recover)
         self.adapt_colours = bool(adapt_colours)
+        self.executor = executor
         self._adapters = [None] * len(self.cameras)
         self._previous = None
         self._previous_found = None  # (C,) markers each camera found last frame
@@ -104,6 +108,10 @@ class Tracker:
         self._radius_samples = []  # marker radius in metres, from well-seen markers of good fits
         self._predicted = None  # (result, pixels, depth) of the last prediction
         self._marker_radius_m = None
+        # each marker's physical radius relative to the puppet's median one: the tracker learns one size (how big
+        # the markers really look) and expects each marker at its share of it (all 1.0 for a version 1 puppet)
+        radii = self.puppet.marker_radii_m
+        self._relative_radius = radii / float(np.median(radii))
 
     @property
     def rig_locked(self):
@@ -111,7 +119,8 @@ class Tracker:
 
     @property
     def marker_radius_m(self):
-        """The markers' radius learned from the fits so far (metres), or None before there is enough."""
+        """The markers' radius learned from the fits so far (metres), or None before there is enough: of a marker
+        of the puppet's median ``marker_radius_m`` (the others are expected in proportion to theirs)."""
         return self._marker_radius_m
 
     def set_detector(self, camera, detector: MarkerDetector):
@@ -180,19 +189,42 @@ class Tracker:
         if previous is not None and not whole:
             predicted, depth = self._predictions(previous)
         figure = self._predictions(around)[0] if around is not None else None
-        out = {}
+        jobs = {}
         for c in cams:
             if images[c] is None:
-                out[c] = None
-                continue
-            kw = {}
-            if figure is not None:
-                kw = {"search_box": _grown_box(figure[c], self.roi_margin_px)}
+                jobs[c] = None
+            elif figure is not None:
+                jobs[c] = {"search_box": _grown_box(figure[c], self.roi_margin_px)}
             elif predicted is not None:
-                kw = {"predicted_px": predicted[c], "roi_margin_px": self.roi_margin_px}
-                if self._marker_radius_m is not None:
-                    kw["expected_radius_px"] = self.cameras[c].focal_px * self._marker_radius_m / depth[c]
-            out[c] = self.detectors[c].detect(images[c], **kw)
+                jobs[c] = self._around(c, predicted, depth)
+            else:
+                jobs[c] = {}
+        return self._detect_each(images, jobs)
+
+    def _around(self, c, predicted, depth):
+        """The detect options of camera ``c``'s search around ``predicted`` (C, M, 2) at ``depth`` (C, M)."""
+        kw = {"predicted_px": predicted[c], "roi_margin_px": self.roi_margin_px}
+        if self._marker_radius_m is not None:
+            kw["expected_radius_px"] = (self.cameras[c].focal_px * self._marker_radius_m
+                                        * self._relative_radius / depth[c])
+        return kw
+
+    def _detect_each(self, images, jobs):
+        """{camera: Detection, or None where its options are None} for ``jobs`` {camera: detect options}; with
+        an executor the cameras but the first are detected on it while this thread does the first (and any the
+        executor has not started by then)."""
+        todo = [c for c, kw in jobs.items() if kw is not None]
+        futures = {}
+        if self.executor is not None and len(todo) > 1:
+            futures = {c: self.executor.submit(self.detectors[c].detect, images[c], **jobs[c]) for c in todo[1:]}
+        out = {}
+        for c, kw in jobs.items():
+            if kw is None:
+                out[c] = None
+            elif c in futures and not futures[c].cancel():  # not started yet: this thread does it instead
+                out[c] = futures[c].result()
+            else:
+                out[c] = self.detectors[c].detect(images[c], **kw)
         return out
 
     def _predictions(self, result):
@@ -315,12 +347,7 @@ class Tracker:
                 and dets[c] is not None and not dets[c].found.all()]
         if not cams:
             return result, points, dets, found
-        again = {}
-        for c in cams:
-            kw = {"predicted_px": after[c], "roi_margin_px": self.roi_margin_px}
-            if self._marker_radius_m is not None:
-                kw["expected_radius_px"] = self.cameras[c].focal_px * self._marker_radius_m / depth[c]
-            again[c] = self.detectors[c].detect(images[c], **kw)
+        again = self._detect_each(images, {c: self._around(c, after, depth) for c in cams})
         gained = {c: d for c, d in again.items() if int(d.found.sum()) > int(dets[c].found.sum())}
         if not gained:
             return result, points, dets, found
@@ -381,7 +408,8 @@ class Tracker:
             ok = good[c] & np.isfinite(points[c, :, 0])
             whole = ok & (det.coverage >= 0.9) & np.isfinite(depth[c])
             if whole.any():  # the physical radius, from markers seen whole: radius_px * depth / focal
-                self._radius_samples.extend((det.radius_px[whole] * depth[c][whole] / self.cameras[c].focal_px))
+                self._radius_samples.extend((det.radius_px[whole] * depth[c][whole] / self.cameras[c].focal_px)
+                                            / self._relative_radius[whole])
             if self.adapt_colours and ok.any():
                 adapter = self._adapters[c]
                 if adapter is None:

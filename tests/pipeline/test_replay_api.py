@@ -51,3 +51,17 @@ def test_videos_become_one_source_per_camera(puppet):
     project = report.to_project(fps=24)
     assert [(s.kind, s.camera_id) for s in project.sources] == [("video", "cam0"), ("video", "cam1")]
     assert project.fps == 24.0 and len(project.cameras) == 2
+    # the calibration file each camera was tracked with is kept (a guess has none)
+    assert [c.calibration_file for c in project.cameras] == [str((folder / "cam0.calib.yaml").resolve()), None]
+
+
+def test_the_saved_project_keeps_the_frame_rate_and_calibrations(puppet, tmp_path):
+    folder = sample_session("keyframes")
+    calibs = [folder / "cam0.calib.yaml", folder / "cam1.calib.yaml"]
+    report = replay(folder, puppet, calibrations=calibs)
+    paths = write_outputs(report, tmp_path, name="take", fps=24.0)
+    saved = load_project(paths["project"])
+    assert saved.fps == 24.0  # the frame rate the animation files were written at, not the default 30
+    assert [c.calibration_file for c in saved.cameras] == [str(p.resolve()) for p in calibs]
+    session_own = replay(folder, puppet, keys="nth", nth=45).to_project()
+    assert [c.calibration_file for c in session_own.cameras] == [None, None]  # the session names its own

@@ -36,8 +36,9 @@ def test_the_replay_command_saves_the_notes(tmp_path, capsys):
 
     out = tmp_path / "out"
     assert main(["replay", str(sample_session("keyframes")), "--keys", "nth", "--nth", "5", "--out", str(out),
-                 "--quiet"]) == 0
+                 "--quiet", "--bvh-names", "mixamorig"]) == 0
     timeline = load_project(out / "animation.puppetcam").timeline
+    assert (out / "animation.bvh").read_text().splitlines()[1] == "ROOT mixamorig:Hips"  # the names asked for
     flagged = [k for k in timeline if k.review]
     assert flagged and len(flagged) < len(timeline)
     assert all(line.strip() for k in flagged for line in k.review.splitlines())
