@@ -3,7 +3,8 @@
 Run under a virtual screen:  xvfb-run -a .venv/bin/python scripts/screenshots.py [--out DIR]
 
 Opens the app on the bundled sample session, captures a few keys as the puppet moves, and saves PNGs of the
-main window to docs/screenshots/, and one of the one-camera alternatives picture (a synthetic figure). The
+main window to docs/screenshots/, one of the one-camera alternatives picture (a synthetic figure) and one of
+Tools > Measure the puppet fed with the marker pixels of a synthetic random puppet in 12 held poses. The
 live-view benchmark is ``puppetcam bench app`` (app/bench.py).
 """
 
@@ -105,6 +106,34 @@ def alternatives_shot(app, out_dir):
     return path
 
 
+def measure_shot(app, out_dir, autosave_dir):
+    """Tools > Measure the puppet after 12 held poses of a synthetic random puppet (off-centre markers, two
+    cameras of unknown focal length) were taken: the estimates, their uncertainty and the advice."""
+    import numpy as np
+
+    from puppetcam.model import default_intrinsics, default_puppet
+    from puppetcam.synth.selfcal import selfcal_session
+
+    window = MainWindow(Document(autosave_dir=autosave_dir), confirm=lambda title, text: True,
+                        inform=lambda title, text: print(f"{title}: {text}", file=sys.stderr), isolate=False)
+    window.show()
+    window.actions["measure_puppet"].trigger()
+    dialog = window.measure_puppet
+    session = selfcal_session(default_puppet(), np.random.default_rng(3), frame_sets=12, cameras=2)
+    guesses = [default_intrinsics(c.width, c.height) for c in session.cameras]
+    for pts in session.points:
+        dialog.take(pts[0], guesses, ("cam0", "cam1"))
+        wait_for(app, lambda: not dialog.estimating, timeout=60.0)
+    dialog.resize(1200, 760)
+    pump(app, 0.5)
+    path = out_dir / "measure_puppet.png"
+    dialog.grab().save(str(path))
+    dialog.close()
+    window.document.undo.setClean()
+    window.close()
+    return path
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(ROOT / "docs" / "screenshots"))
@@ -115,6 +144,7 @@ def main(argv=None):
         for p in screenshots(app, Path(args.out), Path(tmp)):
             print(f"wrote {p}")
         print(f"wrote {alternatives_shot(app, Path(args.out))}")
+        print(f"wrote {measure_shot(app, Path(args.out), Path(tmp))}")
     return 0
 
 

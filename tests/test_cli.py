@@ -41,6 +41,8 @@ def test_bench_single_writes_the_report(tmp_path, capsys):
                     "median_ms", "p95_ms"):
             assert key in row
     assert report["config"]["held_out_clips"] == ["kick", "punch", "walk"]
+    assert [r["weight_px"] for r in report["hidden_end_rows"]] == [0.0, 0.25]
+    assert all("median_hidden_err_pct" in r for r in report["hidden_end_rows"]) and "hidden" in table
     assert main(["bench", "single", "-n", "0"]) == 2
 
 

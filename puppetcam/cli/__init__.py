@@ -13,12 +13,13 @@ import logging
 import sys
 
 from .. import __version__
-from . import bench, calibrate, colours, demo, export, record, replay, shots, solve, synth
+from ..fields import error_line
+from . import batch, bench, blender_addon, calibrate, colours, demo, export, record, replay, shots, solve, synth
 from .plugins import COMMANDS as PLUGIN_COMMANDS, register_plugins
 
 # each module adds its subcommand; keep this list in the order --help shows them (the installed packages'
 # commands come right after demo)
-COMMANDS = [demo, record, calibrate, replay, shots, solve, export, synth, colours, bench]
+COMMANDS = [demo, record, calibrate, replay, batch, shots, solve, export, synth, colours, blender_addon, bench]
 
 
 def build_parser():
@@ -57,9 +58,3 @@ def main(argv=None):
         # caught here, so a bug still shows its traceback.
         print(f"puppetcam {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 2
-
-
-def error_line(exc, limit=400):
-    """The one-line message of an error for the command line (whitespace runs and newlines become one space)."""
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= limit else text[:limit - 1] + "\u2026"

@@ -126,7 +126,81 @@ def register(sub):
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_shots)
 
+    p = kinds.add_parser(
+        "stream", help="the live pose stream into the Blender add-on: publisher cost, latency, drops, poses/s",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Streams the 'walk' sample's solved frames from a publisher in this process to the Blender "
+                    "add-on running in real Blender (bpy, Blender as a Python module, in a subprocess: python3 -m venv "
+                    ".venv-blender && .venv-blender/bin/pip install -e '.[blender]'), first at --rate poses/s for --seconds, then at --fast-rate for "
+                    "--fast-seconds. Prints the publisher's cost per frame, the latency from a solved frame to "
+                    "its pose applied in bpy, drops, and the poses per second delivered and applied. See "
+                    "puppetcam/bench/stream.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--seconds", type=float, default=10.0, help="length of the paced phase")
+    p.add_argument("--rate", type=float, default=60.0, help="poses per second of the paced phase")
+    p.add_argument("--fast-seconds", type=float, default=3.0, help="length of the fast phase")
+    p.add_argument("--fast-rate", type=float, default=500.0, help="poses per second of the fast phase")
+    p.add_argument("--python", default=None,
+                   help="the Python with bpy (default: $PUPPETCAM_BPY_PYTHON, the checkout's .venv-blender, or this one)")
+    p.set_defaults(func=_stream)
+
+    p = kinds.add_parser(
+        "selfcal", help="measuring the puppet and the cameras from the puppet itself (bundle adjustment)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Seeded synthetic sessions of held poses of random puppets (bones +-20 %%, markers off-centre, "
+                    "50-85 degree cameras, 0.5 px noise): 2 cameras, and 1 camera with 3 shots per pose, 10, 20 and "
+                    "30 frame-sets, calibrated from the mannequin and the 60 degree guess. Bone, marker offset, "
+                    "focal and rig errors, the time, and a replay of held-out poses with the measured, the true "
+                    "and the template puppet. See puppetcam/bench/selfcal.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--puppets", "-n", type=int, default=5, help="random puppets per row")
+    p.add_argument("--seed", type=int, default=2000, help="first seed (developed on 1-6; 1000-1004 seen once)")
+    p.add_argument("--no-replay", action="store_true", help="skip the replay of held-out poses")
+    p.add_argument("--rendered", action="store_true",
+                   help="draw every frame-set as images and detect the markers (hidden ones missing, the detector's "
+                        "errors) instead of Gaussian noise on every marker; slower")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_selfcal)
+
+    p = kinds.add_parser(
+        "batch", help="a batch of takes sequential, on local processes and on Dask; simulated scaling",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Copies the bundled sessions (keyframes and walk in turn) into --takes takes in a temporary "
+                    "folder and replays them as 'puppetcam batch' does: in this process, on --jobs local worker "
+                    "processes and on a Dask LocalCluster of --jobs workers, --rounds rounds interleaved (the first "
+                    "cold, reported apart). Prints each executor's time and its speed-up over sequential (the "
+                    "median of the rounds' ratios), Dask's per-task overhead, and a simulated scaling table for "
+                    "1-64 workers from the measured take costs (list scheduling: docs/batch.md); then one take (the "
+                    "walk sample) replayed with --workers 1 and --jobs threads, interleaved, with the check that "
+                    "both give the same result to the last bit. See puppetcam/bench/batch.py.")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
+    p.add_argument("--takes", type=int, default=8, help="takes in the batch")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes of the parallel executors")
+    p.add_argument("--rounds", type=int, default=3, help="rounds of every executor (the first is cold)")
+    p.add_argument("--no-dask", action="store_true", help="leave Dask out (it is not installed)")
+    p.add_argument("--within-rounds", type=int, default=5, metavar="N",
+                   help="rounds of the within-one-take part (the walk sample replayed with --workers 1 and --jobs, "
+                        "interleaved); 0 leaves it out")
+    p.add_argument("--quiet", action="store_true", help="no line per round")
+    p.set_defaults(func=_batch)
+
     register_plugins(kinds, BENCHMARKS)  # installed packages' benchmarks: the app adds `bench app`
+
+
+def _batch(args):
+    from ..bench import batch as bench
+
+    if not 1 <= args.takes <= 1000:
+        raise ValueError(f"--takes must be from 1 to 1000, got {args.takes}")
+    if args.jobs < 1:
+        raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.rounds < 2:
+        raise ValueError(f"--rounds must be at least 2 (the first is cold), got {args.rounds}")
+    if args.within_rounds < 0:
+        raise ValueError(f"--within-rounds must be 0 or more, got {args.within_rounds}")
+    report = bench.run(takes=args.takes, jobs=args.jobs, rounds=args.rounds, dask=not args.no_dask,
+                       progress=not args.quiet, within_rounds=args.within_rounds)
+    return show_report(bench, report, args.json)
 
 
 def _replay(args):
@@ -212,6 +286,18 @@ def _shots(args):
     return show_report(bench, report, args.json)
 
 
+def _selfcal(args):
+    from ..bench import selfcal as bench
+    from ..model.puppet import default_puppet
+
+    if args.puppets < 1:
+        raise ValueError(f"--puppets must be at least 1, got {args.puppets}")
+    report = bench.run(default_puppet(), bench.SelfcalBenchConfig(puppets=args.puppets, seed=args.seed,
+                                                                  replay=not args.no_replay, rendered=args.rendered),
+                       progress=not args.quiet)
+    return show_report(bench, report, args.json)
+
+
 def _capture(args):
     from ..bench import capture as bench
 
@@ -220,6 +306,16 @@ def _capture(args):
     if args.repeats < 1:
         raise ValueError(f"--repeats must be at least 1, got {args.repeats}")
     report = bench.run(bench.CaptureBenchConfig(frames=args.frames, codec=args.codec, repeats=args.repeats))
+    return show_report(bench, report, args.json)
+
+
+def _stream(args):
+    from ..bench import stream as bench
+
+    if not (args.seconds > 0 and args.fast_seconds > 0 and 1 <= args.rate <= 1000 and 1 <= args.fast_rate <= 5000):
+        raise ValueError("--seconds and --fast-seconds must be positive, --rate in [1, 1000], --fast-rate in [1, 5000]")
+    report = bench.run(load_puppet(default_puppet_path()), seconds=args.seconds, rate_hz=args.rate,
+                       fast_seconds=args.fast_seconds, fast_rate_hz=args.fast_rate, python=args.python)
     return show_report(bench, report, args.json)
 
 

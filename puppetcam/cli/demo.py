@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from types import SimpleNamespace
 
+from .options import add_bvh_names_argument
+
 KEYS = {"keyframes": "holds", "walk": "every"}  # held poses make keys; the walk is motion capture
 
 
@@ -19,22 +21,24 @@ def register(sub):
                     "BVH, glTF, JSON, an overlay video and picture per camera and a plot of the fit to --out.")
     p.add_argument("--sample", choices=sorted(KEYS), default="keyframes", help="which bundled session")
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (created)")
+    add_bvh_names_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
 
 def _run(args):
-    return run_sample(args.sample, out=args.out, quiet=args.quiet)
+    return run_sample(args.sample, out=args.out, quiet=args.quiet, bvh_names=args.bvh_names)
 
 
-def run_sample(sample, *, out="out/demo", quiet=False):
+def run_sample(sample, *, out="out/demo", quiet=False, bvh_names="puppet"):
     """Replay bundled sample ``sample`` into the folder ``out``; returns the exit code."""
     from ..data import sample_session
     from . import replay
 
     session = sample_session(sample)
     opts = SimpleNamespace(sources=[str(session)], out=out, keys=KEYS[sample], nth=10, calibration=None,
-                           colours=None, puppet=None, overlay=True, fps=30.0, height_m=None, quiet=quiet)
+                           colours=None, puppet=None, overlay=True, fps=30.0, height_m=None, quiet=quiet,
+                           stream=None, stream_wait=0.0, bvh_names=bvh_names, workers=None)
     print(f"replaying the bundled sample '{sample}' ({session})")
     code = replay.run(opts, name=sample)
     print(f"\nopen {Path(out) / f'{sample}.bvh'} in Blender (File > Import > Motion Capture (.bvh)), "

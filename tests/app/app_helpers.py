@@ -27,10 +27,12 @@ class Answers:
         self.warnings.append((title, text))
 
 
-def make_window(qtbot, tmp_path, *, spec=None, opener=None, yes=True, start=True, pace=False, isolate=False):
+def make_window(qtbot, tmp_path, *, spec=None, opener=None, yes=True, start=True, pace=False, isolate=False,
+                stream=None):
     answers = Answers(yes)
     doc = Document(autosave_dir=tmp_path / "autosave")
-    window = MainWindow(doc, confirm=answers.confirm, inform=answers.inform, pace=pace, isolate=isolate)
+    window = MainWindow(doc, confirm=answers.confirm, inform=answers.inform, pace=pace, isolate=isolate,
+                        stream=stream)
     qtbot.addWidget(window, before_close_func=lambda w: w.stop_capture())
     window.show()
     if start:
@@ -64,3 +66,32 @@ def wheel(widget, x, y, steps=1):
     ev = QWheelEvent(pos, widget.mapToGlobal(pos), QPoint(0, 0), QPoint(0, 120 * steps), Qt.MouseButton.NoButton,
                      Qt.KeyboardModifier.NoModifier, Qt.ScrollPhase.NoScrollPhase, False)
     QApplication.sendEvent(widget, ev)
+
+
+def one_camera_packet(seed=3):
+    """(puppet, problem, Packet) of one camera seeing a seeded random pose of the mannequin, solved: a live
+    one-camera fit with depth choices, for the limb flip and picker tests."""
+    import math
+
+    import numpy as np
+
+    from app.threads.capture_worker import Packet
+    from puppetcam.capture import CameraStatus
+    from puppetcam.model import default_puppet
+    from puppetcam.pipeline import FrameFit
+    from puppetcam.solve import solve
+    from puppetcam.synth.problems import make_problem
+
+    puppet = default_puppet()
+    pr = make_problem(puppet, np.random.default_rng(seed), n_cameras=1, noise_px=0.5)
+    result = solve(puppet, pr.points_px, pr.cameras)
+    fit = FrameFit(7, 0.25, pr.points_px, result, False)
+    status = (CameraStatus("cam0", "ok", "", 1, 0, 0, 0),)
+    return puppet, pr, Packet(7, 0.25, (None,), fit, status, math.nan, tuple(pr.cameras), ("cam0",), 0)
+
+
+def show_packet(window, packet):
+    """``packet`` as the window's live frame, without a worker: the 3D view and the limbs follow it."""
+    window.packet = packet
+    window.view3d.set_live(window.live_fit)
+    window.flips.sync()

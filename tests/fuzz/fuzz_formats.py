@@ -36,7 +36,11 @@ class Format:
 # --- seeds -------------------------------------------------------------------------------------------------------
 
 def _puppet_seeds(folder, puppet):
-    return [MANNEQUIN.read_bytes()]
+    from puppetcam.model import puppet_to_dict
+    from puppetcam.model.puppet_writer import puppet_toml
+
+    offset = puppet.with_marker_offsets({"l_elbow": [0.0, -0.004, 0.009]}).with_marker_radii({"head": 0.011})
+    return [MANNEQUIN.read_bytes(), puppet_toml(puppet_to_dict(offset)).encode()]  # versions 1 and 2
 
 
 def _calibration_seeds(folder, puppet):
@@ -181,7 +185,15 @@ def _pose_prior_seeds(folder, puppet):
 def _shot_manifest_seeds(folder, puppet):
     doc = json.loads((SAMPLES / "shots" / "shots.json").read_text())
     doc["poses"][1]["shots"][0]["frame"] = 212  # a video's frame
-    return [(SAMPLES / "shots" / "shots.json").read_bytes(), json.dumps(doc).encode("utf-8")]
+    rig = json.loads(json.dumps(doc))  # version 2: a locked rig of two cameras, two shots of one moment
+    rig["version"] = 2
+    rig["cameras"] = [{"id": "cam0", "calibration": "cam0.calib.yaml", "R_cam_from_rig": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                       "t_cam_from_rig": [0, 0, 0]},
+                      {"id": "cam1", "R_cam_from_rig": [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], "t_cam_from_rig": [-0.3, 0, 0.2]}]
+    rig["poses"][0]["shots"][0].update(moment="1")
+    rig["poses"][0]["shots"][1].update(moment="1", camera="cam1")
+    return [(SAMPLES / "shots" / "shots.json").read_bytes(), json.dumps(doc).encode("utf-8"),
+            json.dumps(rig).encode("utf-8")]
 
 
 # --- loaders and the checks of what they load --------------------------------------------------------------------
@@ -211,6 +223,8 @@ def _check_puppet(p, puppet):
         assert np.all(j.sigma > 0) and np.all(j.limits[:, 0] <= j.limits[:, 1])
         assert -1 <= j.parent < i and isinstance(j.name, str)
         assert j.dof != "hinge" or abs(np.linalg.norm(j.axis) - 1) < 1e-9
+        _finite(j.marker_offset_m)
+        assert np.linalg.norm(j.marker_offset_m) <= 0.5 * p.height_m and 0 < j.marker_radius_m <= 0.25 * p.height_m
 
 
 def _load_calibration(path, puppet):
@@ -353,6 +367,8 @@ def _check_shot_manifest(folder, puppet):
         assert 1 <= len(pose.shots) <= MAX_SHOTS, "shots per pose"
         for s in pose.shots:
             assert s.path and s.frame >= 0 and s.camera in folder.camera_ids, "shot file, frame or camera"
+            assert s.moment is None or (isinstance(s.moment, str) and s.moment), "shot moment"
+    assert not folder.rig_poses or folder.rig is not None, "a rig of two or more cameras"
 
 
 def _check_session(s, puppet):

@@ -252,3 +252,11 @@ def test_a_project_made_with_live_cameras_opens_them_again_with_their_mode_and_c
     qtbot.waitUntil(lambda: other.packet is not None, timeout=15000)
     assert {c.device for c in fake_cameras.instances} == {0, "/dev/video2"}
     assert all(c.props.get(cv2.CAP_PROP_FPS) == 15.0 for c in fake_cameras.instances)
+
+
+def test_the_app_reports_a_wrong_sample_before_opening_a_window(capsys, tmp_path):
+    from puppetcam.cli import main
+
+    assert main(["app", "--sample", "dance", "--no-layout", "--autosave-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown sample recording 'dance'; the bundled ones are keyframes, walk" in err
