@@ -81,7 +81,8 @@ def _replay_error(truth, session, puppet, cameras, rig, rng, poses):
     return float(np.nanmean(errs)) if np.isfinite(errs).any() else math.nan, int(np.isnan(errs).sum())
 
 
-def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, replay=True, rendered=False):
+def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, replay=True, rendered=False,
+            weigh=True):
     rng = np.random.default_rng(seed)
     s = selfcal_session(base, rng, frame_sets=frame_sets, cameras=cameras, shots=shots, noise_px=noise_px)
     if rendered:  # the same session, its points detected in drawn images (hidden markers missing)
@@ -90,7 +91,8 @@ def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, rep
     guess = [default_intrinsics(c.width, c.height) for c in s.cameras]
     t0 = time.perf_counter()
     try:
-        res = calibrate_puppet(base, s.points, guess, options=SelfcalOptions(height_m=truth.height_m))
+        res = calibrate_puppet(base, s.points, guess, options=SelfcalOptions(height_m=truth.height_m),
+                               coverage=s.coverage if weigh else None)
     except SelfcalError as exc:
         return {"seed": seed, "failed": str(exc)}
     seconds = time.perf_counter() - t0

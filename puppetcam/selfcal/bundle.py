@@ -58,10 +58,14 @@ class BundleOutcome:
 class Bundle:
     """The problem: the layout's kinematics, the measured points per frame-set and the gauge's start value."""
 
-    def __init__(self, kin: Kinematics, points, image_sizes, *, settings=None):
+    def __init__(self, kin: Kinematics, points, image_sizes, *, settings=None, scales=None, marker_prior=None):
         self.kin = kin
+        # (mean (M, 3), sigma metres): a weak prior on every marker offset, or None
+        self.marker_prior = marker_prior
         self.layout = kin.layout
         self.points = [np.asarray(p, dtype=float) for p in points]
+        # per frame-set (S, C, M): each point's noise over the best points' (1: as good; None: all alike)
+        self.scales = None if scales is None else [np.asarray(s, dtype=float) for s in scales]
         self.image_sizes = np.asarray(image_sizes, dtype=float).reshape(-1, 2)
         self.settings = settings or BundleSettings()
 
@@ -76,6 +80,14 @@ class Bundle:
         row[lay.slices["bones"]] = GAUGE_WEIGHT * counts / total0
         rows.append(GAUGE_WEIGHT * (float(counts @ shared.lengths) - total0) / total0)
         J.append(row)
+        if self.marker_prior is not None:
+            mean, sigma = self.marker_prior
+            for m, (basis, cols) in enumerate(zip(lay.marker_basis, lay.marker_cols)):
+                rows.extend(basis.T @ (shared.marker_offset[m] - mean[m]) / sigma)
+                for k, d in enumerate(basis.T @ basis / sigma):
+                    row = np.zeros(n)
+                    row[cols] = d
+                    J.append(row)
         ni = lay.n_intrinsic_per_camera
         for c in range(lay.n_cameras):
             col = lay.slices["intrinsics"].start + ni * c + 1
@@ -102,11 +114,17 @@ class Bundle:
         norm = np.linalg.norm(r, axis=1)
         return np.where(norm <= h, 1.0, h / np.maximum(norm, 1e-12))
 
+    def _scale(self, f, seen):
+        """(n, 1) the seen points' noise scales of frame-set ``f`` (ones without scales)."""
+        if self.scales is None:
+            return np.ones((int(seen.sum()), 1))
+        return self.scales[f][seen][:, None]
+
     def cost(self, shared, frames, start):
         total = 0.0
-        for state, pts in zip(frames, self.points):
-            r, _, _, _ = frame_residuals(self.kin, shared, state, pts, jacobian=False)
-            total += self._robust(r)
+        for f, (state, pts) in enumerate(zip(frames, self.points)):
+            r, _, _, seen = frame_residuals(self.kin, shared, state, pts, jacobian=False)
+            total += self._robust(r / self._scale(f, seen))
         extra, _ = self._extra(shared, start)
         return total + float(extra @ extra)
 
@@ -119,15 +137,18 @@ class Bundle:
         return float(np.where(norm <= h, sq, 2 * h * norm - h * h).sum())
 
     def normal(self, shared, frames, start):
-        """The arrow-shaped normal equations: (U, g_shared, blocks, cost, n_points, raw_sq) with blocks a list of
-        (V, W, g_local) per frame-set."""
+        """The arrow-shaped normal equations: (U, g_shared, blocks, cost, n_points, (raw_sq, raw_sq_px)) with blocks
+        a list of (V, W, g_local) per frame-set; raw_sq in noise units (the scales), raw_sq_px in pixels."""
         n = self.layout.n_shared
         U = np.zeros((n, n))
         gp = np.zeros(n)
         blocks = []
-        cost, n_points, raw = 0.0, 0, 0.0
-        for state, pts in zip(frames, self.points):
-            r, Jl, Js, _ = frame_residuals(self.kin, shared, state, pts)
+        cost, n_points, raw, raw_px = 0.0, 0, 0.0, 0.0
+        for f, (state, pts) in enumerate(zip(frames, self.points)):
+            r, Jl, Js, seen = frame_residuals(self.kin, shared, state, pts)
+            raw_px += float(np.sum(r * r))
+            scale = self._scale(f, seen)
+            r, Jl, Js = r / scale, Jl / scale[:, :, None], Js / scale[:, :, None]  # residuals in noise units
             w = np.sqrt(self._weights(r))[:, None]
             cost += self._robust(r)
             raw += float(np.sum(r * r))
@@ -142,7 +163,7 @@ class Bundle:
         U += Je.T @ Je
         gp += Je.T @ extra
         cost += float(extra @ extra)
-        return U, gp, blocks, cost, n_points, raw
+        return U, gp, blocks, cost, n_points, (raw, raw_px)
 
     def step(self, U, gp, blocks, lam, *, fix_shared=False):
         """The damped step (shared, per frame-set local) from the normal equations."""
@@ -251,10 +272,10 @@ class Bundle:
                 converged, message = True, "converged"
                 break
         dof = max(2 * n_points - self.layout.n_shared - sum(b[0].shape[0] for b in blocks), 1)
-        sigma2 = raw / dof
+        sigma2 = raw[0] / dof  # in noise units: the covariance is that of the weighted problem
         cov = self.covariance(U, blocks, sigma2)
         outcome = BundleOutcome(iterations=it, converged=converged, cost=cost,
-                                rms_px=math.sqrt(raw / max(n_points, 1)), sigma_px=math.sqrt(sigma2),
+                                rms_px=math.sqrt(raw[1] / max(n_points, 1)), sigma_px=math.sqrt(sigma2),
                                 n_points=n_points, cov_shared=cov, message=message)
         return shared, frames, outcome
 

@@ -33,6 +33,12 @@ MAX_RATIO = 5.0  # a given length more than 5x off the template's is a unit slip
 # about 60 residuals a frame-set, three times the median RMS (nine times its chi-square) is not noise
 OUTLIER_PX = 1.5
 OUTLIER_FACTOR = 3.0
+# A marker sits on its limb's surface, about a limb's radius (3 % of the height on an artist's mannequin) from its
+# joint's axis: a weak prior (this share of the height, per axis) holds the template's offsets where the poses do
+# not fix them (an elbow marker's place along a forearm that seldom bends trades against the upper arm's length,
+# and the detector's bias would pick the trade). Well-fixed offsets are left where the images put them.
+MARKER_PRIOR_FRACTION = 0.05
+FIRST_STAGE_MARKER_PRIOR = 0.01  # the first, coarse fit's marker prior (3 mm per axis on a 30 cm puppet)
 
 
 class SelfcalError(ValueError):
@@ -43,7 +49,9 @@ class SelfcalError(ValueError):
 class SelfcalOptions:
     """symmetric : left and right bones share their lengths; principal_point, k1 : estimate them too;
     height_m : the measured figure's height (scale); bone : (joint name, length in metres) instead; neither: the
-    template's height. huber_px : robust loss threshold; max_iterations : of the bundle adjustment."""
+    template's height. huber_px : robust loss threshold; max_iterations : of the bundle adjustment;
+    marker_prior : the standard deviation, as a share of the height, of a weak prior holding each marker offset near
+    the template's (None: no prior)."""
 
     symmetric: bool = False
     principal_point: bool = False
@@ -52,6 +60,7 @@ class SelfcalOptions:
     bone: tuple | None = None
     huber_px: float | None = 3.0
     max_iterations: int = 100
+    marker_prior: float | None = MARKER_PRIOR_FRACTION
 
     def __post_init__(self):
         if self.height_m is not None and self.bone is not None:
@@ -59,6 +68,10 @@ class SelfcalOptions:
         if self.height_m is not None and not (MIN_HEIGHT_M <= self.height_m <= MAX_HEIGHT_M):
             raise SelfcalError(f"the height must be between {MIN_HEIGHT_M * 100:g} cm and {MAX_HEIGHT_M:g} m, "
                                f"got {self.height_m * 100:g} cm")
+        if self.marker_prior is not None and not (isinstance(self.marker_prior, (int, float))
+                                                  and 0 < self.marker_prior < 1):
+            raise SelfcalError(f"marker_prior must be a share of the height in (0, 1) or None, got "
+                               f"{self.marker_prior!r}")
         if self.bone is not None:
             if not (isinstance(self.bone, tuple) and len(self.bone) == 2):
                 raise SelfcalError(f"bone must be (joint name, length in metres), got {self.bone!r}")
@@ -106,6 +119,7 @@ class PuppetCalibrator:
                                           principal_point=self.options.principal_point, k1=self.options.k1)
         self.kin = Kinematics(self.layout)
         self.points = []
+        self.coverage = []  # per frame-set (S, C, M) each detection's rim coverage, NaN where not known
         self._starts = []  # per frame-set (pose, views) from the solver, None if unsolved
         self._shared = None
         self._frames = {}
@@ -114,8 +128,10 @@ class PuppetCalibrator:
     def n_pose_sets(self):
         return len(self.points)
 
-    def add(self, points_px):
-        """Add one frame-set: (S, C, M, 2) pixels (or (C, M, 2) for one shot). Solves it alone for the start."""
+    def add(self, points_px, coverage=None):
+        """Add one frame-set: (S, C, M, 2) pixels (or (C, M, 2) for one shot). Solves it alone for the start.
+        coverage : (S, C, M) (or (C, M)), optional: the share of each marker's rim its detection saw
+        (``Detection.coverage``); partly covered markers are then weighted by their measured noise."""
         pts = np.asarray(points_px, dtype=float)
         if pts.ndim == 3:
             pts = pts[None]
@@ -124,7 +140,14 @@ class PuppetCalibrator:
             raise SelfcalError(f"a frame-set must have shape (shots, {len(self.cameras)}, {M}, 2), got {pts.shape}")
         if np.isinf(pts).any():
             raise SelfcalError("a frame-set has an infinite coordinate; mark missing markers with NaN")
+        cov = np.full(pts.shape[:3], np.nan)
+        if coverage is not None:
+            given = np.asarray(coverage, dtype=float)
+            if given.shape not in (pts.shape[:3], pts.shape[1:3]):
+                raise SelfcalError(f"a frame-set's coverage must have shape {pts.shape[:3]}, got {given.shape}")
+            cov[:] = given
         self.points.append(pts)
+        self.coverage.append(cov)
         self._starts.append(solve_pose_set(self.template, pts, self.cameras))
         return self
 
@@ -194,8 +217,16 @@ class PuppetCalibrator:
         frames = [self._frames[f] for f in usable]
         settings = BundleSettings(max_iterations=self.options.max_iterations, huber_px=self.options.huber_px)
         dropped = [f for f in range(len(self.points)) if f not in usable]
+        if not warm:
+            # coarse to fine: the bones and cameras first, with the markers held near the template's places, then
+            # everything; freed at once, a marker offset and a bone it trades with can settle into a worse minimum
+            # together (a forearm's marker and the upper arm's length, seen on a puppet with markers missing in
+            # some views)
+            shared, frames, _ = self._bundle(usable, settings, prior=FIRST_STAGE_MARKER_PRIOR).adjust(
+                start_shared, frames, start=start_shared, progress=progress)
+            start_shared = shared
         for attempt in range(3):
-            bundle = Bundle(self.kin, [self.points[f] for f in usable], sizes, settings=settings)
+            bundle = self._bundle(usable, settings)
             shared, frames, outcome = bundle.adjust(start_shared, frames, start=start_shared, progress=progress)
             self._shared = shared
             self._frames.update(dict(zip(usable, frames)))
@@ -225,8 +256,52 @@ class PuppetCalibrator:
                 frames = [frames[k] for k in keep]
                 self._check(usable)
             start_shared = shared
+        scales = self._noise_scales(shared, frames, usable)
+        if scales is not None:  # partly covered markers measured noisier: fit again, each point by its noise
+            bundle = self._bundle(usable, settings, scales=scales)
+            shared, frames, outcome = bundle.adjust(shared, frames, start=start_shared, progress=progress)
+            self._shared = shared
+            self._frames.update(dict(zip(usable, frames)))
         self._check_distinct(shared, frames)
         return result_from_fit(self, shared, frames, outcome, tuple(sorted(dropped)))
+
+    def _bundle(self, usable, settings, scales=None, prior="options"):
+        """The bundle adjustment of the usable frame-sets, with the marker prior of the options (or ``prior``: a
+        share of the height, or None)."""
+        share = self.options.marker_prior if prior == "options" else prior
+        marker_prior = None
+        if share is not None:
+            mean = joint_marker_offsets(self.template)[list(self.layout.marker_joint)]
+            marker_prior = (mean, share * self.template.height_m)
+        return Bundle(self.kin, [self.points[f] for f in usable], [(c.width, c.height) for c in self.cameras],
+                      settings=settings, scales=scales, marker_prior=marker_prior)
+
+    def _noise_scales(self, shared, frames, usable):
+        """Per usable frame-set (S, C, M) noise scales by detection coverage (:mod:`.weights`), from the fit's
+        residuals; None when no coverage is known or every group fits alike."""
+        from .residuals import frame_residuals
+        from .weights import noise_scales
+
+        if not any(np.isfinite(self.coverage[f]).any() for f in usable):
+            return None
+        res, cov, seen_all = [], [], []
+        for f, st in zip(usable, frames):
+            r, _, _, seen = frame_residuals(self.kin, shared, st, self.points[f], jacobian=False)
+            res.append(r)
+            cov.append(self.coverage[f][seen])
+            seen_all.append(seen)
+        flat = noise_scales(np.concatenate(res), np.concatenate(cov))
+        if np.all(flat == 1.0):
+            return None
+        out, k = [], 0
+        for seen in seen_all:
+            scale = np.ones(seen.shape)
+            n = int(seen.sum())
+            scale[seen] = flat[k:k + n]
+            k += n
+            out.append(scale)
+        log.info("noise scales by coverage: %s", np.unique(np.round(flat, 2)))
+        return out
 
     def _current(self, shared):
         """The puppet and cameras of the current estimate at the fitting scale (for re-solving frame-sets)."""
@@ -248,7 +323,7 @@ def _frame_rms(kin, shared, state, points):
 
 
 def calibrate_puppet(template: Puppet, pose_sets, cameras, *, options: SelfcalOptions | None = None,
-                     progress=None) -> SelfcalResult:
+                     progress=None, coverage=None) -> SelfcalResult:
     """Measure ``template``'s bone lengths and marker offsets and the cameras from frame-sets of held poses.
 
     Parameters
@@ -263,6 +338,9 @@ def calibrate_puppet(template: Puppet, pose_sets, cameras, *, options: SelfcalOp
         Symmetry, what to estimate, and the scale.
     progress : callable, optional
         Called as ``progress(stage, done, total)``: ``"solving"`` per frame-set, then ``"adjusting"`` per iteration.
+    coverage : sequence of ndarray, each (S, C, M), optional
+        Per frame-set the share of each marker's rim its detection saw (NaN unknown): partly covered markers are
+        weighted by the noise the fit measures for them.
 
     Returns
     -------
@@ -275,8 +353,11 @@ def calibrate_puppet(template: Puppet, pose_sets, cameras, *, options: SelfcalOp
     """
     cal = PuppetCalibrator(template, cameras, options)
     pose_sets = list(pose_sets)
-    for k, pts in enumerate(pose_sets):
-        cal.add(pts)
+    coverage = [None] * len(pose_sets) if coverage is None else list(coverage)
+    if len(coverage) != len(pose_sets):
+        raise SelfcalError(f"coverage for {len(coverage)} frame-sets, points for {len(pose_sets)}")
+    for k, (pts, cov) in enumerate(zip(pose_sets, coverage)):
+        cal.add(pts, cov)
         if progress is not None:
             progress("solving", k + 1, len(pose_sets))
     it_total = cal.options.max_iterations

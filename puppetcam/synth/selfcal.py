@@ -41,6 +41,7 @@ class SelfcalSession:
     t_root: tuple
     R_cam0_from_world: np.ndarray = None
     t_cam0_from_world: np.ndarray = None
+    coverage: tuple = None  # per frame-set (S, C, M) the detections' rim coverage (rendered sessions), else None
 
 
 def _look(position, target):
@@ -153,16 +154,19 @@ def rendered_session(session: SelfcalSession, rng: np.random.Generator, *, look=
 
     truth = session.truth
     detector = MarkerDetector(default_profile(truth), truth.marker_names)
-    points = []
+    points, coverage = [], []
     for angles, R_roots, t_roots, old in zip(session.angles, session.R_root, session.t_root, session.points):
         pose = pose_from_angles(truth, angles)
         found = np.full(old.shape, np.nan)
+        seen = np.full(old.shape[:3], np.nan)
         for s, (R_root, t_root) in enumerate(zip(R_roots, t_roots)):
             for c, cam in enumerate(session.cameras):
                 view = View(session.R_rig[c] @ R_root, session.R_rig[c] @ t_root + session.t_rig[c])
                 raster = Raster(cam.K, cam.width, cam.height)
                 background = clutter_background(cam.width, cam.height, rng, clutter=False, texture=True)
                 render_figure(raster, truth, pose, view, cam, look=look, background_rgb=background)
-                found[s, c] = detector.detect(degrade(raster.colour, rng, Degradation())).points_px
+                detection = detector.detect(degrade(raster.colour, rng, Degradation()))
+                found[s, c], seen[s, c] = detection.points_px, detection.coverage
         points.append(found)
-    return dataclasses.replace(session, points=tuple(points))
+        coverage.append(seen)
+    return dataclasses.replace(session, points=tuple(points), coverage=tuple(coverage))

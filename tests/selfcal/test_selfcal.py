@@ -116,7 +116,13 @@ def test_a_bone_that_never_bends_is_reported_with_advice():
     flagged = {e.name: e.advice for e in res.unconstrained}
     assert "bone l_elbow" in flagged and "bend the left elbow" in flagged["bone l_elbow"]
     le, re_ = BASE.index("l_elbow"), BASE.index("r_elbow")
-    assert res.bone_std_m[le] > 20 * res.bone_std_m[re_]  # the other arm bends
+    # the other arm bends; the weak marker prior bounds the straight arm's uncertainty (its elbow marker cannot be
+    # far off the limb), without the prior only the images speak
+    assert res.bone_std_m[le] > 4 * res.bone_std_m[re_]
+    bare = calibrate_puppet(BASE, s.points, guess(s), options=SelfcalOptions(height_m=truth.height_m,
+                                                                             marker_prior=None))
+    assert bare.bone_std_m[le] > 20 * bare.bone_std_m[re_]
+    assert "bone l_elbow" in {e.name for e in bare.unconstrained}
     assert "left elbow" in res.summary()
 
 
