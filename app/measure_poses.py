@@ -110,14 +110,18 @@ class HoldTaker:
 
     tolerance : how far (a fraction of the markers' spread in the picture, at least ``min_px``) every marker may
     wander from its mean; min_hold_s : how long it must stay; min_markers : markers each camera must see.
+    After a hold is answered, :attr:`coverage` is the mean rim coverage (C, M) of its detections (NaN where not
+    fed or unseen), for :meth:`puppetcam.selfcal.PuppetCalibrator.add`.
     """
 
     def __init__(self, *, tolerance=0.02, min_px=1.5, min_hold_s=0.6, min_markers=4):
         self.tolerance, self.min_px, self.min_hold_s, self.min_markers = tolerance, min_px, min_hold_s, min_markers
+        self.coverage = None
         self.reset()
 
     def reset(self):
         self._sum = None
+        self._cov_sum = None
         self._count = 0
         self._start = None
         self._taken = False  # the current hold was taken: wait for a move
@@ -130,10 +134,11 @@ class HoldTaker:
             radius.append(max(self.tolerance * spread, self.min_px))
         return np.array(radius)
 
-    def feed(self, points_px, time_s):
-        """points_px : (C, M, 2), NaN unseen. Returns the held frame-set (C, M, 2) when a hold has just lasted
-        ``min_hold_s``, else None."""
+    def feed(self, points_px, time_s, coverage=None):
+        """points_px : (C, M, 2), NaN unseen; coverage : (C, M) the detections' rim coverage, optional. Returns
+        the held frame-set (C, M, 2) when a hold has just lasted ``min_hold_s``, else None."""
         pts = np.asarray(points_px, dtype=float)
+        cov = np.full(pts.shape[:2], np.nan) if coverage is None else np.asarray(coverage, dtype=float)
         if self._start is not None and time_s < self._start:
             self.reset()  # the source started over
         seen = np.isfinite(pts[..., 0])
@@ -147,15 +152,19 @@ class HoldTaker:
             still = same_seen and bool(np.all(np.nan_to_num(dist) <= self._radius(mean)[:, None]))
             if still:
                 self._sum += np.nan_to_num(pts)
+                self._cov_sum += cov
                 self._count += seen
                 if not self._taken and time_s - self._start >= self.min_hold_s:
                     self._taken = True
                     out = self._sum / np.maximum(self._count, 1)[..., None]
                     out[self._count == 0] = np.nan
+                    self.coverage = self._cov_sum / np.maximum(self._count, 1)  # NaN where any frame lacked it
+                    self.coverage[self._count == 0] = np.nan
                     return out
                 return None
             self._taken = False  # it moved: the next hold may be taken
         self._sum = np.nan_to_num(pts)
+        self._cov_sum = np.where(seen, cov, 0.0)
         self._count = seen.astype(int)
         self._start = time_s
         return None

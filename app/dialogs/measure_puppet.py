@@ -47,7 +47,7 @@ class MeasurePuppetDialog(LiveToolDialog):
         self.template = window.document.project.puppet
         self.options = options or SelfcalOptions(symmetric=False)
         self.taker = HoldTaker()
-        self.points = []  # every frame-set taken, (C, M, 2) each
+        self.points = []  # every frame-set taken: (points (C, M, 2) or (S, C, M, 2), coverage or None) each
         self.cameras = None  # the starting intrinsics (the first take's), and their ids
         self.camera_ids = None
         self.guide_index = 0
@@ -57,7 +57,7 @@ class MeasurePuppetDialog(LiveToolDialog):
         self.error = ""
         self.saved = None  # the MeasurementFiles of the last save
         self._calibrator = None
-        self._pending = []  # frame-sets not handed to the calibrator yet
+        self._pending = []  # frame-sets (as in points) not handed to the calibrator yet
         self._thread = None
         self._job = None
         self._again = False
@@ -168,9 +168,9 @@ class MeasurePuppetDialog(LiveToolDialog):
         pts = np.asarray(packet.fit.points_px, dtype=float)
         if not self.auto.isChecked():
             return
-        held = self.taker.feed(pts, float(packet.time_s))
+        held = self.taker.feed(pts, float(packet.time_s), packet.fit.coverage)
         if held is not None:
-            self.take(held, packet.cameras, packet.camera_ids)
+            self.take(held, packet.cameras, packet.camera_ids, self.taker.coverage)
         else:
             seen = int(np.isfinite(pts[..., 0]).any(axis=0).sum())
             self.hold_label.setText(f"{seen} of {pts.shape[1]} markers seen; hold the pose still to take it")
@@ -181,11 +181,12 @@ class MeasurePuppetDialog(LiveToolDialog):
         if packet is None or packet.fit is None:
             self.hold_label.setText("no frame yet: nothing to take")
             return False
-        return self.take(packet.fit.points_px, packet.cameras, packet.camera_ids)
+        return self.take(packet.fit.points_px, packet.cameras, packet.camera_ids, packet.fit.coverage)
 
-    def take(self, points_px, cameras=None, camera_ids=None):
+    def take(self, points_px, cameras=None, camera_ids=None, coverage=None):
         """Take one frame-set: ``points_px`` (C, M, 2) pixels (or (S, C, M, 2): shots of one held pose), NaN
-        unseen; ``cameras`` / ``camera_ids`` its cameras (the first take's are kept; the others must match).
+        unseen; ``cameras`` / ``camera_ids`` its cameras (the first take's are kept; the others must match);
+        ``coverage`` the detections' rim coverage, (C, M) (or (S, C, M)), optional.
         Moves the guide on and, from MIN_POSE_SETS takes on, starts an estimate. False when refused."""
         pts = np.asarray(points_px, dtype=float)
         if self.cameras is None:
@@ -202,8 +203,11 @@ class MeasurePuppetDialog(LiveToolDialog):
         if pts.shape[-3:] != (len(self.cameras), M, 2):
             self.hold_label.setText(f"not taken: a frame-set must be ({len(self.cameras)}, {M}, 2), got {pts.shape}")
             return False
-        self.points.append(pts)
-        self._pending.append(pts)
+        cov = None if coverage is None else np.asarray(coverage, dtype=float)
+        if cov is not None and cov.shape != pts.shape[:-1]:
+            cov = None  # coverage that does not fit the points only weighs them: the points are still taken
+        self.points.append((pts, cov))
+        self._pending.append((pts, cov))
         self.done.add(self.guide_index)
         self.hold_label.setText(f"taken: {self.guide.name}")
         self.next_pose()

@@ -45,7 +45,8 @@ class JobThread(QThread):
 
 
 class EstimateThread(JobThread):
-    """Adds ``new_points`` (frame-sets, each (S, C, M, 2) or (C, M, 2)) to ``calibrator`` and estimates;
+    """Adds ``new_points`` (frame-sets, each (S, C, M, 2) or (C, M, 2), or a pair (points, coverage) whose
+    coverage is the detections' rim coverage or None) to ``calibrator`` and estimates;
     ``succeeded(SelfcalResult)``. The frame-sets stay added even when the estimate fails (too few poses yet)."""
 
     def __init__(self, calibrator, new_points, parent=None):
@@ -55,8 +56,9 @@ class EstimateThread(JobThread):
 
     def _estimate(self, progress):
         cal = self.calibrator
-        for k, pts in enumerate(self.new_points):
-            cal.add(pts)
+        for k, item in enumerate(self.new_points):
+            pts, cov = item if isinstance(item, tuple) else (item, None)
+            cal.add(pts, cov)
             progress("solving", k + 1, len(self.new_points))
         total = cal.options.max_iterations
         return cal.estimate(progress=lambda it, cost: progress("adjusting", it, total))

@@ -60,27 +60,30 @@ def register(kinds):
 
 
 def _frame_sets(args, template):
+    """(frame-sets, their coverage (None where not known), cameras, camera ids) pooled over the inputs."""
     from ..selfcal.points_file import load_points
     from ..selfcal.sources import from_recording, from_shot_folder, is_shot_folder
     from .options import parse_assignments
 
-    pooled, cameras, ids = [], None, None
+    pooled, coverage, cameras, ids = [], [], None, None
     for path in args.inputs:
         p = Path(path)
         if not p.exists():
             raise ValueError(f"{p}: no such session, shot folder or points file")
         if p.is_file():
             sets, cams, cids = load_points(p, template)
+            covs = [None] * len(sets)  # a points file keeps pixels only
         else:
             given = parse_assignments(args.calibration, "--calibration") if args.calibration else {}
             calibrations = list(given.values()) if given else None
-            sets, cams, cids = (from_shot_folder if is_shot_folder(p) else from_recording)(
+            sets, covs, cams, cids = (from_shot_folder if is_shot_folder(p) else from_recording)(
                 p, template, calibrations=calibrations)
         if ids is not None and tuple(cids) != tuple(ids):
             raise ValueError(f"{p}: its cameras {', '.join(cids)} differ from the first input's {', '.join(ids)}")
         cameras, ids = cameras or cams, cids
         pooled += sets
-    return pooled, cameras, ids
+        coverage += covs
+    return pooled, coverage, cameras, ids
 
 
 def _puppet(args):
@@ -110,11 +113,11 @@ def _puppet(args):
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder")
     check_scale(template, options)  # before the (slow) detection
-    frame_sets, cameras, ids = _frame_sets(args, template)
+    frame_sets, coverage, cameras, ids = _frame_sets(args, template)
     cal = PuppetCalibrator(template, cameras, options)
     with Progress(len(frame_sets), desc="solving each pose", disable=args.quiet) as bar:
-        for f in frame_sets:
-            cal.add(f)
+        for f, cov in zip(frame_sets, coverage):
+            cal.add(f, cov)
             bar.update(1)
     with Progress(options.max_iterations, desc="bundle adjustment", disable=args.quiet) as bar:
         result = cal.estimate(progress=lambda it, cost: bar.update(1, postfix=f"cost {cost:.4g}"))

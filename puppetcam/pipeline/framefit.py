@@ -22,7 +22,9 @@ class FrameFit:
     reason : why it failed, empty otherwise; locked : solved with the rig locked; recovered : the whole images
     were searched again and solved cold this frame (after a jump or a lost fit); notes : per-camera problems
     with this frame-set's images (a camera that sat it out because its image was missing, of the wrong size or
-    not an image), as "cam N: ..." strings.
+    not an image), as "cam N: ..." strings; coverage : (C, M) the share of each found marker's rim its detection
+    saw (:attr:`puppetcam.markers.Detection.coverage`: under 1 for a marker partly covered), NaN where
+    ``points_px`` is; None where not known.
     """
 
     index: int
@@ -34,6 +36,7 @@ class FrameFit:
     locked: bool = False
     recovered: bool = False
     notes: tuple = ()
+    coverage: np.ndarray | None = None
 
     @property
     def rms_px(self):

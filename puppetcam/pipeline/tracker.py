@@ -312,12 +312,13 @@ class Tracker:
             self.reset()
             reason = "no marker found in any camera" if not np.isfinite(points).any() else result.message
             return FrameFit(index, time_s, points, result if result.pose is not None or np.isfinite(points).any()
-                            else None, True, reason, self.rig_locked, recovered, notes)
+                            else None, True, reason, self.rig_locked, recovered, notes, _coverage(dets, points))
         self._previous = result if all(v is not None for v in result.views) else None
         self._previous_found = np.isfinite(points[..., 0]).sum(axis=1)
         self._learn(result, dets, points)
         self._maybe_lock(result)
-        return FrameFit(index, time_s, points, result, False, "", self.rig_locked, recovered, notes)
+        return FrameFit(index, time_s, points, result, False, "", self.rig_locked, recovered, notes,
+                        _coverage(dets, points))
 
     def _fit(self, points, previous, *, rig="tracker"):
         """(result, points used) of :meth:`FrameSolver.fit` with the tracker's rig (or ``rig``)."""
@@ -451,6 +452,16 @@ def _grown_box(points, margin):
 def _differs(a, b):
     """Whether two (C, M, 2) point arrays differ (NaN equal to NaN)."""
     return not np.array_equal(a, b, equal_nan=True)
+
+
+def _coverage(dets, points):
+    """(C, M) the rim coverage of the detections behind ``points`` (C, M, 2), NaN where a point is NaN."""
+    cov = np.full(points.shape[:2], np.nan)
+    for c, det in dets.items():
+        if det is not None:
+            cov[c] = det.coverage
+    cov[~np.isfinite(points[..., 0])] = np.nan
+    return cov
 
 
 def _points(dets, C, M):

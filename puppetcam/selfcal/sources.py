@@ -9,6 +9,7 @@ as ``puppetcam shots`` does (:func:`puppetcam.pipeline.shot_keys.key_shots`); ea
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +21,12 @@ MIN_HELD_FRAMES = 5
 MIN_SEEN = 4  # markers a camera must see for a frame to count
 
 
-def held_frame_sets(points, *, still_px=STILL_PX, min_frames=MIN_HELD_FRAMES):
-    """The held poses of a tracked sequence.
+def held_runs(points, *, still_px=STILL_PX, min_frames=MIN_HELD_FRAMES):
+    """The held poses of a tracked sequence as frame ranges.
 
     points : ndarray, shape (T, C, M, 2), NaN where unseen.
-    Returns a list of (C, M, 2): per run of at least ``min_frames`` frames in which no seen marker moved more than
-    ``still_px`` from one frame to the next, the per-marker median (NaN where a marker was seen in under half).
+    Returns a list of slices: the runs of at least ``min_frames`` frames in which no seen marker moved more than
+    ``still_px`` from one frame to the next.
     """
     pts = np.asarray(points, dtype=float)
     T = pts.shape[0]
@@ -42,39 +43,71 @@ def held_frame_sets(points, *, still_px=STILL_PX, min_frames=MIN_HELD_FRAMES):
                 start = t - 1
             continue
         if start is not None and t - start >= min_frames:
-            run = pts[start:t]
-            seen = np.isfinite(run).all(axis=-1)
-            med = np.nanmedian(np.where(seen[..., None], run, np.nan), axis=0) if seen.any() else run[0]
-            med[seen.mean(axis=0) < 0.5] = np.nan
-            out.append(med)
+            out.append(slice(start, t))
         start = None
     return out
 
 
-def from_recording(paths, template: Puppet, *, calibrations=None, profile=None, progress=None):
-    """(frame-sets, cameras, camera ids) of a recorded session folder or videos (one per camera).
-    Each frame-set is (1, C, M, 2); cameras are the recording's intrinsics (its calibration, else the guess)."""
-    import warnings
+def held_median(run_points, run_values=None):
+    """The per-marker median of one held run: run_points (N, C, M, 2) -> (C, M, 2), NaN where a marker was
+    seen in under half the frames; with ``run_values`` (N, C, M) (the detections' rim coverage, say) also their
+    median over the frames where the marker was seen, (C, M)."""
+    run = np.asarray(run_points, dtype=float)
+    seen = np.isfinite(run).all(axis=-1)
+    med = np.nanmedian(np.where(seen[..., None], run, np.nan), axis=0) if seen.any() else run[0].copy()
+    rare = seen.mean(axis=0) < 0.5
+    med[rare] = np.nan
+    if run_values is None:
+        return med
+    vals = np.where(seen, np.asarray(run_values, dtype=float), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: unseen markers stay NaN
+        value = np.nanmedian(vals, axis=0)
+    value[rare] = np.nan
+    return med, value
 
+
+def held_frame_sets(points, *, still_px=STILL_PX, min_frames=MIN_HELD_FRAMES):
+    """The held poses of a tracked sequence.
+
+    points : ndarray, shape (T, C, M, 2), NaN where unseen.
+    Returns a list of (C, M, 2): per run of :func:`held_runs`, the per-marker median (:func:`held_median`).
+    """
+    pts = np.asarray(points, dtype=float)
+    return [held_median(pts[run]) for run in held_runs(pts, still_px=still_px, min_frames=min_frames)]
+
+
+def from_recording(paths, template: Puppet, *, calibrations=None, profile=None, progress=None):
+    """(frame-sets, coverage, cameras, camera ids) of a recorded session folder or videos (one per camera).
+
+    Each frame-set is (1, C, M, 2), the median of a held run; its coverage (1, C, M) is the median rim coverage
+    of the detections behind it (see :func:`puppetcam.selfcal.weights.noise_scales`); cameras are the
+    recording's intrinsics (its calibration, else the guess)."""
     from ..pipeline.replay import replay
 
-    seq = []
+    seq, cov = [], []
 
     def keep(fit, images, cameras):
         seq.append(np.array(fit.points_px, dtype=float))
-        keep.cameras = cameras
+        cov.append(np.full(fit.points_px.shape[:2], np.nan) if fit.coverage is None else fit.coverage)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the template is not the puppet: the replay's fit warnings do not apply
         report = replay(paths, template, calibrations=calibrations, profile=profile, on_frame=keep, progress=progress)
     if not seq:
         raise ValueError(f"{paths}: no frames")
-    sets = [s[None] for s in held_frame_sets(np.stack(seq))]
-    return sets, tuple(report.cameras), tuple(report.camera_ids)
+    pts, covs = np.stack(seq), np.stack(cov)
+    sets, coverage = [], []
+    for run in held_runs(pts):
+        med, seen = held_median(pts[run], covs[run])
+        sets.append(med[None])
+        coverage.append(seen[None])
+    return sets, coverage, tuple(report.cameras), tuple(report.camera_ids)
 
 
 def from_shot_folder(path, template: Puppet, *, calibrations=None, profile=None, progress=None):
-    """(frame-sets, cameras, camera ids) of a shot folder: per held pose its shots, (S, C, M, 2)."""
+    """(frame-sets, coverage, cameras, camera ids) of a shot folder: per held pose its shots, (S, C, M, 2);
+    the coverage is not kept with shots, so it is None per frame-set."""
     from ..pipeline.shot_keys import key_shots
 
     report = key_shots(Path(path), template, profile=profile, calibrations=calibrations, progress=progress)
@@ -89,7 +122,7 @@ def from_shot_folder(path, template: Puppet, *, calibrations=None, profile=None,
         for s, shot in enumerate(shots):
             arr[s, ids.index(shot.camera_id)] = shot.points_px
         sets.append(arr)
-    return sets, tuple(report.cameras), tuple(ids)
+    return sets, [None] * len(sets), tuple(report.cameras), tuple(ids)
 
 
 def is_shot_folder(path):

@@ -58,6 +58,29 @@ def test_a_hold_is_taken_once_as_its_mean_and_again_only_after_a_move():
     assert np.abs(taken[1][1] - (base + 40)).max() < 0.4
 
 
+def test_a_hold_keeps_the_mean_rim_coverage_of_its_detections():
+    rng = np.random.default_rng(3)
+    base = rng.uniform(100, 400, (2, 15, 2))
+    base[1, 4] = np.nan  # unseen by the second camera throughout
+    taker = HoldTaker(min_hold_s=0.3)
+    out, t = None, 0.0
+    while out is None:
+        cov = np.where(np.isfinite(base[..., 0]), 0.5 + 0.1 * rng.standard_normal((2, 15)), np.nan)
+        cov[0, 2] = 0.9
+        out = taker.feed(base + rng.normal(0, 0.2, base.shape), t, cov)
+        t += 1 / 30
+    assert abs(taker.coverage[0, 2] - 0.9) < 1e-12 and np.isnan(taker.coverage[1, 4])
+    others = np.delete(taker.coverage.ravel(), [2, 15 + 4])
+    assert np.abs(others - 0.5).max() < 0.1  # the mean of about ten frames
+    # fed without coverage, it is not known
+    taker = HoldTaker(min_hold_s=0.1)
+    out, t = None, 0.0
+    while out is None:
+        out = taker.feed(base, t)
+        t += 1 / 30
+    assert np.isnan(taker.coverage).all()
+
+
 def test_no_hold_while_moving_or_while_a_camera_loses_the_figure():
     rng = np.random.default_rng(2)
     base = rng.uniform(100, 400, (2, 15, 2))

@@ -94,6 +94,11 @@ def test_recording_gives_held_frame_sets():
     import puppetcam
     from puppetcam.selfcal.sources import from_recording
 
-    sets, cams, ids = from_recording(puppetcam.data.sample_session("keyframes"), BASE)
-    assert ids == ("cam0", "cam1") and len(sets) >= 3
+    sets, coverage, cams, ids = from_recording(puppetcam.data.sample_session("keyframes"), BASE)
+    assert ids == ("cam0", "cam1") and len(sets) >= 3 and len(coverage) == len(sets)
     assert all(s.shape == (1, 2, len(BASE.marker_joints), 2) for s in sets)
+    # each held pose brings its detections' rim coverage: known where its marker is, a share of the rim
+    for s, cov in zip(sets, coverage):
+        seen = np.isfinite(s[..., 0])
+        assert cov.shape == s.shape[:3] and np.isnan(cov[~seen]).all()
+        assert np.all((cov[seen] > 0) & (cov[seen] <= 1))

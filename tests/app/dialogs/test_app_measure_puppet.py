@@ -45,8 +45,9 @@ def _settle(qtbot, dialog):
     qtbot.waitUntil(lambda: not dialog.estimating and dialog._job is None, timeout=60000)
 
 
-def _packet(points, t, cameras):
-    return SimpleNamespace(fit=SimpleNamespace(points_px=points), time_s=t, cameras=cameras, camera_ids=IDS)
+def _packet(points, t, cameras, coverage=None):
+    return SimpleNamespace(fit=SimpleNamespace(points_px=points, coverage=coverage), time_s=t, cameras=cameras,
+                           camera_ids=IDS)
 
 
 def test_the_wizard_opens_from_the_tools_menu(qtbot, tmp_path):
@@ -71,7 +72,8 @@ def test_held_poses_are_taken_and_the_uncertainty_shrinks(qtbot, tmp_path, sessi
     t = 0.0
     for k, pts in enumerate(session.points[:10]):
         for _ in range(25):  # held for 0.8 s at 30 fps, with a little detection noise
-            window.packet_shown.emit(_packet(pts[0] + rng.normal(0, 0.2, pts[0].shape), t, cams))
+            coverage = np.where(np.isfinite(pts[0, ..., 0]), rng.uniform(0.6, 1.0, pts.shape[1:3]), np.nan)
+            window.packet_shown.emit(_packet(pts[0] + rng.normal(0, 0.2, pts[0].shape), t, cams, coverage))
             t += 1 / 30
         assert len(dialog.points) == k + 1  # one take per hold
         assert dialog.guide_index == (k + 1) % len(GUIDE)
@@ -87,7 +89,12 @@ def test_held_poses_are_taken_and_the_uncertainty_shrinks(qtbot, tmp_path, sessi
     assert "now 10 poses" in dialog.history.text() and "bone uncertainty after" in dialog.history.text()
     assert dialog.advice.text() and dialog.save_button.isEnabled()
     # the taken frame-set is the hold's mean: nearer the noise-free pixels than one noisy frame
-    assert np.nanmax(np.abs(dialog.points[0] - session.points[0][0])) < 0.25
+    taken, coverage = dialog.points[0]
+    assert np.nanmax(np.abs(taken - session.points[0][0])) < 0.25
+    # and its detections' rim coverage, averaged over the hold, goes with it to weigh the points
+    seen = np.isfinite(taken[..., 0])
+    assert coverage.shape == taken.shape[:2] and np.all(np.abs(coverage[seen] - 0.8) < 0.1)
+    assert np.isnan(coverage[~seen]).all()
 
 
 def test_too_few_poses_say_so_and_write_nothing(qtbot, tmp_path, session):
