@@ -15,6 +15,28 @@ def test_help_everywhere(capsys):
     assert "--problems" in capsys.readouterr().out
 
 
+def _subparsers(parser, path=()):
+    import argparse
+
+    yield path, parser
+    for action in parser._actions:  # argparse keeps its subcommands only here
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _subparsers(sub, path + (name,))
+
+
+def test_every_commands_help_reads_as_written():
+    from puppetcam.cli import build_parser
+
+    seen = 0
+    for path, parser in _subparsers(build_parser()):
+        text = parser.format_help()
+        assert "%%" not in text, f"puppetcam {' '.join(path)} --help shows a doubled %"
+        assert "%(" not in text, f"puppetcam {' '.join(path)} --help shows an unexpanded %(...)"
+        seen += 1
+    assert seen > 20  # every command and bench was walked
+
+
 def test_bench_solver_writes_the_report(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "solver", "-n", "4", "--quiet", "--json", str(out)]) == 0

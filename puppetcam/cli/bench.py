@@ -23,7 +23,7 @@ def register(sub):
                     "scipy's least_squares(method='lm') with finite differences, and a fit started at the "
                     "truth (the noise floor), all on the same seeded problems: random poses within the joint "
                     "limits seen by cameras at random azimuths and elevations. Success means a mean 3D joint "
-                    "error under 1%% of the figure's height.")
+                    "error under 1% of the figure's height.")
     p.add_argument("--json", metavar="FILE", help="write the full report as JSON here")
     p.add_argument("--problems", "-n", type=int, default=500, help="number of problems")
     p.add_argument("--seed", type=int, default=0, help="random seed of the problem set")
@@ -41,7 +41,7 @@ def register(sub):
         description="One camera at a random azimuth, 640x480, 0.5 px noise, poses from the held-out real-motion "
                     "clips (kick, punch, walk, bundled with puppetcam) and, beside them, uniform random poses "
                     "within the limits; each solved with and without the pose prior learned from real motion. "
-                    "Right: every marker within 5%% of the figure's height of the truth in the pelvis frame. "
+                    "Right: every marker within 5% of the figure's height of the truth in the pelvis frame. "
                     "See puppetcam/bench/single.py.")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
     p.add_argument("--problems", "-n", type=int, default=200, help="problems per population")
@@ -112,8 +112,8 @@ def register(sub):
         description="Seeded synthetic shot sets (docs/shots.md): one camera moved around a held pose (2 shots "
                     "20, 45 and 90 degrees apart, 3 shots 45 apart) and a turntable (the figure turned, the "
                     "camera fixed), 640x480, f = 600 px. Per geometry: the right pose first time (every marker "
-                    "within 5%% of the height), the median error, the solve time alone and with the held-pose "
-                    "check, the share of sets where a limb moved by 5%% and 10%% of the height between two shots "
+                    "within 5% of the height), the median error, the solve time alone and with the held-pose "
+                    "check, the share of sets where a limb moved by 5% and 10% of the height between two shots "
                     "is caught by name, and false alarms on held poses. The check's thresholds were tuned on "
                     "seeds 0-149: the default seeds start at 1000. See puppetcam/bench/shots.py.")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON here")
@@ -147,7 +147,7 @@ def register(sub):
     p = kinds.add_parser(
         "selfcal", help="measuring the puppet and the cameras from the puppet itself (bundle adjustment)",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-        description="Seeded synthetic sessions of held poses of random puppets (bones +-20 %%, markers off-centre, "
+        description="Seeded synthetic sessions of held poses of random puppets (bones +-20 %, markers off-centre, "
                     "50-85 degree cameras, 0.5 px noise): 2 cameras, and 1 camera with 3 shots per pose, 10, 20 and "
                     "30 frame-sets, calibrated from the mannequin and the 60 degree guess. Bone, marker offset, "
                     "focal and rig errors, the time, and a replay of held-out poses with the measured, the true "
