@@ -39,6 +39,8 @@ OUTLIER_FACTOR = 3.0
 # and the detector's bias would pick the trade). Well-fixed offsets are left where the images put them.
 MARKER_PRIOR_FRACTION = 0.05
 FIRST_STAGE_MARKER_PRIOR = 0.01  # the first, coarse fit's marker prior (3 mm per axis on a 30 cm puppet)
+# a frame-set solved again with the measurement that fits this share better than before: the whole is fitted again
+SECOND_LOOK_GAIN = 0.1
 
 
 class SelfcalError(ValueError):
@@ -256,6 +258,13 @@ class PuppetCalibrator:
                 frames = [frames[k] for k in keep]
                 self._check(usable)
             start_shared = shared
+        frames, better = self._second_look(shared, frames, usable)
+        if better:
+            log.info("%d frame-set(s) fit better solved again with the measurement: fitting again", better)
+            shared, frames, outcome = self._bundle(usable, settings).adjust(shared, frames, start=start_shared,
+                                                                            progress=progress)
+            self._shared = shared
+            self._frames.update(dict(zip(usable, frames)))
         scales = self._noise_scales(shared, frames, usable)
         if scales is not None:  # partly covered markers measured noisier: fit again, each point by its noise
             bundle = self._bundle(usable, settings, scales=scales)
@@ -264,6 +273,35 @@ class PuppetCalibrator:
             self._frames.update(dict(zip(usable, frames)))
         self._check_distinct(shared, frames)
         return result_from_fit(self, shared, frames, outcome, tuple(sorted(dropped)))
+
+    def _second_look(self, shared, frames, usable):
+        """Every usable frame-set solved again from scratch with the puppet and cameras measured so far (the pose
+        solver tries each limb's configurations), settled with them held, kept where it fits better.
+
+        The starts come from the template puppet and the guessed cameras; a few frame-sets can keep a limb in a
+        wrong configuration that fits only a little worse, and the bundle then bends the shared geometry to them
+        (a forearm 3 % of the height off, confidently, on a drawn session). Returns (frames, the number that fit
+        more than SECOND_LOOK_GAIN better); the frames are the given ones when that number is 0."""
+        puppet, cams = self._current(shared)
+        todo, starts = [], []
+        for k, f in enumerate(usable):
+            again = solve_pose_set(puppet, self.points[f], cams)
+            if again is not None:
+                todo.append(k)
+                starts.append(initial_frames(again[0], again[1], shared.R_rig, shared.t_rig))
+        if not todo:
+            return frames, 0
+        settle = Bundle(self.kin, [self.points[usable[k]] for k in todo], [(c.width, c.height) for c in self.cameras],
+                        settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
+        _, settled, _ = settle.adjust(shared, starts, fix_shared=True)
+        out, better = list(frames), 0
+        for k, state in zip(todo, settled):
+            old = _frame_rms(self.kin, shared, frames[k], self.points[usable[k]])
+            new = _frame_rms(self.kin, shared, state, self.points[usable[k]])
+            if new < old:
+                out[k] = state
+                better += new < (1 - SECOND_LOOK_GAIN) * old
+        return (out, better) if better else (frames, 0)
 
     def _bundle(self, usable, settings, scales=None, prior="options"):
         """The bundle adjustment of the usable frame-sets, with the marker prior of the options (or ``prior``: a

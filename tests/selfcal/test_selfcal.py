@@ -266,3 +266,34 @@ def test_a_marker_on_the_back_is_refused_by_name_when_the_poses_never_show_it():
     r = rendered_session(s, np.random.default_rng(32))
     with pytest.raises(SelfcalError, match="chest"):
         calibrate_puppet(BASE, r.points, guess(r), options=SelfcalOptions(height_m=r.truth.height_m))
+
+
+def test_a_frame_set_left_in_a_wrong_limb_configuration_is_solved_again_with_the_measurement():
+    # the starts come from the template and the guessed cameras; a frame-set whose left arm stayed folded the
+    # wrong way is found again by the pose solver once the puppet and the cameras are measured
+    s = selfcal_session(BASE, np.random.default_rng(23), frame_sets=12, cameras=2)
+    cal = PuppetCalibrator(BASE, guess(s), SelfcalOptions(height_m=s.truth.height_m))
+    for p in s.points:
+        cal.add(p)
+    cal.estimate()
+    usable = sorted(cal._frames)
+    frames = [cal._frames[f].copy() for f in usable]
+    kin, shared = cal.kin, cal._shared
+
+    def rms(state, f):
+        r, _, _, _ = frame_residuals(kin, shared, state, cal.points[f], jacobian=False)
+        return float(np.sqrt(np.mean(np.sum(r * r, axis=1))))
+
+    fitted = rms(frames[3], usable[3])
+    elbow, shoulder = BASE.joint_names.index("l_elbow"), BASE.joint_names.index("l_shoulder")
+    frames[3].hinge[elbow] += 1.2  # the forearm swung a long way: a misfit the bundle would bend to
+    frames[3].R_local[shoulder] = frames[3].R_local[shoulder].T
+    assert rms(frames[3], usable[3]) > 3 * fitted
+    out, better = cal._second_look(shared, frames, usable)
+    assert better >= 1
+    assert rms(out[3], usable[3]) < 1.5 * fitted
+    # frame-sets already fitted well are kept as good as they were
+    assert all(rms(out[k], f) <= rms(frames[k], f) + 1e-9 for k, f in enumerate(usable))
+    # nothing better to find: the frames are handed back as they were
+    same, none = cal._second_look(shared, [cal._frames[f] for f in usable], usable)
+    assert none == 0 and all(a is cal._frames[f] for a, f in zip(same, usable))
