@@ -204,7 +204,6 @@ class PuppetCalibrator:
         if not warm:
             self._shared = self._shared_start(usable)
         start_shared = self._shared
-        sizes = [(c.width, c.height) for c in self.cameras]
         new = [f for f in usable if f not in self._frames]
         for f in new:
             pose, views = self._starts[f]
@@ -212,10 +211,7 @@ class PuppetCalibrator:
         if warm and new:
             # the new frame-sets were solved with the template and the starting intrinsics: settle them under
             # the current estimate before everything moves together
-            settle = Bundle(self.kin, [self.points[f] for f in new], sizes,
-                            settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
-            _, settled, _ = settle.adjust(self._shared, [self._frames[f] for f in new], fix_shared=True)
-            self._frames.update(dict(zip(new, settled)))
+            self._frames.update(dict(zip(new, self._settle(self._shared, new, [self._frames[f] for f in new]))))
         frames = [self._frames[f] for f in usable]
         settings = BundleSettings(max_iterations=self.options.max_iterations, huber_px=self.options.huber_px)
         dropped = [f for f in range(len(self.points)) if f not in usable]
@@ -241,12 +237,10 @@ class PuppetCalibrator:
                 # with the puppet and cameras measured so far, then settle it
                 puppet, cams = self._current(shared)
                 for k in bad:
-                    again = solve_pose_set(puppet, self.points[usable[k]], cams)
+                    again = self._solve_again(puppet, cams, shared, usable[k])
                     if again is not None:
-                        frames[k] = initial_frames(again[0], again[1], shared.R_rig, shared.t_rig)
-                settle = Bundle(self.kin, [self.points[usable[k]] for k in bad], sizes,
-                                settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
-                _, settled, _ = settle.adjust(shared, [frames[k] for k in bad], fix_shared=True)
+                        frames[k] = again
+                settled = self._settle(shared, [usable[k] for k in bad], [frames[k] for k in bad])
                 for k, st in zip(bad, settled):
                     frames[k] = st
             else:
@@ -285,15 +279,13 @@ class PuppetCalibrator:
         puppet, cams = self._current(shared)
         todo, starts = [], []
         for k, f in enumerate(usable):
-            again = solve_pose_set(puppet, self.points[f], cams)
+            again = self._solve_again(puppet, cams, shared, f)
             if again is not None:
                 todo.append(k)
-                starts.append(initial_frames(again[0], again[1], shared.R_rig, shared.t_rig))
+                starts.append(again)
         if not todo:
             return frames, 0
-        settle = Bundle(self.kin, [self.points[usable[k]] for k in todo], [(c.width, c.height) for c in self.cameras],
-                        settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
-        _, settled, _ = settle.adjust(shared, starts, fix_shared=True)
+        settled = self._settle(shared, [usable[k] for k in todo], starts)
         out, better = list(frames), 0
         for k, state in zip(todo, settled):
             old = _frame_rms(self.kin, shared, frames[k], self.points[usable[k]])
@@ -303,6 +295,23 @@ class PuppetCalibrator:
                 better += new < (1 - SECOND_LOOK_GAIN) * old
         return (out, better) if better else (frames, 0)
 
+    def _solve_again(self, puppet, cams, shared, f):
+        """Frame-set ``f`` solved from scratch by the pose solver with ``puppet`` and ``cams`` (the measurement so
+        far, :meth:`_current`), as a FrameState in the rig of ``shared``; None when it cannot be solved."""
+        again = solve_pose_set(puppet, self.points[f], cams)
+        return None if again is None else initial_frames(again[0], again[1], shared.R_rig, shared.t_rig)
+
+    def _settle(self, shared, fs, states):
+        """The FrameStates of frame-sets ``fs`` fitted from ``states`` with the shared unknowns held."""
+        settle = Bundle(self.kin, [self.points[f] for f in fs], self._image_sizes,
+                        settings=BundleSettings(max_iterations=30, huber_px=self.options.huber_px))
+        _, settled, _ = settle.adjust(shared, list(states), fix_shared=True)
+        return settled
+
+    @property
+    def _image_sizes(self):
+        return [(c.width, c.height) for c in self.cameras]
+
     def _bundle(self, usable, settings, scales=None, prior="options"):
         """The bundle adjustment of the usable frame-sets, with the marker prior of the options (or ``prior``: a
         share of the height, or None)."""
@@ -311,8 +320,8 @@ class PuppetCalibrator:
         if share is not None:
             mean = joint_marker_offsets(self.template)[list(self.layout.marker_joint)]
             marker_prior = (mean, share * self.template.height_m)
-        return Bundle(self.kin, [self.points[f] for f in usable], [(c.width, c.height) for c in self.cameras],
-                      settings=settings, scales=scales, marker_prior=marker_prior)
+        return Bundle(self.kin, [self.points[f] for f in usable], self._image_sizes, settings=settings,
+                      scales=scales, marker_prior=marker_prior)
 
     def _noise_scales(self, shared, frames, usable):
         """Per usable frame-set (S, C, M) noise scales by detection coverage (:mod:`.weights`), from the fit's
