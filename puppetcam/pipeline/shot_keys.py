@@ -46,13 +46,16 @@ class ShotRow:
 @dataclass(frozen=True)
 class PoseKey:
     """One held pose: ``name``, the ``key`` made (None when it could not be keyed), the ``result`` of its shots'
-    joint fit (None when there was nothing to fit), the ``files`` solved (in shot-set order) and ``note``."""
+    joint fit (None when there was nothing to fit), the ``files`` solved (in shot-set order), ``note``, and
+    ``coverage``: per file solved the share of each marker's rim its detection saw, (M,) NaN where not found
+    (what the puppet's measurement weighs partly covered markers by)."""
 
     name: str
     key: Keyframe | None
     result: ShotsResult | None
     files: tuple
     note: str = ""
+    coverage: tuple = ()
 
     @property
     def verdict(self):
@@ -189,7 +192,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
     rows, poses, keys, notes = [], [], [], []
     rig = folder.rig  # the manifest's locked rig: its shots of one moment solve as one block
     for n_pose, pose in enumerate(folder.poses):
-        shots, files, pose_rows = [], [], []
+        shots, files, coverage, pose_rows = [], [], [], []
         for sf in pose.shots:
             path = folder.path_of(sf)
             label = sf.path if not sf.frame else f"{sf.path}#{sf.frame}"
@@ -205,7 +208,8 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
             if (w, h) != (cam.width, cam.height):
                 raise ValueError(f"{path}: the image is {w}x{h} but camera {sf.camera!r} ({origin[sf.camera]}) is "
                                  f"{cam.width}x{cam.height}: give the calibration made at this size (--calibration)")
-            points = detectors[sf.camera].detect(image).points_px
+            detection = detectors[sf.camera].detect(image)
+            points = detection.points_px
             found = int(np.isfinite(points[:, 0]).sum())
             if found == 0:
                 pose_rows.append(ShotRow(pose.name, label, 0, False, math.nan, "no marker found: skipped"))
@@ -215,6 +219,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
                 source_path = _relative(path, project_dir)
                 shots.append(Shot(points, sf.camera, cam, FrameSource(source_path, sf.frame), sf.moment))
                 files.append(label)
+                coverage.append(np.where(np.isfinite(points[:, 0]), detection.coverage, np.nan))
                 pose_rows.append(ShotRow(pose.name, label, found, True, math.nan))
             if progress is not None:
                 progress.update(1, postfix=pose.name)
@@ -234,7 +239,7 @@ def key_shots(source, puppet: Puppet, *, profile=None, calibrations=None, key_st
                 if result.single_view:
                     notes.append(f"{pose.name}: {result.message}")
                 pose_rows = _with_rms(pose_rows, result)
-        poses.append(PoseKey(pose.name, key, result, tuple(files), note))
+        poses.append(PoseKey(pose.name, key, result, tuple(files), note, tuple(coverage)))
         rows += pose_rows
     cameras = tuple(cams[cid] if cams[cid] is not None else default_intrinsics(640, 480) for cid in ids)
     return ShotsReport(Timeline(puppet, keys), tuple(poses), tuple(rows), cameras, ids, folder, tuple(profiles),

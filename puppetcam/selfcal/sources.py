@@ -106,23 +106,27 @@ def from_recording(paths, template: Puppet, *, calibrations=None, profile=None, 
 
 
 def from_shot_folder(path, template: Puppet, *, calibrations=None, profile=None, progress=None):
-    """(frame-sets, coverage, cameras, camera ids) of a shot folder: per held pose its shots, (S, C, M, 2);
-    the coverage is not kept with shots, so it is None per frame-set."""
+    """(frame-sets, coverage, cameras, camera ids) of a shot folder: per held pose its shots, (S, C, M, 2), and
+    their detections' rim coverage (S, C, M), NaN where a camera took no shot or a marker was not found."""
     from ..pipeline.shot_keys import key_shots
 
     report = key_shots(Path(path), template, profile=profile, calibrations=calibrations, progress=progress)
     ids = list(report.camera_ids)
     M = len(template.marker_joints)
-    sets = []
+    sets, coverage = [], []
     for pose in report.poses:
         if pose.key is None or pose.key.shots is None:
             continue
         shots = pose.key.shots
         arr = np.full((len(shots), len(ids), M, 2), np.nan)
+        cov = np.full((len(shots), len(ids), M), np.nan)
         for s, shot in enumerate(shots):
             arr[s, ids.index(shot.camera_id)] = shot.points_px
+            if len(pose.coverage) == len(shots):  # the shot set holds the files solved, in their order
+                cov[s, ids.index(shot.camera_id)] = pose.coverage[s]
         sets.append(arr)
-    return sets, [None] * len(sets), tuple(report.cameras), tuple(ids)
+        coverage.append(cov)
+    return sets, coverage, tuple(report.cameras), tuple(ids)
 
 
 def is_shot_folder(path):

@@ -102,3 +102,16 @@ def test_recording_gives_held_frame_sets():
         seen = np.isfinite(s[..., 0])
         assert cov.shape == s.shape[:3] and np.isnan(cov[~seen]).all()
         assert np.all((cov[seen] > 0) & (cov[seen] <= 1))
+
+
+def test_shot_folder_gives_its_poses_with_their_coverage():
+    import puppetcam
+    from puppetcam.selfcal.sources import from_shot_folder
+
+    sets, coverage, cams, ids = from_shot_folder(puppetcam.data.sample_session("shots"), BASE)
+    assert ids == ("cam0",) and len(sets) == 3 and [len(s) for s in sets] == [3, 2, 3]
+    for s, cov in zip(sets, coverage):
+        seen = np.isfinite(s[..., 0])
+        assert cov.shape == s.shape[:3] and np.isnan(cov[~seen]).all()
+        assert np.all((cov[seen] > 0) & (cov[seen] <= 1))
+    assert np.nanmin(np.concatenate([c.ravel() for c in coverage])) < 0.9  # partly covered markers are told apart
