@@ -31,11 +31,19 @@ K1_SIGMA = 0.3
 
 @dataclass(frozen=True)
 class BundleSettings:
-    """max_iterations; tolerance : stop when the cost falls by less than this fraction; huber_px : robust loss
-    threshold per marker (None: least squares); lambda0 : the starting damping."""
+    """max_iterations; tolerance : stop when a step lowers the cost by less than this fraction; noise_tolerance,
+    noise_window : stop when the last ``noise_window`` steps together lowered the cost by less than
+    ``noise_tolerance`` times the residual variance (None: never); huber_px : robust loss threshold per marker
+    (None: least squares); lambda0 : the starting damping."""
 
     max_iterations: int = 100
-    tolerance: float = 1e-6  # a step lowering the cost by less moves nothing by a fraction of its uncertainty
+    tolerance: float = 1e-6
+    # In a curved valley (a marker offset trading with a bone length) LM crawls: dozens of steps each lowering the
+    # cost by a hundredth of the residual variance. Near a minimum the cost above it is sigma^2 times the squared
+    # Mahalanobis distance of the unknowns from it, so steps that together lower it by 0.1 sigma^2 moved the
+    # unknowns by about a third of a standard deviation (jointly): less than the estimate's own noise.
+    noise_tolerance: float | None = 0.1
+    noise_window: int = 5
     huber_px: float | None = 3.0
     lambda0: float = 1e-3
 
@@ -236,6 +244,9 @@ class Bundle:
         w = np.maximum(w, 1e-18 * max(w.max(), 1e-300))
         return sigma2 * (Q / w) @ Q.T
 
+    def _dof(self, n_points, blocks):
+        return max(2 * n_points - self.layout.n_shared - sum(b[0].shape[0] for b in blocks), 1)
+
     def adjust(self, shared: Shared, frames, *, start: Shared | None = None, progress=None, fix_shared=False):
         """Run LM from ``shared`` and ``frames``; returns (shared, frames, BundleOutcome).
         progress : called as ``progress(iteration, cost)`` after every iteration; fix_shared : keep the shared
@@ -245,6 +256,7 @@ class Bundle:
         lam = settings.lambda0
         U, gp, blocks, cost, n_points, raw = self.normal(shared, frames, start)
         converged, it, message = False, 0, "iteration limit reached"
+        recent = [cost]  # the cost after each of the last accepted steps
         for it in range(1, settings.max_iterations + 1):
             improved = False
             for _ in range(12):
@@ -271,8 +283,12 @@ class Bundle:
             if decrease < settings.tolerance:
                 converged, message = True, "converged"
                 break
-        dof = max(2 * n_points - self.layout.n_shared - sum(b[0].shape[0] for b in blocks), 1)
-        sigma2 = raw[0] / dof  # in noise units: the covariance is that of the weighted problem
+            recent = (recent + [cost])[-(settings.noise_window + 1):]
+            if (settings.noise_tolerance is not None and len(recent) > settings.noise_window
+                    and recent[0] - cost < settings.noise_tolerance * raw[0] / self._dof(n_points, blocks)):
+                converged, message = True, "converged within the noise"
+                break
+        sigma2 = raw[0] / self._dof(n_points, blocks)  # in noise units: the covariance is the weighted problem's
         cov = self.covariance(U, blocks, sigma2)
         outcome = BundleOutcome(iterations=it, converged=converged, cost=cost,
                                 rms_px=math.sqrt(raw[1] / max(n_points, 1)), sigma_px=math.sqrt(sigma2),
