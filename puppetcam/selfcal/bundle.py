@@ -3,7 +3,8 @@
 Given the shared unknowns, each frame-set's pose and root placements are independent, so the normal matrix is an
 arrow: a small dense block per frame-set (16 + 6 per shot columns for the mannequin), a dense shared block (about
 70 columns) and their couplings. Each step eliminates the frame-set blocks (``S = U - sum W V^-1 W^T``), solves
-the shared step, then each frame-set's step: the cost is linear in the number of frame-sets.
+the shared step, then each frame-set's step: the cost is linear in the number of frame-sets. The residuals and
+Jacobians of all frame-sets with one shot count are computed as one stack of arrays (``stacked_residuals``).
 
 Gauge: images fix the puppet's shape, not its size (every length, marker offset and translation scaled together
 projects the same), so a stiff residual holds the sum of the bone lengths at its start value while fitting; the
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.rotations import matrix_from_compact_axis_angle
-from .residuals import FrameState, Kinematics, Shared, frame_residuals
+from .residuals import FrameState, Kinematics, Shared, stacked_residuals
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +77,7 @@ class Bundle:
         self.scales = None if scales is None else [np.asarray(s, dtype=float) for s in scales]
         self.image_sizes = np.asarray(image_sizes, dtype=float).reshape(-1, 2)
         self.settings = settings or BundleSettings()
+        self._group_cache = None
 
     # -- priors and gauge: extra residual rows on the shared block only
     def _extra(self, shared: Shared, start: Shared):
@@ -122,17 +124,25 @@ class Bundle:
         norm = np.linalg.norm(r, axis=1)
         return np.where(norm <= h, 1.0, h / np.maximum(norm, 1e-12))
 
-    def _scale(self, f, seen):
-        """(n, 1) the seen points' noise scales of frame-set ``f`` (ones without scales)."""
-        if self.scales is None:
-            return np.ones((int(seen.sum()), 1))
-        return self.scales[f][seen][:, None]
+    def _groups(self):
+        """The frame-sets by shot count, each group stacked for :func:`stacked_residuals`: (indices, points
+        (F, S, C, M, 2), noise scales (F, S, C, M), ones without scales). Built once."""
+        if self._group_cache is None:
+            by_shots = {}
+            for f, pts in enumerate(self.points):
+                by_shots.setdefault(pts.shape[0], []).append(f)
+            self._group_cache = []
+            for fs in by_shots.values():
+                pts = np.stack([self.points[f] for f in fs])
+                scale = np.ones(pts.shape[:-1]) if self.scales is None else np.stack([self.scales[f] for f in fs])
+                self._group_cache.append((fs, pts, scale))
+        return self._group_cache
 
     def cost(self, shared, frames, start):
         total = 0.0
-        for f, (state, pts) in enumerate(zip(frames, self.points)):
-            r, _, _, seen = frame_residuals(self.kin, shared, state, pts, jacobian=False)
-            total += self._robust(r / self._scale(f, seen))
+        for fs, pts, scale in self._groups():
+            r, _, _, seen = stacked_residuals(self.kin, shared, [frames[f] for f in fs], pts, jacobian=False)
+            total += self._robust((r / scale[..., None])[seen])
         extra, _ = self._extra(shared, start)
         return total + float(extra @ extra)
 
@@ -150,23 +160,27 @@ class Bundle:
         n = self.layout.n_shared
         U = np.zeros((n, n))
         gp = np.zeros(n)
-        blocks = []
+        blocks = [None] * len(frames)
         cost, n_points, raw, raw_px = 0.0, 0, 0.0, 0.0
-        for f, (state, pts) in enumerate(zip(frames, self.points)):
-            r, Jl, Js, seen = frame_residuals(self.kin, shared, state, pts)
+        for fs, pts, scale in self._groups():
+            r, Jl, Js, seen = stacked_residuals(self.kin, shared, [frames[f] for f in fs], pts)
             raw_px += float(np.sum(r * r))
-            scale = self._scale(f, seen)
-            r, Jl, Js = r / scale, Jl / scale[:, :, None], Js / scale[:, :, None]  # residuals in noise units
-            w = np.sqrt(self._weights(r))[:, None]
-            cost += self._robust(r)
-            raw += float(np.sum(r * r))
-            n_points += len(r)
-            rw = (r * w).reshape(-1)
-            Jl = (Jl * w[:, :, None]).reshape(-1, Jl.shape[-1])
-            Js = (Js * w[:, :, None]).reshape(-1, n)
-            U += Js.T @ Js
-            gp += Js.T @ rw
-            blocks.append((Jl.T @ Jl, Js.T @ Jl, Jl.T @ rw))
+            rs = (r / scale[..., None])[seen]  # the seen residuals in noise units
+            cost += self._robust(rs)
+            raw += float(np.sum(rs * rs))
+            n_points += len(rs)
+            a = np.zeros(seen.shape)  # per point: the robust weight's root over its noise scale; 0 where unseen
+            a[seen] = np.sqrt(self._weights(rs)) / scale[seen]
+            F = len(fs)
+            rw = (r * a[..., None]).reshape(F, -1)
+            Jl = (Jl * a[..., None, None]).reshape(F, -1, Jl.shape[-1])
+            Js = (Js * a[..., None, None]).reshape(F, -1, n)
+            U += Js.reshape(-1, n).T @ Js.reshape(-1, n)
+            gp += Js.reshape(-1, n).T @ rw.reshape(-1)
+            JlT = Jl.transpose(0, 2, 1)
+            V, W, gl = JlT @ Jl, Js.transpose(0, 2, 1) @ Jl, (JlT @ rw[..., None])[..., 0]
+            for k, f in enumerate(fs):
+                blocks[f] = (V[k], W[k], gl[k])
         extra, Je = self._extra(shared, start)
         U += Je.T @ Je
         gp += Je.T @ extra

@@ -64,8 +64,9 @@ def refine_poses(puppet: Puppet, points, cameras, *, R_rig=None, t_rig=None, hub
         else:
             views = [list(res.views)]
             state = initial_frames(res.pose, views, shared.R_rig, shared.t_rig)
+        # one frame's pose is cheap to converge fully, and it is a key: no stop within the noise here
         bundle = Bundle(kin, [pts[None]], [(c.width, c.height) for c in cameras],
-                        settings=BundleSettings(max_iterations=30, huber_px=huber_px))
+                        settings=BundleSettings(max_iterations=30, huber_px=huber_px, noise_tolerance=None))
         _, frames, _ = bundle.adjust(shared, [state], fix_shared=True)
         out.append((frames[0].R_local, frames[0].R_root[0], frames[0].t_root[0]))
     return out

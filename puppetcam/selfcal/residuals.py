@@ -124,22 +124,48 @@ def frame_residuals(kin: Kinematics, shared: Shared, state: FrameState, points_p
     Returns (r, J_local, J_shared, rows): r (n, 2) for the n seen markers, J_local (n, 2, D + 6 S), J_shared
     (n, 2, n_shared) (None without ``jacobian``), rows (S, C, M) bool of the points used (seen, in front).
     """
+    r, J_local, J_shared, seen = stacked_residuals(kin, shared, [state], np.asarray(points_px)[None],
+                                                   jacobian=jacobian)
+    seen = seen[0]
+    if not jacobian:
+        return r[0][seen], None, None, seen
+    return r[0][seen], J_local[0][seen], J_shared[0][seen], seen
+
+
+def stacked_residuals(kin: Kinematics, shared: Shared, states, points_px, *, jacobian=True):
+    """Residuals of F frame-sets of S shots each at once (the bundle's inner loop: one array operation for all of
+    them instead of one per frame-set).
+
+    states : F FrameStates; points_px : (F, S, C, M, 2) pixels, NaN where unseen.
+    Returns (r, J_local, J_shared, seen): r (F, S, C, M, 2), zero where not seen; J_local (F, S, C, M, 2, D + 6 S)
+    and J_shared (F, S, C, M, 2, n_shared) (None without ``jacobian``; rows of unseen points are not zeroed);
+    seen (F, S, C, M) bool: the points used (seen, in front of the camera).
+    """
     layout = kin.layout
-    S, C, M, _ = points_px.shape
-    R_world, origin, P = kin.markers(shared, state.R_local)
-    RP = np.einsum("sij,mj->smi", state.R_root, P)  # (S, M, 3)
-    X_rig = RP + state.t_root[:, None, :]
-    X = np.einsum("cij,smj->scmi", shared.R_rig, X_rig) + shared.t_rig[None, :, None, :]  # (S, C, M, 3)
+    F, S, C, M, _ = points_px.shape
+    R_local = np.ascontiguousarray(np.stack([st.R_local for st in states]))
+    R_root = np.stack([st.R_root for st in states])  # (F, S, 3, 3)
+    t_root = np.stack([st.t_root for st in states])  # (F, S, 3)
+    offset = kin.joint_lengths(shared.lengths)[:, None] * layout.direction
+    frames = [forward(layout.parent, offset, R) for R in R_local]
+    R_world = np.stack([f[0] for f in frames])  # (F, N, 3, 3)
+    origin = np.stack([f[1] for f in frames])  # (F, N, 3)
+    mj = layout.marker_joint
+    P = origin[:, mj] + np.einsum("fmij,mj->fmi", R_world[:, mj], shared.marker_offset)  # (F, M, 3)
+    RP = np.einsum("fsij,fmj->fsmi", R_root, P)  # (F, S, M, 3)
+    X_rig = RP + t_root[:, :, None, :]
+    X = np.einsum("cij,fsmj->fscmi", shared.R_rig, X_rig) + shared.t_rig[None, None, :, None, :]  # (F, S, C, M, 3)
     Z = X[..., 2]
     seen = np.isfinite(points_px).all(axis=-1) & (Z > 1e-9)
     Zs = np.where(seen, Z, 1.0)
     x, y = X[..., 0] / Zs, X[..., 1] / Zs
     r2 = x * x + y * y
-    k1 = shared.k1[None, :, None]
+    k1 = shared.k1[None, None, :, None]
     dd = 1.0 + k1 * r2
-    f = shared.focal[None, :, None]
-    pred = np.stack([f * x * dd + shared.pp[None, :, None, 0], f * y * dd + shared.pp[None, :, None, 1]], axis=-1)
-    r = (pred - np.nan_to_num(points_px))[seen]
+    f = shared.focal[None, None, :, None]
+    pp = shared.pp[None, None, :, None, :]
+    pred = np.stack([f * x * dd + pp[..., 0], f * y * dd + pp[..., 1]], axis=-1)
+    r = np.where(seen[..., None], pred - np.nan_to_num(points_px), 0.0)
     if not jacobian:
         return r, None, None, seen
     D, n_geo = kin.D, kin.n_geo
@@ -154,45 +180,45 @@ def frame_residuals(kin: Kinematics, shared: Shared, state: FrameState, points_p
     dxy_dX[..., 0, 2] = -x / Zs
     dxy_dX[..., 1, 1] = 1.0 / Zs
     dxy_dX[..., 1, 2] = -y / Zs
-    A = np.einsum("scmij,scmjk->scmik", duv_dxy, dxy_dX)  # d pixel / d X_cam
-    Bm = np.einsum("scmij,cjk->scmik", A, shared.R_rig)  # d pixel / d X_rig
-    Cm = np.einsum("scmij,sjk->scmik", Bm, state.R_root)  # d pixel / d P (root frame)
+    A = duv_dxy @ dxy_dX  # d pixel / d X_cam (F, S, C, M, 2, 3)
+    Bm = A @ shared.R_rig[:, None]  # d pixel / d X_rig
+    Cm = Bm @ R_root[:, :, None, None]  # d pixel / d P (root frame)
     # pose columns: a rotation about world axis a at joint origin o moves p by a x (p - o)
-    axes = np.einsum("dij,dj->di", R_world[kin.dof_joint], kin.dof_axis)
-    lever = P[:, None, :] - origin[kin.dof_joint][None, :, :]
-    dP_dpose = np.cross(axes[None, :, :], lever) * kin.affects[:, :, None]  # (M, D, 3)
+    axes = np.einsum("fdij,dj->fdi", R_world[:, kin.dof_joint], kin.dof_axis)  # (F, D, 3)
+    lever = P[:, :, None, :] - origin[:, kin.dof_joint][:, None, :, :]  # (F, M, D, 3)
+    dP_dpose = np.cross(axes[:, None], lever) * kin.affects[None, :, :, None]
     # shared geometric columns: bone lengths, then marker offset components
     par = layout.parent
-    bone_dir = np.einsum("nij,nj->ni", R_world[np.maximum(par, 0)], layout.direction)  # (N, 3) rest direction
-    dP_dbone = np.einsum("bmn,ni->mbi", kin.bone_affects, bone_dir)  # (M, B, 3)
-    dP_dmark = np.einsum("mij,mjk->mki", R_world[layout.marker_joint], kin.basis)  # (M, K, 3)
-    dP_dgeo = np.concatenate([dP_dbone, dP_dmark], axis=1)
+    bone_dir = np.einsum("fnij,nj->fni", R_world[:, np.maximum(par, 0)], layout.direction)  # rest directions
+    dP_dbone = np.einsum("bmn,fni->fmbi", kin.bone_affects, bone_dir)  # (F, M, B, 3)
+    dP_dmark = np.einsum("fmij,mjk->fmki", R_world[:, mj], kin.basis)  # (F, M, K, 3)
+    dP_dgeo = np.concatenate([dP_dbone, dP_dmark], axis=2)
     n_local = D + 6 * S
-    J_local = np.zeros((S, C, M, 2, n_local))
-    J_local[..., :D] = np.einsum("scmij,mdj->scmid", Cm, dP_dpose)
-    view = np.concatenate([np.einsum("scmij,smjk->scmik", Bm, -_skew(RP)), Bm], axis=-1)  # (S, C, M, 2, 6)
+    J_local = np.zeros((F, S, C, M, 2, n_local))
+    J_local[..., :D] = np.einsum("fscmij,fmdj->fscmid", Cm, dP_dpose)
+    view = np.concatenate([Bm @ -_skew(RP)[:, :, None], Bm], axis=-1)  # (F, S, C, M, 2, 6)
     for s in range(S):
-        J_local[s, ..., D + 6 * s:D + 6 * s + 6] = view[s]
-    J_shared = np.zeros((S, C, M, 2, layout.n_shared))
-    J_shared[..., :n_geo] = np.einsum("scmij,mpj->scmip", Cm, dP_dgeo)
+        J_local[:, s, ..., D + 6 * s:D + 6 * s + 6] = view[:, s]
+    J_shared = np.zeros((F, S, C, M, 2, layout.n_shared))
+    J_shared[..., :n_geo] = np.einsum("fscmij,fmpj->fscmip", Cm, dP_dgeo)
     ni = layout.n_intrinsic_per_camera
     s_int = layout.slices["intrinsics"].start
     s_rig = layout.slices["rig"].start
     for c in range(C):
         col = s_int + ni * c
-        J_shared[:, c, :, 0, col] = x[:, c] * dd[:, c]
-        J_shared[:, c, :, 1, col] = y[:, c] * dd[:, c]
+        J_shared[:, :, c, :, 0, col] = x[:, :, c] * dd[:, :, c]
+        J_shared[:, :, c, :, 1, col] = y[:, :, c] * dd[:, :, c]
         col += 1
         if layout.principal_point:
-            J_shared[:, c, :, 0, col] = 1.0
-            J_shared[:, c, :, 1, col + 1] = 1.0
+            J_shared[:, :, c, :, 0, col] = 1.0
+            J_shared[:, :, c, :, 1, col + 1] = 1.0
             col += 2
         if layout.k1:
-            J_shared[:, c, :, 0, col] = f[0, c, 0] * x[:, c] * r2[:, c]
-            J_shared[:, c, :, 1, col] = f[0, c, 0] * y[:, c] * r2[:, c]
+            J_shared[:, :, c, :, 0, col] = shared.focal[c] * x[:, :, c] * r2[:, :, c]
+            J_shared[:, :, c, :, 1, col] = shared.focal[c] * y[:, :, c] * r2[:, :, c]
         if c > 0:
             col = s_rig + 6 * (c - 1)
-            RX = np.einsum("ij,smj->smi", shared.R_rig[c], X_rig)
-            J_shared[:, c, ..., col:col + 3] = np.einsum("smij,smjk->smik", A[:, c], -_skew(RX))
-            J_shared[:, c, ..., col + 3:col + 6] = A[:, c]
-    return r, J_local[seen], J_shared[seen], seen
+            RX = np.einsum("ij,fsmj->fsmi", shared.R_rig[c], X_rig)
+            J_shared[:, :, c, ..., col:col + 3] = A[:, :, c] @ -_skew(RX)
+            J_shared[:, :, c, ..., col + 3:col + 6] = A[:, :, c]
+    return r, J_local, J_shared, seen
