@@ -45,8 +45,8 @@ class JobThread(QThread):
 
 
 class EstimateThread(JobThread):
-    """Adds ``new_points`` (frame-sets, each (S, C, M, 2) or (C, M, 2), or a pair (points, coverage) whose
-    coverage is the detections' rim coverage or None) to ``calibrator`` and estimates;
+    """Adds ``new_points`` (frame-sets as (points, coverage) pairs: points (S, C, M, 2) or (C, M, 2), coverage
+    the detections' rim coverage or None) to ``calibrator`` and estimates;
     ``succeeded(SelfcalResult)``. The frame-sets stay added even when the estimate fails (too few poses yet)."""
 
     def __init__(self, calibrator, new_points, parent=None):
@@ -56,8 +56,7 @@ class EstimateThread(JobThread):
 
     def _estimate(self, progress):
         cal = self.calibrator
-        for k, item in enumerate(self.new_points):
-            pts, cov = item if isinstance(item, tuple) else (item, None)
+        for k, (pts, cov) in enumerate(self.new_points):
             cal.add(pts, cov)
             progress("solving", k + 1, len(self.new_points))
         total = cal.options.max_iterations

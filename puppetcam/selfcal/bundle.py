@@ -78,23 +78,42 @@ class Bundle:
         self.image_sizes = np.asarray(image_sizes, dtype=float).reshape(-1, 2)
         self.settings = settings or BundleSettings()
         self._group_cache = None
+        self._bone_counts = np.array([len(j) for j in self.layout.bone_joints], dtype=float)
+        self._prior_jacobian = self._prior_rows_jacobian()
 
     # -- priors and gauge: extra residual rows on the shared block only
-    def _extra(self, shared: Shared, start: Shared):
+    def _extra(self, shared: Shared, start: Shared, *, jacobian=True):
+        """(residuals, their Jacobian (rows, n_shared) or None without ``jacobian``): the gauge's row, then the
+        marker prior's, then per camera the principal point's and k1's priors."""
         lay = self.layout
-        rows, J = [], []
-        n = lay.n_shared
-        counts = np.array([len(j) for j in lay.bone_joints], dtype=float)
+        counts = self._bone_counts
         total0 = float(counts @ start.lengths)
-        row = np.zeros(n)
-        row[lay.slices["bones"]] = GAUGE_WEIGHT * counts / total0
-        rows.append(GAUGE_WEIGHT * (float(counts @ shared.lengths) - total0) / total0)
-        J.append(row)
+        rows = [GAUGE_WEIGHT * (float(counts @ shared.lengths) - total0) / total0]
         if self.marker_prior is not None:
             mean, sigma = self.marker_prior
-            for m, (basis, cols) in enumerate(zip(lay.marker_basis, lay.marker_cols)):
+            for m, basis in enumerate(lay.marker_basis):
                 rows.extend(basis.T @ (shared.marker_offset[m] - mean[m]) / sigma)
-                for k, d in enumerate(basis.T @ basis / sigma):
+        for c in range(lay.n_cameras):
+            if lay.principal_point:
+                sigma = PP_SIGMA_FRACTION * self.image_sizes[c, 0]
+                rows.extend((shared.pp[c, k] - start.pp[c, k]) / sigma for k in range(2))
+            if lay.k1:
+                rows.append((shared.k1[c] - start.k1[c]) / K1_SIGMA)
+        if not jacobian:
+            return np.array(rows), None
+        gauge = np.zeros(lay.n_shared)
+        gauge[lay.slices["bones"]] = GAUGE_WEIGHT * counts / total0
+        return np.array(rows), np.vstack([gauge, self._prior_jacobian])
+
+    def _prior_rows_jacobian(self):
+        """The Jacobian of the prior rows of :meth:`_extra` (after the gauge's): constant, built once."""
+        lay = self.layout
+        n = lay.n_shared
+        J = []
+        if self.marker_prior is not None:
+            _, sigma = self.marker_prior
+            for basis, cols in zip(lay.marker_basis, lay.marker_cols):
+                for d in basis.T @ basis / sigma:
                     row = np.zeros(n)
                     row[cols] = d
                     J.append(row)
@@ -106,15 +125,13 @@ class Bundle:
                 for k in range(2):
                     row = np.zeros(n)
                     row[col + k] = 1.0 / sigma
-                    rows.append((shared.pp[c, k] - start.pp[c, k]) / sigma)
                     J.append(row)
                 col += 2
             if lay.k1:
                 row = np.zeros(n)
                 row[col] = 1.0 / K1_SIGMA
-                rows.append((shared.k1[c] - start.k1[c]) / K1_SIGMA)
                 J.append(row)
-        return np.array(rows), np.array(J)
+        return np.array(J).reshape(-1, n)
 
     def _weights(self, r):
         """Huber weights per point (IRLS), r (n, 2)."""
@@ -143,7 +160,7 @@ class Bundle:
         for fs, pts, scale in self._groups():
             r, _, _, seen = stacked_residuals(self.kin, shared, [frames[f] for f in fs], pts, jacobian=False)
             total += self._robust((r / scale[..., None])[seen])
-        extra, _ = self._extra(shared, start)
+        extra, _ = self._extra(shared, start, jacobian=False)
         return total + float(extra @ extra)
 
     def _robust(self, r):

@@ -19,8 +19,9 @@ from ..model.puppet import MAX_HEIGHT_M, MIN_HEIGHT_M, Puppet
 from .bundle import Bundle, BundleSettings
 from .layout import Layout, joint_marker_offsets, make_layout
 from .result import SelfcalResult, _span, measured_puppet, result_from_fit
-from .residuals import Kinematics, Shared
+from .residuals import Kinematics, Shared, frame_residuals
 from .start import check_cameras, initial_frames, initial_rig, solve_pose_set
+from .weights import noise_scales
 
 log = logging.getLogger(__name__)
 
@@ -326,9 +327,6 @@ class PuppetCalibrator:
     def _noise_scales(self, shared, frames, usable):
         """Per usable frame-set (S, C, M) noise scales by detection coverage (:mod:`.weights`), from the fit's
         residuals; None when no coverage is known or every group fits alike."""
-        from .residuals import frame_residuals
-        from .weights import noise_scales
-
         if not any(np.isfinite(self.coverage[f]).any() for f in usable):
             return None
         res, cov, seen_all = [], [], []
@@ -362,9 +360,8 @@ class PuppetCalibrator:
                 for c, cam in enumerate(self.cameras)]
         return puppet, cams
 
-def _frame_rms(kin, shared, state, points):
-    from .residuals import frame_residuals
 
+def _frame_rms(kin, shared, state, points):
     r, _, _, _ = frame_residuals(kin, shared, state, points, jacobian=False)
     return float(np.sqrt(np.mean(np.sum(r * r, axis=1)))) if len(r) else 0.0
 
