@@ -39,7 +39,7 @@ from .choose import MarkerChooser
 from .image import check_image
 from .kernels import piece_stats
 from .profile import ColourProfile, hue_distance
-from .refine import Refiner
+from .refine import Pieces, Refiner
 from .shapes import STREAK_QUALITY, join_pieces, streaks
 
 logger = logging.getLogger(__name__)
@@ -168,9 +168,8 @@ class MarkerDetector:
         return replace(blobs, xy=blobs.xy + np.asarray(offset, dtype=float))
 
     def _blobs(self, labels, hue, image_shape):
-        """(Blobs in the label image's coordinates, pieces): pieces[i] lists the pieces (cc, component, box,
-        colour label, seed pixel, alone: the component's only piece of that colour) whose pixels make blob i (one,
-        or several pieces of one marker on one circle)."""
+        """(Blobs in the label image's coordinates, :class:`Pieces` whose members[i] are the pieces whose
+        pixels make blob i: one, or several pieces of one marker on one circle)."""
         p = self.profile
         r_min, r_max = p.radius_range_px(image_shape)
         n, cc, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(labels, 8, cv2.CV_32S, cv2.CCL_BBDT)
@@ -181,7 +180,7 @@ class MarkerDetector:
         comps = np.flatnonzero((area >= a_min) & (area <= 4 * a_max))
         comps = comps[comps > 0]
         if comps.size == 0:
-            return _no_blobs(), []
+            return _no_blobs(), Pieces(cc, np.zeros((0, 9), np.int64), ())
         info, sums, boxes, circ = piece_stats(labels, cc, hue, stats[comps, :4].astype(np.int64),
                                               comps.astype(np.int32), a_min)
         a = sums[:, 0]
@@ -213,9 +212,8 @@ class MarkerDetector:
                       np.concatenate([colour[keep], info[streak, 1] - 1]).astype(int),
                       np.concatenate([hue_deg[keep], np.degrees(np.arctan2(sums[streak, 8], sums[streak, 7])) % 360.0]),
                       np.r_[np.zeros(len(keep), dtype=bool), np.ones(len(streak), dtype=bool)])
-        pieces = [[(cc, int(comps[info[i, 0]]), boxes[i], int(info[i, 1]), (int(info[i, 2]), int(info[i, 3])),
-                    bool(info[i, 4])) for i in group] for group in [members[k] for k in keep] + [[i] for i in streak]]
-        return blobs, pieces
+        rows = np.concatenate([comps[info[:, 0]][:, None].astype(np.int64), info[:, 1:5], boxes], axis=1)
+        return blobs, Pieces(cc, rows, tuple([members[k] for k in keep] + [[i] for i in streak]))
 
     def detect(self, image: np.ndarray, *, predicted_px: ArrayLike | None = None,
                roi_margin_px: float | None = None, expected_radius_px: ArrayLike | None = None,
@@ -292,14 +290,14 @@ class MarkerDetector:
         local, pieces = self._blobs(labels, cv2.extractChannel(hsv, 0), image.shape)
         blobs = replace(local, xy=local.xy + (x0, y0))
         chosen = self._chooser.choose(blobs, pred, expected, conf, ambiguous)
-        for j in np.flatnonzero(chosen >= 0):
-            b = chosen[j]
-            whole = blobs.streak[b] or (blobs.coverage[b] >= 0.9 and blobs.fill[b] >= 0.85)  # else: the rim's centre
-            x, y = self._refiner.centre(hsv, labels, pieces[b], whole=bool(whole),
-                                        radius=None if expected is None else expected[j])
-            points[j] = (x + x0, y + y0)
-            area[j], radius[j], coverage[j] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b]
-            hue[j] = blobs.hue_deg[b]
+        found = np.flatnonzero(chosen >= 0)
+        if found.size:
+            b = chosen[found]
+            whole = blobs.streak[b] | ((blobs.coverage[b] >= 0.9) & (blobs.fill[b] >= 0.85))  # else: the rim's centre
+            r = np.full(found.size, np.nan) if expected is None else expected[found]
+            points[found] = self._refiner.centres(hsv, labels, pieces, b, whole, r) + (x0, y0)
+            area[found], radius[found], coverage[found] = blobs.area_px[b], blobs.radius_px[b], blobs.coverage[b]
+            hue[found] = blobs.hue_deg[b]
         if ambiguous.any():
             logger.debug("ambiguous shared-colour markers: %s",
                          ", ".join(n for n, a in zip(self.marker_names, ambiguous) if a))

@@ -16,6 +16,7 @@ Then
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -158,6 +159,40 @@ def refine_centre(labels, cc, hsv, pieces, box, loose, sat_gate, val_gate, whole
     return sx / m, sy / m
 
 
+@njit(cache=True, nogil=True)
+def refine_centres(labels, cc, hsv, rows, members, starts, loose, sat_gate, val_gate, whole, radius, out):
+    """:func:`refine_centre` of K blobs in one call (the per-marker Python around it cost more than the pass).
+
+    rows : (P, 9) int64 per piece (component, colour label, seed x, seed y, alone, box x0, y0, x1, y1);
+    members : piece indices, blob k's being ``members[starts[k]:starts[k + 1]]``; loose : (colours, 256) bool;
+    whole, radius : (K,); out : (K, 2) written with the centres.
+    """
+    for k in range(starts.shape[0] - 1):
+        sel = members[starts[k]:starts[k + 1]]
+        pieces = rows[sel, :5]
+        box = np.empty(4, dtype=np.int64)
+        box[0] = rows[sel, 5].min()
+        box[1] = rows[sel, 6].min()
+        box[2] = rows[sel, 7].max()
+        box[3] = rows[sel, 8].max()
+        out[k, 0], out[k, 1] = refine_centre(labels, cc, hsv, pieces, box, loose[pieces[0, 1] - 1], sat_gate,
+                                             val_gate, whole[k], radius[k])
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """The pieces blobs are made of (see :meth:`puppetcam.markers.MarkerDetector._blobs`).
+
+    cc : (H, W) int32 component labels; rows : (P, 9) int64 per piece (component, colour label, seed x, seed y,
+    alone: the component's only piece of that colour, box x0, y0, x1, y1 inclusive); members : per blob the
+    indices of its pieces (one, or several pieces of one marker on one circle).
+    """
+
+    cc: np.ndarray
+    rows: np.ndarray
+    members: tuple
+
+
 class Refiner:
     """loose : (colours, 256) bool, hue bytes near each colour (1.5 tolerances); lower : the (h, s, v) gate."""
 
@@ -165,14 +200,16 @@ class Refiner:
         self.loose = np.ascontiguousarray(loose)
         self.lower = lower
 
-    def centre(self, hsv, labels, pieces, *, whole, radius=None):
-        """(x, y) in ``labels``' coordinates of the blob made of ``pieces`` (see
-        :meth:`puppetcam.markers.MarkerDetector._blobs`); ``whole``: the blob is an uncovered disc; ``radius``:
-        the marker's expected radius in pixels (the tracker's), which pins the circle of a covered one."""
-        cc = pieces[0][0]
-        rows = np.array([(p[1], p[3], p[4][0], p[4][1], p[5]) for p in pieces], dtype=np.int64)
-        boxes = np.array([p[2] for p in pieces], dtype=np.int64)
-        box = np.array([boxes[:, 0].min(), boxes[:, 1].min(), boxes[:, 2].max(), boxes[:, 3].max()], dtype=np.int64)
-        r = -1.0 if radius is None or not np.isfinite(radius) else float(radius)
-        return refine_centre(labels, cc, hsv, rows, box, self.loose[pieces[0][3] - 1], self.lower[1], self.lower[2],
-                             bool(whole), r)
+    def centres(self, hsv, labels, pieces: Pieces, blobs, whole, radius):
+        """(K, 2) centres in ``labels``' coordinates of the blobs ``blobs`` (K,) of ``pieces``; ``whole`` (K,)
+        bool: the blob is an uncovered disc; ``radius`` (K,): each marker's expected radius in pixels (the
+        tracker's, NaN unknown), which pins the circle of a covered one."""
+        groups = [pieces.members[b] for b in blobs]
+        starts = np.zeros(len(groups) + 1, dtype=np.int64)
+        np.cumsum([len(g) for g in groups], out=starts[1:])
+        members = np.array([i for g in groups for i in g], dtype=np.int64)
+        r = np.where(np.isfinite(radius), radius, -1.0).astype(float)
+        out = np.empty((len(groups), 2))
+        refine_centres(labels, pieces.cc, hsv, pieces.rows, members, starts, self.loose, self.lower[1],
+                       self.lower[2], np.asarray(whole, dtype=np.bool_), r, out)
+        return out
