@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import quaternion_from_matrix
 
 
 def concatenate_quaternions(a, b):
@@ -113,8 +112,29 @@ def matrices_from_quaternions(q):
 def quaternions_from_matrices(R):
     """Unit quaternions ``q_wxyz`` with w >= 0 of rotation matrices: (..., 3, 3) -> (..., 4)."""
     R = np.asarray(R, dtype=float)
-    flat = R.reshape(-1, 3, 3)
-    return np.array([quaternion_from_matrix(m) for m in flat]).reshape(R.shape[:-2] + (4,))
+    m = R.reshape(-1, 3, 3)
+    q = np.empty((len(m), 4))
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    pos = tr > 0.0  # from the trace where it is positive, else from the largest diagonal entry (stable)
+    s = 2.0 * np.sqrt(tr[pos] + 1.0)
+    p = m[pos]
+    q[pos] = np.stack([0.25 * s, (p[:, 2, 1] - p[:, 1, 2]) / s, (p[:, 0, 2] - p[:, 2, 0]) / s,
+                       (p[:, 1, 0] - p[:, 0, 1]) / s], axis=1)
+    rest = np.flatnonzero(~pos)
+    big = np.argmax(np.diagonal(m[rest], axis1=1, axis2=2), axis=1)
+    for i in range(3):
+        n = rest[big == i]
+        if not n.size:
+            continue
+        j, k = (i + 1) % 3, (i + 2) % 3
+        p = m[n]
+        s = 2.0 * np.sqrt(np.maximum(1.0 + p[:, i, i] - p[:, j, j] - p[:, k, k], 1e-300))
+        q[n, 0] = (p[:, k, j] - p[:, j, k]) / s
+        q[n, 1 + i] = 0.25 * s
+        q[n, 1 + j] = (p[:, j, i] + p[:, i, j]) / s
+        q[n, 1 + k] = (p[:, k, i] + p[:, i, k]) / s
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return np.where(q[:, :1] >= 0, q, -q).reshape(R.shape[:-2] + (4,))
 
 
 def matrices_from_angles(axis, angles):

@@ -216,22 +216,12 @@ def wrap_angle(angle):
 
 def quaternion_from_matrix(R):
     """Unit quaternion ``q_wxyz`` (scalar first) with w >= 0 of a rotation matrix: shape (3, 3) -> (4,)."""
+    from .batch_rotations import quaternions_from_matrices  # (the one formula; that module imports this one)
+
     R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(max(1.0 + R[i, i] - R[j, j] - R[k, k], 1e-300))
-        q = np.empty(4)
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    if R.shape != (3, 3):
+        raise ValueError(f"R must have shape (3, 3), got {R.shape}")
+    return quaternions_from_matrices(R)
 
 
 def matrix_from_quaternion(q):

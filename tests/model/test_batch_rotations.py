@@ -29,8 +29,6 @@ def test_matrices_and_quaternions_agree_with_the_single_ones(rng):
         np.testing.assert_allclose(Ri, rot.matrix_from_quaternion(qi), atol=1e-14)
     back = batch.quaternions_from_matrices(Rs.reshape(20, 10, 3, 3))
     assert back.shape == (20, 10, 4)
-    for Ri, qi in zip(Rs, back.reshape(N, 4)):
-        np.testing.assert_array_equal(qi, rot.quaternion_from_matrix(Ri))
     np.testing.assert_allclose(back.reshape(N, 4), batch.canonical_quaternions(batch.normalise_quaternions(q)),
                                atol=1e-12)
 
@@ -99,3 +97,20 @@ def test_basic_rotations_agree_with_the_single_one(rng, axis):
         np.testing.assert_allclose(R, rot.matrix_from_angle(axis, a), atol=1e-15)
     np.testing.assert_allclose(Rs[0], rot.matrix_from_euler("XYZ"[axis] + "XYZ"[(axis + 1) % 3]
                                                             + "XYZ"[(axis + 2) % 3], [angles[0], 0, 0]), atol=1e-15)
+
+
+def test_quaternions_from_half_turns_take_each_branch(rng):
+    """Half turns and near-half turns (trace <= 0) about axes near x, y and z, with the largest diagonal entry on
+    each of the three, beside ordinary rotations: every row round-trips, unit, w >= 0."""
+    axes = np.eye(3)[rng.integers(0, 3, 60)] + rng.normal(0, 0.05, (60, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.where(np.arange(60) % 2, math.pi, math.pi - rng.uniform(0, 0.3, 60))
+    w = np.concatenate([axes * angles[:, None], random_rotation_vectors(rng, 20, 1.0)])
+    R = np.array([rot.matrix_from_compact_axis_angle(v) for v in w])
+    assert {int(np.argmax(np.diag(m))) for m, t in zip(R, np.trace(R, axis1=1, axis2=2)) if t <= 0} == {0, 1, 2}
+    q = batch.quaternions_from_matrices(R)
+    assert np.all(q[:, 0] >= 0)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-14)
+    np.testing.assert_allclose(batch.matrices_from_quaternions(q), R, atol=1e-12)
+    for Ri, qi in zip(R, q):
+        np.testing.assert_array_equal(rot.quaternion_from_matrix(Ri), qi)
