@@ -9,6 +9,10 @@ the detector's errors: :func:`puppetcam.synth.selfcal.rendered_session`) are cal
 * bone length error, % of the true height (median and max over every bone of every puppet), and marker offset
   error in mm at 30 cm scale, both in the measurement's convention (:mod:`puppetcam.selfcal.compare`);
 * focal length error (% , max over cameras), the rig's rotation error (degrees), the time of the calibration;
+* whether the reported uncertainties are honest: each bone's, marker offset component's and focal length's error
+  over the standard deviation the calibration reported for it (``z``), as the root mean square over the row and
+  the share beyond 3. About 1 and near 0 mean the errors are what the poses and the noise allow (the fit is at the
+  limit of what those images tell), so a larger error asks for more telling poses, not a better solver;
 * the replay: 30 held-out poses of the same puppet, each frame solved (the pose solver, then refined with the
   puppet's marker offsets: :func:`puppetcam.selfcal.refine.refine_poses`) with the measured puppet and cameras
   (locked rig), with the true ones, and with the template and the 60 degree guess (the rig taken from free-view
@@ -105,11 +109,15 @@ def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, rep
     mj = list(base.marker_joints)
     marker_err = np.linalg.norm(res.marker_offset_m[mj] - m_true[mj], axis=1) * 1000 * 0.30 / H
     focal_err = [abs(a.focal_px / b.focal_px - 1) * 100 for a, b in zip(res.cameras, s.cameras)]
+    free = res.marker_std_m[mj] > 0  # the components a convention fixes have neither error nor spread
+    z = np.concatenate([(res.bone_length_m[bones] - L_true[bones]) / res.bone_std_m[bones],
+                        (res.marker_offset_m[mj] - m_true[mj])[free] / res.marker_std_m[mj][free],
+                        [(a.focal_px - b.focal_px) / sd for a, b, sd in zip(res.cameras, s.cameras, res.focal_std_px)]])
     rig_err = [math.degrees(np.linalg.norm(compact_axis_angle_from_matrix(res.R_rig[c].T @ s.R_rig[c])))
                for c in range(1, cameras)]
     out = {"seed": seed, "seconds": seconds, "rms_px": res.rms_px, "iterations": res.iterations,
            "bone_err_pct": bone_err.tolist(), "marker_err_mm": marker_err.tolist(), "focal_err_pct": focal_err,
-           "rig_err_deg": rig_err, "unconstrained": [e.name for e in res.unconstrained]}
+           "rig_err_deg": rig_err, "z": z.tolist(), "unconstrained": [e.name for e in res.unconstrained]}
     if replay:
         poses = held_poses(truth, np.random.default_rng([seed, 7]), REPLAY_FRAMES)
         prng = np.random.default_rng([seed, 8])
@@ -140,12 +148,14 @@ def run(base: Puppet, config: SelfcalBenchConfig, *, progress=False, rows=ROWS):
             if ok:
                 be = np.concatenate([r["bone_err_pct"] for r in ok])
                 me = np.concatenate([r["marker_err_mm"] for r in ok])
+                z = np.concatenate([r["z"] for r in ok])
                 row.update({
                     "bone_median_pct": float(np.median(be)), "bone_max_pct": float(be.max()),
                     "marker_median_mm": float(np.median(me)), "marker_max_mm": float(me.max()),
                     "focal_max_pct": float(max(max(r["focal_err_pct"]) for r in ok)),
                     "rig_max_deg": float(max((max(r["rig_err_deg"]) for r in ok if r["rig_err_deg"]),
                                              default=math.nan)),
+                    "z_rms": float(np.sqrt(np.mean(z ** 2))), "z_beyond_3_pct": float(np.mean(np.abs(z) > 3) * 100),
                     "seconds_median": float(np.median([r["seconds"] for r in ok])),
                     "seconds_max": float(max(r["seconds"] for r in ok)),
                 })
@@ -158,7 +168,7 @@ def run(base: Puppet, config: SelfcalBenchConfig, *, progress=False, rows=ROWS):
 
 def format_table(report):
     head = (f"{'cams':>4} {'shots':>5} {'sets':>4} | {'bone % H med/max':>16} | {'marker mm med/max':>17} | "
-            f"{'focal %':>7} | {'rig deg':>7} | {'time s':>6} | {'replay % H true/meas/template':>29}")
+            f"{'focal %':>7} | {'rig deg':>7} | {'z rms/>3':>8} | {'time s':>6} | {'replay % H true/meas/template':>29}")
     lines = [head, "-" * len(head)]
     for r in report["rows"]:
         if "bone_median_pct" not in r:
@@ -167,12 +177,16 @@ def format_table(report):
         lines.append(
             f"{r['cameras']:>4} {r['shots']:>5} {r['frame_sets']:>4} | {r['bone_median_pct']:7.3f}/{r['bone_max_pct']:<8.3f}"
             f" | {r['marker_median_mm']:7.2f}/{r['marker_max_mm']:<9.2f} | {r['focal_max_pct']:7.2f} | "
-            f"{r['rig_max_deg']:7.3f} | {r['seconds_max']:6.2f} | "
+            f"{r['rig_max_deg']:7.3f} | {r['z_rms']:4.2f}/{r['z_beyond_3_pct']:<3.0f} | {r['seconds_max']:6.2f} | "
             f"{r.get('replay_true_pct', math.nan):8.3f}/{r.get('replay_measured_pct', math.nan):8.3f}/"
             f"{r.get('replay_template_pct', math.nan):8.3f}"
             + (f"  ({r['failed']} failed)" if r["failed"] else ""))
     lines.append("bone and marker errors in the measurement's convention; marker mm at 30 cm scale; focal: max "
-                 "over cameras; time: the slowest calibration; replay: median over puppets of the mean error of joint centres and markers")
+                 "over cameras")
+    lines.append("z: each bone's, marker offset's and focal length's error over the std the calibration reported for "
+                 "it, rms and % beyond 3 (about 1 and 0: the errors are what the poses and the noise allow)")
+    lines.append("time: the slowest calibration; replay: median over puppets of the mean error of joint centres and "
+                 "markers")
     c = report["config"]
     lines.append("points: drawn as images and detected (hidden markers missing)" if c.get("rendered") else
                  f"points: the exact projections with {c['noise_px']:g} px Gaussian noise, every marker seen")

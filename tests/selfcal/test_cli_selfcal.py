@@ -86,6 +86,9 @@ def test_bench_selfcal_writes_the_report(tmp_path, capsys):
     for key in ("bone_median_pct", "bone_max_pct", "marker_median_mm", "focal_max_pct", "rig_max_deg",
                 "seconds_max"):
         assert np.isfinite(row[key])
+    # the errors over the reported standard deviations: about 1 when the uncertainties are honest (0.93 measured);
+    # a std off by a factor of 2 either way (the noise variance left out, say) falls outside
+    assert 0.5 < row["z_rms"] < 2.0 and row["z_beyond_3_pct"] < 5
     assert "sets" in bench.format_table(report)
     json.dumps(report)
 
