@@ -71,8 +71,7 @@ def _frame_sets(args, template):
         if not p.exists():
             raise ValueError(f"{p}: no such session, shot folder or points file")
         if p.is_file():
-            sets, cams, cids = load_points(p, template)
-            covs = [None] * len(sets)  # a points file keeps pixels only
+            sets, covs, cams, cids = load_points(p, template)
         else:
             given = parse_assignments(args.calibration, "--calibration") if args.calibration else {}
             calibrations = list(given.values()) if given else None

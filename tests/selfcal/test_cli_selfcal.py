@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from puppetcam import FileFormatError
 from puppetcam.calibration import load_intrinsics, load_rig
 from puppetcam.cli import main
 from puppetcam.cli.selfcal import parse_length
@@ -23,11 +24,50 @@ def session():
 def test_points_file_round_trip(tmp_path, session):
     path = tmp_path / "points.json"
     save_points(path, BASE, session.points, session.cameras, ["cam0", "cam1"])
-    sets, cams, ids = load_points(path, BASE)
-    assert ids == ("cam0", "cam1") and len(sets) == 12
+    sets, covs, cams, ids = load_points(path, BASE)
+    assert ids == ("cam0", "cam1") and len(sets) == 12 and covs == [None] * 12
     assert np.array_equal(np.isnan(sets[3]), np.isnan(session.points[3]))
     assert np.allclose(np.nan_to_num(sets[3]), np.nan_to_num(session.points[3]))
     assert not cams[0].calibrated and (cams[0].width, cams[0].height) == (640, 480)
+
+
+def test_points_file_keeps_the_rim_coverage_and_reads_version_1(tmp_path, session):
+    rng = np.random.default_rng(3)
+    given = [rng.uniform(0.3, 1.0, p.shape[:3]) for p in session.points]
+    given[1] = None  # a frame-set whose coverage is not known
+    path = tmp_path / "points.json"
+    save_points(path, BASE, session.points, session.cameras, ["cam0", "cam1"], coverage=given)
+    sets, covs, _, _ = load_points(path, BASE)
+    assert covs[1].shape == sets[1].shape[:3] and np.isnan(covs[1]).all()
+    seen = np.isfinite(sets[0][..., 0])
+    np.testing.assert_allclose(covs[0][seen], given[0][seen])
+    assert np.isnan(covs[0][~seen]).all()
+    # a version-1 file (no coverage) still reads
+    doc = json.loads(path.read_text())
+    del doc["coverage"]
+    doc["version"] = 1
+    old = tmp_path / "v1.json"
+    old.write_text(json.dumps(doc))
+    sets1, covs1, _, _ = load_points(old, BASE)
+    assert covs1 == [None] * len(sets) and all(np.array_equal(a, b, equal_nan=True) for a, b in zip(sets, sets1))
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["coverage"][2][0][1].__setitem__(4, 1.5), "coverage[2][0][1][4]"),
+    (lambda d: d["coverage"][2][0][1].__setitem__(4, 0), "coverage[2]: a seen marker's rim coverage must be above 0"),
+    (lambda d: d["coverage"].pop(), "coverage"),
+    (lambda d: d["coverage"][0].pop(), "coverage[0]"),
+])
+def test_points_file_names_bad_coverage(tmp_path, session, change, words):
+    path = tmp_path / "points.json"
+    save_points(path, BASE, session.points, session.cameras, ["cam0", "cam1"],
+                coverage=[np.full(p.shape[:3], 0.9) for p in session.points])
+    doc = json.loads(path.read_text())
+    change(doc)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError) as err:
+        load_points(path, BASE)
+    assert words in str(err.value) and "points.json" in str(err.value)
 
 
 def test_calibrate_puppet_writes_loadable_files(tmp_path, session, capsys):
