@@ -178,8 +178,8 @@ def format_table(report):
             f"{r['cameras']:>4} {r['shots']:>5} {r['frame_sets']:>4} | {r['bone_median_pct']:7.3f}/{r['bone_max_pct']:<8.3f}"
             f" | {r['marker_median_mm']:7.2f}/{r['marker_max_mm']:<9.2f} | {r['focal_max_pct']:7.2f} | "
             f"{r['rig_max_deg']:7.3f} | {r['z_rms']:4.2f}/{r['z_beyond_3_pct']:<3.0f} | {r['seconds_max']:6.2f} | "
-            f"{r.get('replay_true_pct', math.nan):8.3f}/{r.get('replay_measured_pct', math.nan):8.3f}/"
-            f"{r.get('replay_template_pct', math.nan):8.3f}"
+            + (f"{r['replay_true_pct']:8.3f}/{r['replay_measured_pct']:8.3f}/{r['replay_template_pct']:8.3f}"
+               if report["config"].get("replay", True) else f"{'(not run)':>26}")
             + (f"  ({r['failed']} failed)" if r["failed"] else ""))
     lines.append("bone and marker errors in the measurement's convention; marker mm at 30 cm scale; focal: max "
                  "over cameras")
