@@ -92,7 +92,7 @@ def _puppet(args):
     from ..model.puppet_writer import save_puppet
     from ..progress import Progress
     from ..selfcal import PuppetCalibrator, SelfcalOptions
-    from ..selfcal.calibrate import check_scale
+    from ..selfcal.options import check_scale
 
     template = load_puppet(args.template or default_puppet_path())
     bone = None
