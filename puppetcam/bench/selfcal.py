@@ -15,7 +15,8 @@ the detector's errors: :func:`puppetcam.synth.selfcal.rendered_session`) are cal
   limit of what those images tell), so a larger error asks for more telling poses, not a better solver;
 * the replay: 30 held-out poses of the same puppet, each frame solved (the pose solver, then refined with the
   puppet's marker offsets: :func:`puppetcam.selfcal.refine.refine_poses`) with the measured puppet and cameras
-  (locked rig), with the true ones, and with the template and the 60 degree guess (the rig taken from free-view
+  (locked rig), with the true ones, with the true puppet and the measured cameras (what the cameras' errors
+  alone cost), and with the template and the 60 degree guess (the rig taken from free-view
   solves, as a replay does): the mean 3D error of the turning joints' centres and of the markers in the
   figure's own pelvis frame (as ``bench replay``), % of the height (the end joints' centres are left out: where a wrist's centre lies behind its marker is
   a convention, not a measurement).
@@ -126,6 +127,8 @@ def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, rep
         out["replay_true_pct"], _ = _replay_error(truth, s, truth, s.cameras, true_rig, prng, poses)
         prng = np.random.default_rng([seed, 8])
         out["replay_measured_pct"], _ = _replay_error(truth, s, res.puppet, res.cameras, meas_rig, prng, poses)
+        prng = np.random.default_rng([seed, 8])  # the true puppet with the measured cameras: the cameras' share
+        out["replay_cameras_pct"], _ = _replay_error(truth, s, truth, res.cameras, meas_rig, prng, poses)
         prng = np.random.default_rng([seed, 8])
         out["replay_template_pct"], _ = _replay_error(truth, s, base, guess, None, prng, poses)
     return out
@@ -159,7 +162,7 @@ def run(base: Puppet, config: SelfcalBenchConfig, *, progress=False, rows=ROWS):
                     "seconds_median": float(np.median([r["seconds"] for r in ok])),
                     "seconds_max": float(max(r["seconds"] for r in ok)),
                 })
-                for key in ("replay_true_pct", "replay_measured_pct", "replay_template_pct"):
+                for key in ("replay_true_pct", "replay_measured_pct", "replay_cameras_pct", "replay_template_pct"):
                     vals = [r[key] for r in ok if key in r]
                     row[key] = float(np.nanmedian(vals)) if vals else math.nan
             report["rows"].append(row)
@@ -168,7 +171,7 @@ def run(base: Puppet, config: SelfcalBenchConfig, *, progress=False, rows=ROWS):
 
 def format_table(report):
     head = (f"{'cams':>4} {'shots':>5} {'sets':>4} | {'bone % H med/max':>16} | {'marker mm med/max':>17} | "
-            f"{'focal %':>7} | {'rig deg':>7} | {'z rms/>3':>8} | {'time s':>6} | {'replay % H true/meas/template':>29}")
+            f"{'focal %':>7} | {'rig deg':>7} | {'z rms/>3':>8} | {'time s':>6} | {'replay % H true/meas/cams/template':>34}")
     lines = [head, "-" * len(head)]
     for r in report["rows"]:
         if "bone_median_pct" not in r:
@@ -178,15 +181,16 @@ def format_table(report):
             f"{r['cameras']:>4} {r['shots']:>5} {r['frame_sets']:>4} | {r['bone_median_pct']:7.3f}/{r['bone_max_pct']:<8.3f}"
             f" | {r['marker_median_mm']:7.2f}/{r['marker_max_mm']:<9.2f} | {r['focal_max_pct']:7.2f} | "
             f"{r['rig_max_deg']:7.3f} | {r['z_rms']:4.2f}/{r['z_beyond_3_pct']:<3.0f} | {r['seconds_max']:6.2f} | "
-            + (f"{r['replay_true_pct']:8.3f}/{r['replay_measured_pct']:8.3f}/{r['replay_template_pct']:8.3f}"
-               if report["config"].get("replay", True) else f"{'(not run)':>26}")
+            + (f"{r['replay_true_pct']:7.3f}/{r['replay_measured_pct']:6.3f}/{r['replay_cameras_pct']:6.3f}/"
+               f"{r['replay_template_pct']:6.3f}" if report["config"].get("replay", True) else f"{'(not run)':>34}")
             + (f"  ({r['failed']} failed)" if r["failed"] else ""))
     lines.append("bone and marker errors in the measurement's convention; marker mm at 30 cm scale; focal: max "
                  "over cameras")
     lines.append("z: each bone's, marker offset's and focal length's error over the std the calibration reported for "
                  "it, rms and % beyond 3 (about 1 and 0: the errors are what the poses and the noise allow)")
     lines.append("time: the slowest calibration; replay: median over puppets of the mean error of joint centres and "
-                 "markers")
+                 "markers, with the true puppet and cameras, the measured ones, the true puppet with the measured "
+                 "cameras, and the template with the 60 degree guess")
     c = report["config"]
     lines.append("points: drawn as images and detected (hidden markers missing)" if c.get("rendered") else
                  f"points: the exact projections with {c['noise_px']:g} px Gaussian noise, every marker seen")
