@@ -20,6 +20,7 @@ from .options import SelfcalError, SelfcalOptions, check_scale
 from .result import SelfcalResult, _span, measured_puppet, result_from_fit
 from .residuals import Kinematics, Shared, frame_residuals
 from .start import check_cameras, initial_frames, initial_rig, solve_pose_set
+from .twins import hinge_twins, mirrored
 from .weights import noise_scales
 
 log = logging.getLogger(__name__)
@@ -35,6 +36,9 @@ OUTLIER_FACTOR = 3.0
 FIRST_STAGE_MARKER_PRIOR = 0.01  # the first, coarse fit's marker prior (3 mm per axis on a 30 cm puppet)
 # a frame-set solved again with the measurement that fits this share better than before: the whole is fitted again
 SECOND_LOOK_GAIN = 0.1
+# a limb's mirror twin replaces the measurement when it lowers the cost by more than this many residual variances
+# (one chi-square unit: two minima the images cannot tell apart keep the one reached from the template)
+TWIN_GAIN = 1.0
 
 
 class PuppetCalibrator:
@@ -192,6 +196,7 @@ class PuppetCalibrator:
                                                                             progress=progress)
             self._shared = shared
             self._frames.update(dict(zip(usable, frames)))
+        shared, frames, outcome = self._twin_look(shared, frames, outcome, usable, settings, start_shared, progress)
         scales = self._noise_scales(shared, frames, usable)
         if scales is not None:  # partly covered markers measured noisier: fit again, each point by its noise
             bundle = self._bundle(usable, settings, scales=scales)
@@ -227,6 +232,23 @@ class PuppetCalibrator:
                 out[k] = state
                 better += new < (1 - SECOND_LOOK_GAIN) * old
         return (out, better) if better else (frames, 0)
+
+    def _twin_look(self, shared, frames, outcome, usable, settings, start, progress):
+        """Each hinged limb's mirror twin (:mod:`.twins`) fitted from the current measurement, kept where it fits
+        better by more than TWIN_GAIN times the residual variance; returns (shared, frames, outcome)."""
+        bundle = self._bundle(usable, settings)
+        cost = bundle.cost(shared, frames, start)
+        for twin in hinge_twins(self.layout):
+            tw_shared, tw_frames = mirrored(self.kin, twin, shared, frames)
+            tw_frames = self._settle(tw_shared, usable, tw_frames)
+            tw_shared, tw_frames, tw_outcome = bundle.adjust(tw_shared, tw_frames, start=start, progress=progress)
+            if tw_outcome.cost < cost - TWIN_GAIN * outcome.sigma_px ** 2:
+                log.info("the mirror twin of %s fits better (cost %.4g against %.4g): kept",
+                         self.template.joints[twin.hinge].name, tw_outcome.cost, cost)
+                shared, frames, outcome, cost = tw_shared, tw_frames, tw_outcome, tw_outcome.cost
+                self._shared = shared
+                self._frames.update(dict(zip(usable, frames)))
+        return shared, frames, outcome
 
     def _solve_again(self, puppet, cams, shared, f):
         """Frame-set ``f`` solved from scratch by the pose solver with ``puppet`` and ``cams`` (the measurement so
