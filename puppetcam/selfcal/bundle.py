@@ -278,10 +278,13 @@ class Bundle:
     def _dof(self, n_points, blocks):
         return max(2 * n_points - self.layout.n_shared - sum(b[0].shape[0] for b in blocks), 1)
 
-    def adjust(self, shared: Shared, frames, *, start: Shared | None = None, progress=None, fix_shared=False):
+    def adjust(self, shared: Shared, frames, *, start: Shared | None = None, progress=None, fix_shared=False,
+               abandon=None):
         """Run LM from ``shared`` and ``frames``; returns (shared, frames, BundleOutcome).
         progress : called as ``progress(iteration, cost)`` after every iteration; fix_shared : keep the shared
-        unknowns (the puppet and cameras are known: only the poses move)."""
+        unknowns (the puppet and cameras are known: only the poses move); abandon : called as ``abandon(shared)``
+        after every step taken, True stops there (a trial start not worth finishing: the outcome's message is
+        "abandoned", with no covariance)."""
         start = start or shared.copy()
         settings = self.settings
         lam = settings.lambda0
@@ -309,6 +312,10 @@ class Bundle:
                 break
             decrease = (cost - new_cost) / max(cost, 1e-300)
             shared, frames = new_shared, new_frames
+            if abandon is not None and abandon(shared):  # no covariance: the caller drops this fit
+                return shared, frames, BundleOutcome(iterations=it, converged=False, cost=new_cost, rms_px=math.nan,
+                                                     sigma_px=math.nan, n_points=n_points, cov_shared=None,
+                                                     message="abandoned")
             lam = max(lam / 3.0, 1e-12)
             U, gp, blocks, cost, n_points, raw = self.normal(shared, frames, start)
             if decrease < settings.tolerance:

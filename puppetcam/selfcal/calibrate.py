@@ -20,7 +20,7 @@ from .options import SelfcalError, SelfcalOptions, check_scale
 from .result import SelfcalResult, _span, measured_puppet, result_from_fit
 from .residuals import Kinematics, Shared, frame_residuals
 from .start import check_cameras, initial_frames, initial_rig, solve_pose_set
-from .twins import hinge_twins, mirrored
+from .twins import hinge_twins, mirrored, walking_back
 from .weights import noise_scales
 
 log = logging.getLogger(__name__)
@@ -240,9 +240,10 @@ class PuppetCalibrator:
         cost = bundle.cost(shared, frames, start)
         for twin in hinge_twins(self.layout):
             tw_shared, tw_frames = mirrored(self.kin, twin, shared, frames)
-            tw_frames = self._settle(tw_shared, usable, tw_frames)
-            tw_shared, tw_frames, tw_outcome = bundle.adjust(tw_shared, tw_frames, start=start, progress=progress)
-            if tw_outcome.cost < cost - TWIN_GAIN * outcome.sigma_px ** 2:
+            tw_shared, tw_frames, tw_outcome = bundle.adjust(
+                tw_shared, tw_frames, start=start, progress=progress,
+                abandon=walking_back(twin, shared.marker_offset, tw_shared.marker_offset))
+            if tw_outcome.message != "abandoned" and tw_outcome.cost < cost - TWIN_GAIN * outcome.sigma_px ** 2:
                 log.info("the mirror twin of %s fits better (cost %.4g against %.4g): kept",
                          self.template.joints[twin.hinge].name, tw_outcome.cost, cost)
                 shared, frames, outcome, cost = tw_shared, tw_frames, tw_outcome, tw_outcome.cost

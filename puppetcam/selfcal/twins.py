@@ -90,3 +90,21 @@ def mirrored(kin: Kinematics, twin: HingeTwin, shared: Shared, frames):
         new.R_local[twin.ball] = Rp.T @ W @ Rp @ state.R_local[twin.ball]
         out.append(new)
     return out_shared, out
+
+
+def walking_back(twin: HingeTwin, before, after):
+    """``abandon`` for the twin's fit (:meth:`puppetcam.selfcal.bundle.Bundle.adjust`): True once the limb's
+    markers' parts along the axis have gone back more than half way from the twin's (``after``, (M, 3)) to the
+    measurement's (``before``): that fit is returning to the minimum it came from, and finishing it would cost
+    about a calibration's worth of steps for nothing."""
+    rows = list(twin.rows)
+    b = np.asarray(before, dtype=float)[rows] @ twin.axis
+    span = np.asarray(after, dtype=float)[rows] @ twin.axis - b
+    reach = float(span @ span)
+
+    def test(shared):
+        if reach == 0.0:
+            return True  # nothing to mirror: the twin is the measurement
+        return float((shared.marker_offset[rows] @ twin.axis - b) @ span) < 0.5 * reach
+
+    return test

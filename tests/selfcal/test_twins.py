@@ -10,7 +10,7 @@ from puppetcam.selfcal.bundle import new_frame_state
 from puppetcam.selfcal.compare import canonical_geometry
 from puppetcam.selfcal.layout import make_layout
 from puppetcam.selfcal.residuals import Kinematics, Shared
-from puppetcam.selfcal.twins import hinge_twins, mirrored
+from puppetcam.selfcal.twins import hinge_twins, mirrored, walking_back
 from puppetcam.synth.problems import random_pose
 from puppetcam.synth.selfcal import rendered_session, selfcal_session
 
@@ -64,6 +64,19 @@ def test_each_twin_negates_its_limbs_lateral_marker_parts_and_keeps_them_in_plac
     mirrored(kin, twins[0], shared, states)
     np.testing.assert_array_equal(shared.marker_offset, offsets)
     assert all(np.array_equal(st.R_local, R) for st, R in zip(states, poses))
+
+
+def test_a_twins_fit_is_abandoned_once_it_is_half_way_back(rng):
+    layout = make_layout(BASE, 1)
+    kin = Kinematics(layout)
+    shared, states = _random_state(rng, layout)
+    twin = hinge_twins(layout)[0]
+    tw_shared, _ = mirrored(kin, twin, shared, states)
+    back = walking_back(twin, shared.marker_offset, tw_shared.marker_offset)
+    for share, expected in ((1.0, False), (0.6, False), (0.4, True), (0.0, True), (-0.5, True)):
+        mix = tw_shared.copy()
+        mix.marker_offset = share * tw_shared.marker_offset + (1 - share) * shared.marker_offset
+        assert back(mix) is expected, share
 
 
 def test_a_drawn_session_fit_on_the_wrong_side_of_an_elbow_is_turned_back(monkeypatch):
