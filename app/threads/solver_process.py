@@ -109,6 +109,12 @@ def _serve(conn, args):
             conn.send(("error", f"{type(exc).__name__}: {exc}", None))
 
 
+# The first frame-set compiles the detector's and the solver's kernels when numba's cache is empty (the first run
+# after an install): 90-100 s measured on this 2-core machine with the test suite running beside it, a few
+# seconds once cached. A hung process is still caught: every later frame-set has answer_timeout_s.
+FIRST_ANSWER_TIMEOUT_S = 300.0
+
+
 class Cancelled(Exception):
     """The worker was asked to stop while it waited for the solver process."""
 
@@ -123,7 +129,7 @@ class SolverProcess:
     """
 
     def __init__(self, puppet, cameras, profiles, camera_ids, tracker_options, *, cancel=None,
-                 start_timeout_s=60.0, answer_timeout_s=30.0):
+                 start_timeout_s=60.0, answer_timeout_s=30.0, first_answer_timeout_s=FIRST_ANSWER_TIMEOUT_S):
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_serve, args=(child, (puppet, list(cameras), profiles, tuple(camera_ids),
@@ -133,6 +139,8 @@ class SolverProcess:
         child.close()
         self.start_timeout_s = float(start_timeout_s)
         self.answer_timeout_s = float(answer_timeout_s)
+        self.first_answer_timeout_s = float(first_answer_timeout_s)
+        self._answered = False
         self._ready = False
         self._cancel = cancel
         self._gone = None  # close()'s verdict
@@ -151,7 +159,7 @@ class SolverProcess:
                 raise Cancelled()
             if not self._proc.is_alive():
                 raise RuntimeError(f"the solver process ended (exit code {self._proc.exitcode}) before it "
-                                   f"{waiting_for}")
+                                   f"could {waiting_for}")
             if time.monotonic() >= deadline:
                 raise RuntimeError(f"the solver process did not {waiting_for} within {timeout_s:.0f} s")
         try:
@@ -162,7 +170,7 @@ class SolverProcess:
     def _wait_until_ready(self):
         if self._ready:
             return
-        status, detail, _ = self._receive(self.start_timeout_s, "started")
+        status, detail, _ = self._receive(self.start_timeout_s, "start")
         if status != "ready":
             raise RuntimeError(f"the solver process could not start: {detail}")
         self._ready = True
@@ -170,7 +178,10 @@ class SolverProcess:
     def step(self, images, index, time_s):
         self._wait_until_ready()
         self._conn.send(("step", (list(images), int(index), float(time_s))))
-        status, fit, rest = self._receive(self.answer_timeout_s, "answered")
+        timeout = self.answer_timeout_s if self._answered else max(self.first_answer_timeout_s,
+                                                                     self.answer_timeout_s)
+        status, fit, rest = self._receive(timeout, "answer")
+        self._answered = True
         if status != "ok":
             raise RuntimeError(f"in the solver process: {fit}")
         overlays, self.limb_codes = rest

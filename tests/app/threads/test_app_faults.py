@@ -161,6 +161,30 @@ def test_a_running_solver_process_answers_then_ends_when_asked(puppet):
     assert solver._proc.exitcode == 0  # it read the request and ended by itself
 
 
+def test_the_first_frame_set_may_take_the_kernels_compile_time_the_later_ones_not(puppet):
+    """On a fresh install the first frame-set compiles numba's kernels (90-100 s measured on a busy 2-core machine):
+    the first answer is waited for first_answer_timeout_s, every later one answer_timeout_s."""
+    cams, ids = _sample_cameras()
+    solver = SolverProcess(puppet, cams, default_profile(puppet), ids, {}, answer_timeout_s=30,
+                           first_answer_timeout_s=300)
+    waited = []
+    replies = iter([("ready", None, None)] + [("ok", "fit", ("overlays", ()))] * 3)
+
+    def receive(timeout_s, waiting_for):
+        waited.append((waiting_for, timeout_s))
+        return next(replies)
+    try:
+        solver._receive = receive
+        solver._conn = type("Pipe", (), {"send": lambda self, msg: None})()  # the requests go nowhere
+        images = [np.zeros((c.height, c.width, 3), np.uint8) for c in cams]
+        for k in range(3):
+            assert solver.step(images, k, 0.0) == ("fit", "overlays")
+    finally:
+        solver._proc.kill()
+        solver._proc.join(30)
+    assert waited == [("start", 60.0), ("answer", 300.0), ("answer", 30.0), ("answer", 30.0)]
+
+
 def test_a_worker_that_will_not_stop_says_so_and_stops_later(qtbot, caplog):
     """A thread held in its opener (a camera that hangs on open) cannot stop: stop() says so (False and a
     warning) instead of returning as if it had; once the opener returns, the thread ends."""
