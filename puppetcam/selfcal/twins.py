@@ -72,7 +72,9 @@ def _turn(P, Q, eps=1e-9):
 
 def mirrored(kin: Kinematics, twin: HingeTwin, shared: Shared, frames):
     """(shared, frames) of the twin: the limb's markers' parts along the hinge axis negated, and in each frame-set
-    the ball joint turned so that those markers stay where ``shared`` and ``frames`` put them. Inputs unchanged."""
+    the ball joint turned (the best turn about it) to put those markers back where ``shared`` and ``frames`` put
+    them: exactly where the hinge's axis is square to the bone above it (as on the mannequin), since the mirrored
+    limb is then congruent with the original; the fit that follows does the rest. Inputs unchanged."""
     a = twin.axis
     rows = list(twin.rows)
     out_shared = shared.copy()
