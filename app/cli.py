@@ -99,7 +99,7 @@ def register(subparsers):
                               description="Open the desktop app: camera views with the fit overlay, 3D view, "
                                           "timeline. With no camera or video it opens a bundled sample session.")
     add_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, compiles=True)
 
 
 def display_problem(environ=None, platform=None, find_library=None):

@@ -12,6 +12,7 @@ from PyQt6.QtWidgets import QLabel, QTableWidget, QTableWidgetItem, QVBoxLayout,
 
 from .alternatives import AlternativesView
 from .shots_strip import ShotsStrip
+from puppetcam.compiled import first_run_note
 from puppetcam.pipeline.review import BAD, GOOD, assess
 
 _STYLE = {GOOD: "color: #1a7f1a;", "warn": "color: #b36b00; font-weight: bold;",
@@ -30,8 +31,8 @@ class StatusPanel(QWidget):
         layout = QVBoxLayout(self)
         self.summary = QLabel("waiting for the first fit")
         self.summary.setObjectName("summary")
-        self.warning = QLabel(f"{self.verdict.text} (the first start after installing compiles the solver once: "
-                              f"about 20 s)")
+        note = first_run_note()  # the solver process compiles the kernels before its first fit
+        self.warning = QLabel(self.verdict.text if note is None else f"{self.verdict.text} ({note})")
         self.warning.setWordWrap(True)
         self.warning.setStyleSheet(_STYLE[BAD])
         self.cameras = QLabel("")

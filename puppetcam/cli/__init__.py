@@ -3,7 +3,8 @@
 A subcommand module defines ``register(subparsers)``, which adds its parser and sets ``func`` to a
 function taking the parsed arguments and returning an exit code. Packages built on puppetcam add commands the
 same way through entry points in the ``puppetcam.commands`` group (the desktop app adds ``puppetcam app``), so
-this package never imports them.
+this package never imports them. A command whose parser sets ``compiles=True`` runs the compiled kernels; on
+a machine that has not compiled them yet it says so first (:mod:`puppetcam.compiled`).
 """
 
 from __future__ import annotations
@@ -44,6 +45,11 @@ def main(argv=None):
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
+        if getattr(args, "compiles", False):  # the command runs the kernels: say why a first run waits
+            from ..compiled import first_run_note
+            note = first_run_note()
+            if note:
+                print(f"puppetcam {args.command}: {note}", file=sys.stderr, flush=True)
         return int(args.func(args) or 0)
     except BrokenPipeError:
         # output piped into `head` and closed early: not an error

@@ -70,7 +70,7 @@ def register(sub):
                    help="local processes: times a take whose worker process died is run again. Dask: its retries= "
                         "for a task that raised (a take whose worker died is run again by the scheduler itself, up "
                         "to distributed.scheduler.allowed-failures)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, compiles=True)
 
 
 def run(args):

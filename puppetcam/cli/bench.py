@@ -15,6 +15,7 @@ def register(sub):
         description="Benchmarks. Quote their figures as medians and ratios from one run: the machines are "
                     "shared and absolute times vary from run to run.")
     kinds = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
+    parser.set_defaults(compiles=True)
 
     p = kinds.add_parser(
         "solver", help="pose solver on seeded synthetic problems",

@@ -23,7 +23,7 @@ def register(sub):
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (created)")
     add_bvh_names_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, compiles=True)
 
 
 def _run(args):

@@ -33,7 +33,7 @@ def register(sub):
                         "once (the solves stay in order); the result is the same to the last bit. auto: the cores "
                         "this process may use, at most one per camera (at least 2 with two cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, compiles=True)
 
 
 def run(args, *, name="animation"):

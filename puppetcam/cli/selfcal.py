@@ -56,7 +56,7 @@ def register(kinds):
     p.add_argument("--calibration", action="append", default=[], metavar="CAM=YAML",
                    help="a camera's starting intrinsics (default: the recording's, else a 60 degree guess)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_puppet)
+    p.set_defaults(func=_puppet, compiles=True)
 
 
 def _frame_sets(args, template):

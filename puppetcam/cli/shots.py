@@ -48,7 +48,7 @@ def register(sub):
     p.add_argument("--height-m", type=float, default=None, help="export scale: the character's standing height")
     add_bvh_names_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, compiles=True)
 
 
 def resolve_source(text):

@@ -28,7 +28,7 @@ def register(sub):
     p.add_argument("--huber-px", type=float, default=None, help="robust loss threshold in pixels")
     p.add_argument("--puppet", metavar="FILE", default=None, help="puppet definition (default: the mannequin)")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON here")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, compiles=True)
 
 
 def _run(args):
