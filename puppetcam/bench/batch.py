@@ -2,11 +2,12 @@
 LocalCluster, and a simulated scaling table from the measured costs.
 
 The takes are copies of the bundled sessions (``keyframes`` and ``walk`` in turn: two cameras, 640x480, 86-90
-frame-sets) in a temporary folder. Each executor stays up for every round, and the rounds interleave the
-executors (sequential, processes, Dask, then again), so the ratios compare runs made under the same load. The
-first round is cold (worker processes start and load the solver's compiled loops from numba's cache) and is
-reported apart; the ratios are medians over the later rounds, of each round's sequential time over the
-executor's.
+frame-sets) in a temporary folder. Each parallel executor is measured in rounds of its own, each round the
+sequential replay and then the executor, so the ratios compare runs made under the same load: first the local
+processes, then, with the processes gone, the Dask LocalCluster (up only for its rounds: an idle cluster still
+takes CPU, which the processes' rounds would have paid). The executor stays up for all its rounds; the first
+round is cold (worker processes start and load the solver's compiled loops from numba's cache) and is reported
+apart; the ratios are medians over the later rounds, of each round's sequential time over the executor's.
 
 The scaling table is computed, not measured: list scheduling of the takes in submission order onto W identical
 workers, each take costing its measured sequential time plus Dask's measured per-task round trip (submit and
@@ -98,67 +99,30 @@ def run(puppet=None, *, takes=8, jobs=2, rounds=3, dask=True, progress=True, wit
     """Measure (see the module docstring); returns the report (JSON-ready). ``within_rounds``: rounds of the
     within-one-take benchmark (:mod:`puppetcam.bench.within_take`, the walk sample, workers 1 and ``jobs``);
     0 leaves it out."""
-    from ..batch import ProcessExecutor, ReplayOptions, SequentialExecutor, plan_batch, run_batch
+    from ..batch import ProcessExecutor
     from ..pipeline.parallel import cpu_count
     from ..data import sample_session
 
     if rounds < 2:
         raise ValueError(f"rounds must be at least 2 (the first is cold), got {rounds}")
-    kinds = ["sequential", "processes"] + (["dask"] if dask else [])
     load_before = os.getloadavg()[0]  # the machine is shared: say how busy it was
     with tempfile.TemporaryDirectory(prefix="puppetcam-bench-batch-") as tmp:
         tmp = Path(tmp)
         names = make_takes(tmp / "sessions", takes)
-        executors, startup = {}, {}
-        for kind in kinds:
-            t0 = time.perf_counter()
-            if kind == "sequential":
-                executors[kind] = SequentialExecutor().__enter__()
-            elif kind == "processes":
-                executors[kind] = ProcessExecutor(jobs).__enter__()
-            else:
-                from ..batch.dask_executor import DaskExecutor
+        # one executor beside the sequential baseline at a time: an idle LocalCluster still takes CPU (its
+        # scheduler, nannies and workers' periodic work), which would be charged to the processes' rounds
+        seq, procs, _ = _measure(tmp, ProcessExecutor(jobs), "processes", rounds, progress)
+        rows = [_row("sequential", 1, seq, seq), _row("processes", jobs, procs, seq)]
+        overhead = None
+        if dask:
+            from ..batch.dask_executor import DaskExecutor
 
-                executors[kind] = DaskExecutor("local", jobs=jobs).__enter__()
-            startup[kind] = time.perf_counter() - t0
-        walls = {k: [] for k in kinds}
-        per_take = {n: [] for n in names}
-        take_wall, take_cpu = {k: [] for k in kinds}, {k: [] for k in kinds}
-        frames = 0
-        try:
-            for r in range(rounds):
-                for kind in kinds:
-                    plan = plan_batch([tmp / "sessions"], tmp / "out" / f"{kind}{r}", ReplayOptions())
-                    t0 = time.perf_counter()
-                    report = run_batch(plan, executors[kind])
-                    walls[kind].append(time.perf_counter() - t0)
-                    bad = [f"{x.name}: {x.error}" for x in report.results if x.status != "done"]
-                    if bad:
-                        raise RuntimeError(f"bench batch: takes failed on {kind}: {'; '.join(bad)}")
-                    frames = sum(x.frames for x in report.results)
-                    if r > 0:
-                        take_wall[kind] += [x.seconds for x in report.results]
-                        take_cpu[kind] += [x.cpu_seconds for x in report.results]
-                    if kind == "sequential" and r > 0:
-                        for x in report.results:
-                            per_take[x.name].append(x.seconds)
-                    shutil.rmtree(tmp / "out" / f"{kind}{r}")
-                    if progress:
-                        print(f"round {r + 1}/{rounds} {kind}: {walls[kind][-1]:.2f} s", flush=True)
-            overhead = dask_overhead(executors["dask"].client) if dask else None
-        finally:
-            for ex in executors.values():
-                ex.__exit__(None, None, None)
-    rows = []
-    for kind in kinds:
-        timed = walls[kind][1:]
-        ratios = [s / w for s, w in zip(walls["sequential"][1:], timed)]
-        rows.append({"executor": kind, "workers": 1 if kind == "sequential" else jobs, "startup_s": startup[kind],
-                     "cold_round_s": walls[kind][0], "median_s": statistics.median(timed), "rounds_s": walls[kind],
-                     "frame_sets_per_s": frames / statistics.median(timed),
-                     "speedup": statistics.median(ratios), "target": TARGETS.get(kind),
-                     "take_wall_s": statistics.median(take_wall[kind]), "take_cpu_s": statistics.median(take_cpu[kind])})
-    costs = [statistics.median(per_take[n]) for n in names]
+            seq_dask, on_dask, overhead = _measure(tmp, DaskExecutor("local", jobs=jobs), "dask", rounds, progress,
+                                                   after=lambda executor: dask_overhead(executor.client))
+            rows.append({**_row("dask", jobs, on_dask, seq_dask),
+                         "sequential_median_s": statistics.median(seq_dask["walls"][1:])})
+    frames = seq["frames"]
+    costs = [statistics.median(seq["per_take"][n]) for n in names]
     report = {
         "config": {"takes": takes, "samples": list(SAMPLES), "jobs": jobs, "rounds": rounds, "frame_sets": frames,
                    "keys": "holds", "cores": cpu_count(), "load_average": [load_before, os.getloadavg()[0]]},
@@ -182,12 +146,70 @@ def run(puppet=None, *, takes=8, jobs=2, rounds=3, dask=True, progress=True, wit
     return report
 
 
+
+def _measure(tmp, executor, kind, rounds, progress, *, after=None):
+    """``rounds`` rounds of the batch in ``tmp``/sessions, each the sequential replay and then ``executor`` (a
+    context manager, up from before the first round until after the last); returns the sequential timings, the
+    executor's and what ``after`` (called with the entered executor after the rounds) returns, or None."""
+    from ..batch import SequentialExecutor
+
+    t0 = time.perf_counter()
+    with SequentialExecutor() as sequential, executor as parallel:
+        startup = time.perf_counter() - t0
+        timings = {"sequential": _timings(0.0), kind: _timings(startup)}
+        for r in range(rounds):
+            for name, ex in (("sequential", sequential), (kind, parallel)):
+                _round(tmp, ex, name, r, rounds, timings[name], progress)
+        extra = after(parallel) if after is not None else None
+    return timings["sequential"], timings[kind], extra
+
+
+def _timings(startup):
+    return {"startup_s": startup, "walls": [], "take_wall": [], "take_cpu": [], "per_take": {}, "frames": 0}
+
+
+def _round(tmp, executor, kind, r, rounds, timing, progress):
+    """One timed batch of every take on ``executor`` into ``timing``; a failed take stops the benchmark."""
+    from ..batch import ReplayOptions, plan_batch, run_batch
+
+    out = tmp / "out" / f"{kind}{r}"
+    plan = plan_batch([tmp / "sessions"], out, ReplayOptions())
+    t0 = time.perf_counter()
+    report = run_batch(plan, executor)
+    timing["walls"].append(time.perf_counter() - t0)
+    bad = [f"{x.name}: {x.error}" for x in report.results if x.status != "done"]
+    if bad:
+        raise RuntimeError(f"bench batch: takes failed on {kind}: {'; '.join(bad)}")
+    timing["frames"] = sum(x.frames for x in report.results)
+    if r > 0:  # the first round is cold
+        timing["take_wall"] += [x.seconds for x in report.results]
+        timing["take_cpu"] += [x.cpu_seconds for x in report.results]
+        for x in report.results:
+            timing["per_take"].setdefault(x.name, []).append(x.seconds)
+    shutil.rmtree(out)
+    if progress:
+        print(f"round {r + 1}/{rounds} {kind}: {timing['walls'][-1]:.2f} s", flush=True)
+
+
+def _row(kind, workers, timing, baseline):
+    """The table's row of ``kind``: its warm rounds' median and its speed-up, the median of each round's
+    ``baseline`` (sequential, the same round) time over its own."""
+    timed = timing["walls"][1:]
+    ratios = [s / w for s, w in zip(baseline["walls"][1:], timed)]
+    return {"executor": kind, "workers": workers, "startup_s": timing["startup_s"],
+            "cold_round_s": timing["walls"][0], "median_s": statistics.median(timed), "rounds_s": timing["walls"],
+            "frame_sets_per_s": timing["frames"] / statistics.median(timed), "speedup": statistics.median(ratios),
+            "target": TARGETS.get(kind), "take_wall_s": statistics.median(timing["take_wall"]),
+            "take_cpu_s": statistics.median(timing["take_cpu"])}
+
+
 def format_table(report):
     c = report["config"]
     names = {"sequential": "sequential (this process)", "processes": f"local processes ({c['jobs']})",
              "dask": f"Dask LocalCluster ({c['jobs']})"}
     lines = [f"batch of {c['takes']} takes ({' and '.join(c['samples'])} in turn: 2 cameras, 640x480, "
-             f"{c['frame_sets']} frame-sets in all), {c['rounds']} rounds interleaved, the first cold",
+             f"{c['frame_sets']} frame-sets in all), {c['rounds']} rounds of each executor, each round beside a "
+             "sequential one, the first cold",
              *([f"{c['cores']} cores, load average {c['load_average'][0]:.1f} before and {c['load_average'][1]:.1f} "
                 "after (other jobs share the cores: the ratios are capped by what they leave)"]
                if "load_average" in c else []),
@@ -201,6 +223,10 @@ def format_table(report):
                      f"{r.get('take_cpu_s', math.nan):>7.2f}{r['speedup']:>7.2f}x  {target}{met}")
     lines.append("(take s, cpu s: a take's median wall time in its worker and its process's CPU time; a wall time well "
                  "above the CPU time means the take waited for a core)")
+    for r in report["rows"]:
+        if "sequential_median_s" in r:  # its own baseline, measured in its own rounds
+            lines.append(f"({names[r['executor']]}: x seq over the sequential rounds beside its own, median "
+                         f"{r['sequential_median_s']:.2f} s)")
     costs = list(report["take_seconds"].values())
     lines.append(f"per take (sequential, median of the warm rounds): {min(costs):.2f}-{max(costs):.2f} s")
     if "dask_overhead" in report:
@@ -216,6 +242,6 @@ def format_table(report):
     if "within_take" in report:
         from . import within_take
 
-        lines += ["", f"within one take (replay --workers; target >= {WITHIN_TAKE_TARGET:g}x with 2 workers on 2 cores):",
-                  within_take.format_table(report["within_take"])]
+        lines += ["", f"within one take (replay --workers; target >= {WITHIN_TAKE_TARGET:g}x with 2 workers on "
+                      "2 cores):", within_take.format_table(report["within_take"])]
     return "\n".join(lines)

@@ -53,3 +53,23 @@ def test_the_within_take_part_follows_with_its_target(monkeypatch):
               "rows": [], "take_seconds": {"take01": 0.7}, "within_take": {"session": "walk"}}
     text = format_table(report)
     assert "within one take" in text and ">= 1.6x" in text and "the within-take table of walk" in text
+
+
+def test_the_benchmark_runs_every_executor_beside_its_own_sequential_rounds():
+    pytest.importorskip("distributed")
+    from puppetcam.bench.batch import run
+
+    report = run(takes=2, jobs=2, rounds=2, progress=False, within_rounds=0)
+    rows = {r["executor"]: r for r in report["rows"]}
+    assert list(rows) == ["sequential", "processes", "dask"]
+    assert report["config"]["frame_sets"] == 176  # keyframes (90) and walk (86)
+    for r in rows.values():
+        assert len(r["rounds_s"]) == 2 and r["median_s"] == r["rounds_s"][1] and r["speedup"] > 0
+        assert r["take_cpu_s"] > 0 and r["frame_sets_per_s"] == pytest.approx(176 / r["median_s"])
+    assert rows["sequential"]["speedup"] == 1.0
+    # each ratio over the sequential round beside the executor's own (one warm round each here)
+    seq, procs, dask = rows["sequential"], rows["processes"], rows["dask"]
+    assert procs["speedup"] == pytest.approx(seq["rounds_s"][1] / procs["rounds_s"][1])
+    assert dask["speedup"] == pytest.approx(dask["sequential_median_s"] / dask["median_s"])
+    assert report["dask_overhead"]["round_trip_s"] > 0 and len(report["scaling"]["rows"]) == 7
+    assert "beside its own" in format_table(report)
