@@ -21,6 +21,18 @@ from .take import run_take
 
 DEFAULT_TIMEOUT_S = 5.0
 
+# Our own LocalCluster's configuration; a remote cluster's workers keep theirs (docs/batch.md).
+# - MALLOC_TRIM_THRESHOLD_, which Dask's nannies set in their workers to hand freed memory back to the system:
+#   setting it turns off glibc's adaptive mmap threshold, so every frame's image buffers (about 1 MB each) are
+#   mapped and zeroed afresh: 11x the page faults and 1.3x the CPU per take, measured (docs/batch.md).
+# - the diagnostics, slowed or off: the statistical profiler (each worker's stacks sampled every 10 ms), the event
+#   loops' 20 ms tick monitor and the 0.5 s system monitor kept 0.13-0.15 of this 2-core machine's cores busy
+#   while the cluster sat idle, 0.04 with these settings. They feed the dashboard's profile and load plots, which
+#   a batch of takes can do without.
+LOCAL_CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,  # None: not set
+                        "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                        "distributed.admin.system-monitor.interval": "2s"}
+
 
 def _import_distributed():
     try:
@@ -79,10 +91,14 @@ class DaskExecutor:
         return self
 
     def _local_client(self, distributed):
-        self._cluster = distributed.LocalCluster(
-            n_workers=int(self.jobs or cpu_count()), threads_per_worker=1, processes=True,
-            dashboard_address=":0", silence_logs=logging.ERROR)
-        return distributed.Client(self._cluster, timeout=max(self.timeout_s, 30.0))
+        import dask
+
+        # the workers take the configuration they start with (a nanny restarts a dead one with the same)
+        with dask.config.set(LOCAL_CLUSTER_CONFIG):
+            self._cluster = distributed.LocalCluster(
+                n_workers=int(self.jobs or cpu_count()), threads_per_worker=1, processes=True,
+                dashboard_address=":0", silence_logs=logging.ERROR)
+            return distributed.Client(self._cluster, timeout=max(self.timeout_s, 30.0))
 
     def _remote_client(self, distributed):
         try:

@@ -82,3 +82,21 @@ def test_a_corrupt_session_among_good_ones_is_reported(client, sessions, tmp_pat
     assert status["a"].status == status["crash"].status == "done"
     assert status["day2/c"].status == "failed" and "cam0.avi" in status["day2/c"].error
     assert not (tmp_path / "out" / "day2" / "c").exists()
+
+
+def test_our_local_cluster_runs_its_workers_with_the_usual_allocator_and_without_the_profiler(monkeypatch):
+    import os
+
+    import dask
+
+    # a nanny also sets its workers' variables in its own process (the fixture's cluster did it in this one), and
+    # a variable this process has wins over the configuration: as for a process started without it
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with DaskExecutor("local", jobs=1, timeout_s=TIMEOUT_S) as executor:
+        seen = executor.client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                            dask.config.get("distributed.worker.profile.enabled"),
+                                            dask.config.get("distributed.admin.tick.interval")))
+    assert list(seen.values()) == [(None, False, "1s")]  # Dask's default would give the workers "65536"
+    # this process's own configuration is as it was
+    assert dask.config.get("distributed.worker.profile.enabled") is True
+    assert dask.config.get("distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_") == 65536
