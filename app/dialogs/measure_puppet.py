@@ -288,9 +288,13 @@ class MeasurePuppetDialog(LiveToolDialog):
         return True
 
     def _on_progress(self, stage, done, total):
-        self.progress.setRange(0, max(total, 1))
-        self.progress.setValue(min(done, total))
-        self.progress.setFormat(f"{stage} %v / %m")
+        if total > 0:
+            self.progress.setRange(0, total)
+            self.progress.setValue(min(done, total))
+            self.progress.setFormat(f"{stage} %v / %m")
+        else:  # a fit's iterations: how many it takes is not known ahead
+            self.progress.setRange(0, 0)  # Qt's busy bar
+            self.progress.setFormat(f"{stage}, iteration {done}")
 
     def _estimated(self, result):
         self.result, self.error = result, ""

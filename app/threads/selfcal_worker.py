@@ -13,7 +13,7 @@ import logging
 
 from PyQt6.QtCore import QThread, pyqtSignal
 
-from puppetcam.selfcal import SelfcalError
+from puppetcam.selfcal import SelfcalError, fit_progress
 
 log = logging.getLogger(__name__)
 
@@ -59,5 +59,4 @@ class EstimateThread(JobThread):
         for k, (pts, cov) in enumerate(self.new_points):
             cal.add(pts, cov)
             progress("solving", k + 1, len(self.new_points))
-        total = cal.options.max_iterations
-        return cal.estimate(progress=lambda it, cost: progress("adjusting", it, total))
+        return cal.estimate(progress=fit_progress(progress))

@@ -118,8 +118,9 @@ def _puppet(args):
         for f, cov in zip(frame_sets, coverage):
             cal.add(f, cov)
             bar.update(1)
-    with Progress(options.max_iterations, desc="bundle adjustment", disable=args.quiet) as bar:
-        result = cal.estimate(progress=lambda it, cost: bar.update(1, postfix=f"cost {cost:.4g}"))
+    # iterations of every fit in turn: how many the estimate runs, and each for how long, is not known ahead
+    with Progress(None, desc="bundle adjustment, iterations", disable=args.quiet) as bar:
+        result = cal.estimate(progress=lambda stage, it, cost: bar.update(1, postfix=f"{stage}, cost {cost:.4g}"))
     # everything is computed: write into a temporary folder beside the target, then move the files in
     out.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".selfcal-", dir=out))

@@ -6,9 +6,10 @@ by bundle adjustment over frame-sets of varied held poses.
 No Qt here: the app's wizard drives the calibrator.
 """
 
-from .calibrate import MIN_POSE_SETS, PuppetCalibrator, SelfcalResult, calibrate_puppet, measured_puppet
+from .calibrate import (MIN_POSE_SETS, STAGES, PuppetCalibrator, SelfcalResult, calibrate_puppet, fit_progress,
+                        measured_puppet)
 from .options import SelfcalError, SelfcalOptions
 from .report import Estimate
 
-__all__ = ["Estimate", "MIN_POSE_SETS", "PuppetCalibrator", "SelfcalError", "SelfcalOptions", "SelfcalResult",
-           "calibrate_puppet", "measured_puppet"]
+__all__ = ["Estimate", "MIN_POSE_SETS", "PuppetCalibrator", "STAGES", "SelfcalError", "SelfcalOptions",
+           "SelfcalResult", "calibrate_puppet", "fit_progress", "measured_puppet"]

@@ -39,6 +39,10 @@ SECOND_LOOK_GAIN = 0.1
 # a limb's mirror twin replaces the measurement when it lowers the cost by more than this many residual variances
 # (one chi-square unit: two minima the images cannot tell apart keep the one reached from the template)
 TWIN_GAIN = 1.0
+# what each fit of an estimate is called in its progress reports, in the order they can run ("mirror twin of" is
+# followed by the hinge joint's name); "bones and cameras" runs only on the first estimate
+ATTEMPT_STAGES = ("everything", "flipped poses solved again", "outliers left out")
+STAGES = ("bones and cameras", *ATTEMPT_STAGES, "every pose solved again", "mirror twin of", "weighted by noise")
 
 
 class PuppetCalibrator:
@@ -134,7 +138,12 @@ class PuppetCalibrator:
                       R_rig=R_rig, t_rig=t_rig)
 
     def estimate(self, *, progress=None) -> SelfcalResult:
-        """Bundle-adjust every frame-set added so far (warm from the last estimate). Raises SelfcalError."""
+        """Bundle-adjust every frame-set added so far (warm from the last estimate). Raises SelfcalError.
+
+        progress : called as ``progress(stage, iteration, cost)`` after each iteration of each of the fits the
+        estimate runs in turn (about ten on the mannequin, fewer when warm), ``stage`` naming the fit ("bones and
+        cameras", "everything", ..., see :data:`STAGES`) and ``iteration`` counting from 1 in each; a fit stops
+        where it converges, at the latest after ``options.max_iterations``."""
         usable = [f for f, s in enumerate(self._starts) if s is not None]
         self._check(usable)
         warm = self._shared is not None
@@ -158,11 +167,12 @@ class PuppetCalibrator:
             # together (a forearm's marker and the upper arm's length, seen on a puppet with markers missing in
             # some views)
             shared, frames, _ = self._bundle(usable, settings, prior=FIRST_STAGE_MARKER_PRIOR).adjust(
-                start_shared, frames, start=start_shared, progress=progress)
+                start_shared, frames, start=start_shared, progress=_staged(progress, "bones and cameras"))
             start_shared = shared
         for attempt in range(3):
             bundle = self._bundle(usable, settings)
-            shared, frames, outcome = bundle.adjust(start_shared, frames, start=start_shared, progress=progress)
+            shared, frames, outcome = bundle.adjust(start_shared, frames, start=start_shared,
+                                                    progress=_staged(progress, ATTEMPT_STAGES[attempt]))
             self._shared = shared
             self._frames.update(dict(zip(usable, frames)))
             rms = np.array([_frame_rms(self.kin, shared, st, self.points[f]) for f, st in zip(usable, frames)])
@@ -192,15 +202,16 @@ class PuppetCalibrator:
         frames, better = self._second_look(shared, frames, usable)
         if better:
             log.info("%d frame-set(s) fit better solved again with the measurement: fitting again", better)
-            shared, frames, outcome = self._bundle(usable, settings).adjust(shared, frames, start=start_shared,
-                                                                            progress=progress)
+            shared, frames, outcome = self._bundle(usable, settings).adjust(
+                shared, frames, start=start_shared, progress=_staged(progress, "every pose solved again"))
             self._shared = shared
             self._frames.update(dict(zip(usable, frames)))
         shared, frames, outcome = self._twin_look(shared, frames, outcome, usable, settings, start_shared, progress)
         scales = self._noise_scales(shared, frames, usable)
         if scales is not None:  # partly covered markers measured noisier: fit again, each point by its noise
             bundle = self._bundle(usable, settings, scales=scales)
-            shared, frames, outcome = bundle.adjust(shared, frames, start=start_shared, progress=progress)
+            shared, frames, outcome = bundle.adjust(shared, frames, start=start_shared,
+                                                    progress=_staged(progress, "weighted by noise"))
             self._shared = shared
             self._frames.update(dict(zip(usable, frames)))
         self._check_distinct(shared, frames)
@@ -240,12 +251,13 @@ class PuppetCalibrator:
         cost = bundle.cost(shared, frames, start)
         for twin in hinge_twins(self.layout):
             tw_shared, tw_frames = mirrored(self.kin, twin, shared, frames)
+            name = self.template.joints[twin.hinge].name
             tw_shared, tw_frames, tw_outcome = bundle.adjust(
-                tw_shared, tw_frames, start=start, progress=progress,
+                tw_shared, tw_frames, start=start, progress=_staged(progress, f"mirror twin of {name}"),
                 abandon=walking_back(twin, shared.marker_offset, tw_shared.marker_offset))
             if tw_outcome.message != "abandoned" and tw_outcome.cost < cost - TWIN_GAIN * outcome.sigma_px ** 2:
-                log.info("the mirror twin of %s fits better (cost %.4g against %.4g): kept",
-                         self.template.joints[twin.hinge].name, tw_outcome.cost, cost)
+                log.info("the mirror twin of %s fits better (cost %.4g against %.4g): kept", name, tw_outcome.cost,
+                         cost)
                 shared, frames, outcome, cost = tw_shared, tw_frames, tw_outcome, tw_outcome.cost
                 self._shared = shared
                 self._frames.update(dict(zip(usable, frames)))
@@ -316,6 +328,11 @@ class PuppetCalibrator:
         return puppet, cams
 
 
+def _staged(progress, stage):
+    """``progress(stage, iteration, cost)`` as the ``progress(iteration, cost)`` of one fit, or None."""
+    return None if progress is None else (lambda it, cost: progress(stage, it, cost))
+
+
 def _frame_rms(kin, shared, state, points):
     r, _, _, _ = frame_residuals(kin, shared, state, points, jacobian=False)
     return float(np.sqrt(np.mean(np.sum(r * r, axis=1)))) if len(r) else 0.0
@@ -336,7 +353,9 @@ def calibrate_puppet(template: Puppet, pose_sets, cameras, *, options: SelfcalOp
     options : SelfcalOptions, optional
         Symmetry, what to estimate, and the scale.
     progress : callable, optional
-        Called as ``progress(stage, done, total)``: ``"solving"`` per frame-set, then ``"adjusting"`` per iteration.
+        Called as ``progress(stage, done, total)``: ``"solving"`` per frame-set (of all), then per iteration of
+        each fit ``"adjusting: "`` and the fit's name (:data:`STAGES`), ``done`` counting from 1 in each fit and
+        ``total`` 0 (not known ahead: a fit stops where it converges).
     coverage : sequence of ndarray, each (S, C, M), optional
         Per frame-set the share of each marker's rim its detection saw (NaN unknown): partly covered markers are
         weighted by the noise the fit measures for them.
@@ -359,5 +378,10 @@ def calibrate_puppet(template: Puppet, pose_sets, cameras, *, options: SelfcalOp
         cal.add(pts, cov)
         if progress is not None:
             progress("solving", k + 1, len(pose_sets))
-    it_total = cal.options.max_iterations
-    return cal.estimate(progress=None if progress is None else (lambda it, cost: progress("adjusting", it, it_total)))
+    return cal.estimate(progress=None if progress is None else fit_progress(progress))
+
+
+def fit_progress(progress):
+    """The ``progress(stage, done, total)`` of :func:`calibrate_puppet` (and of the app's measuring jobs) as the
+    ``progress(stage, iteration, cost)`` that :meth:`PuppetCalibrator.estimate` calls."""
+    return lambda stage, it, cost: progress(f"adjusting: {stage}", it, 0)

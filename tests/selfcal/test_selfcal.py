@@ -6,7 +6,7 @@ import pytest
 
 from puppetcam.model import default_intrinsics, default_puppet, pose_from_angles
 from puppetcam.model.rotations import compact_axis_angle_from_matrix
-from puppetcam.selfcal import PuppetCalibrator, SelfcalError, SelfcalOptions, calibrate_puppet
+from puppetcam.selfcal import STAGES, PuppetCalibrator, SelfcalError, SelfcalOptions, calibrate_puppet
 from puppetcam.selfcal.compare import canonical_geometry
 from puppetcam.selfcal.layout import make_layout
 from puppetcam.selfcal.residuals import Kinematics, frame_residuals
@@ -35,10 +35,30 @@ def errors(result, session, cameras=2):
     return bone, marker, focal
 
 
+PROGRESS = []  # the two_camera fixture's progress reports
+
+
 @pytest.fixture(scope="module")
 def two_camera():
     s = selfcal_session(BASE, np.random.default_rng(21), frame_sets=20, cameras=2)
-    return s, calibrate_puppet(BASE, s.points, guess(s), options=SelfcalOptions(height_m=s.truth.height_m))
+    return s, calibrate_puppet(BASE, s.points, guess(s), options=SelfcalOptions(height_m=s.truth.height_m),
+                               progress=lambda *report: PROGRESS.append(report))
+
+
+def test_progress_names_each_fit_and_counts_its_iterations(two_camera):
+    solving = [r for r in PROGRESS if r[0] == "solving"]
+    assert solving == [("solving", k, 20) for k in range(1, 21)] and PROGRESS[:20] == solving
+    fits = []  # (stage, iterations) in the order run
+    for stage, done, total in PROGRESS[20:]:
+        assert stage.startswith("adjusting: ") and total == 0 and 1 <= done <= SelfcalOptions().max_iterations
+        if done == 1:
+            fits.append([stage, 0])
+        assert fits and fits[-1][0] == stage and done == fits[-1][1] + 1  # counted from 1 within each fit
+        fits[-1][1] = done
+    names = [stage.removeprefix("adjusting: ") for stage, _ in fits]
+    assert names[:2] == ["bones and cameras", "everything"]
+    assert all(n in STAGES or n.startswith("mirror twin of ") for n in names), names
+    assert any(n.startswith("mirror twin of l_") for n in names)  # the mannequin's hinges: elbows, knees
 
 
 def test_two_cameras_recover_bones_focal_rig_and_torso_markers(two_camera):

@@ -97,6 +97,16 @@ def test_held_poses_are_taken_and_the_uncertainty_shrinks(qtbot, tmp_path, sessi
     assert np.isnan(coverage[~seen]).all()
 
 
+def test_the_bar_counts_the_poses_solved_then_shows_each_fit_busy(qtbot, tmp_path):
+    _, dialog = _wizard(qtbot, tmp_path)
+    dialog._on_progress("solving", 2, 5)
+    assert (dialog.progress.minimum(), dialog.progress.maximum(), dialog.progress.value()) == (0, 5, 2)
+    # a fit's iterations have no known end: a busy bar naming the fit, not a count towards the most it may take
+    dialog._on_progress("adjusting: mirror twin of l_knee", 3, 0)
+    assert dialog.progress.maximum() == 0
+    assert dialog.progress.format() == "adjusting: mirror twin of l_knee, iteration 3"
+
+
 def test_too_few_poses_say_so_and_write_nothing(qtbot, tmp_path, session):
     window, dialog = _wizard(qtbot, tmp_path)
     for pts in session.points[:3]:
