@@ -12,6 +12,7 @@ Needs the extra ``pip install puppetcam[dask]``; nothing else in puppetcam impor
 from __future__ import annotations
 
 import logging
+import os
 import uuid
 
 from ..pipeline.parallel import cpu_count
@@ -55,6 +56,17 @@ def _dask_task(spec, *, task, gather, topic):
     return result
 
 
+def _restore_environ(before):
+    """This process's environment as ``before``: a Dask nanny writes its workers' variables (OMP_NUM_THREADS=1,
+    PYTHONHASHSEED, ...) into the process it runs in before each spawn, and every process started from here later
+    (the local processes executor's workers, a subprocess) would inherit them."""
+    for name in set(os.environ) - set(before):
+        del os.environ[name]
+    for name, value in before.items():
+        if os.environ.get(name) != value:
+            os.environ[name] = value
+
+
 class SchedulerUnreachable(OSError):
     """No Dask scheduler answered at the address given."""
 
@@ -76,6 +88,7 @@ class DaskExecutor:
         self.client = client
         self._own_client = client is None
         self._cluster = None
+        self._environ = None  # this process's environment before our LocalCluster's nannies wrote into it
 
     @property
     def local(self):
@@ -94,10 +107,14 @@ class DaskExecutor:
         import dask
 
         # the workers take the configuration they start with (a nanny restarts a dead one with the same)
+        self._environ = dict(os.environ)
         with dask.config.set(LOCAL_CLUSTER_CONFIG):
-            self._cluster = distributed.LocalCluster(
-                n_workers=int(self.jobs or cpu_count()), threads_per_worker=1, processes=True,
-                dashboard_address=":0", silence_logs=logging.ERROR)
+            try:
+                self._cluster = distributed.LocalCluster(
+                    n_workers=int(self.jobs or cpu_count()), threads_per_worker=1, processes=True,
+                    dashboard_address=":0", silence_logs=logging.ERROR)
+            finally:
+                _restore_environ(self._environ)
             return distributed.Client(self._cluster, timeout=max(self.timeout_s, 30.0))
 
     def _remote_client(self, distributed):
@@ -119,6 +136,7 @@ class DaskExecutor:
         if self._cluster is not None:
             self._cluster.close()
             self._cluster = None
+            _restore_environ(self._environ)  # a nanny that restarted a dead worker wrote its variables again
         return False
 
     def run(self, specs, on_frames, on_result, *, gather=False):

@@ -2,6 +2,8 @@
 the sequential replays', byte for byte, written by the workers or gathered back; a worker killed mid-take has its
 take run again and the batch completes; a corrupt session among good ones is reported and the rest finish."""
 
+import os
+
 import pytest
 
 distributed = pytest.importorskip("distributed")
@@ -19,6 +21,9 @@ TIMEOUT_S = 120  # for the workers to start on a loaded machine
 def client():
     # the workers unpickle the test's task by value: they cannot import this test folder
     cloudpickle.register_pickle_by_value(batch_helpers)
+    # the nannies write their workers' variables (MALLOC_TRIM_THRESHOLD_, OMP_NUM_THREADS, ...) into this process:
+    # the later tests' subprocesses would inherit them
+    environ = dict(os.environ)
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                                        silence_logs=40)
     client = distributed.Client(cluster, timeout=TIMEOUT_S)
@@ -29,6 +34,8 @@ def client():
         client.close()
         cluster.close()
         cloudpickle.unregister_pickle_by_value(batch_helpers)
+        os.environ.clear()
+        os.environ.update(environ)
 
 
 def run(client, sources, out, *, gather=False, task=batch_helpers.run_take):
@@ -85,18 +92,20 @@ def test_a_corrupt_session_among_good_ones_is_reported(client, sessions, tmp_pat
 
 
 def test_our_local_cluster_runs_its_workers_with_the_usual_allocator_and_without_the_profiler(monkeypatch):
-    import os
-
     import dask
 
     # a nanny also sets its workers' variables in its own process (the fixture's cluster did it in this one), and
     # a variable this process has wins over the configuration: as for a process started without it
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    before = dict(os.environ)
     with DaskExecutor("local", jobs=1, timeout_s=TIMEOUT_S) as executor:
         seen = executor.client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                            os.environ.get("OMP_NUM_THREADS"),
                                             dask.config.get("distributed.worker.profile.enabled"),
                                             dask.config.get("distributed.admin.tick.interval")))
-    assert list(seen.values()) == [(None, False, "1s")]  # Dask's default would give the workers "65536"
+        assert dict(os.environ) == before  # the nanny's variables went to its worker, not into this process
+    assert list(seen.values()) == [(None, "1", False, "1s")]  # Dask's default would give the workers "65536"
+    assert dict(os.environ) == before
     # this process's own configuration is as it was
     assert dask.config.get("distributed.worker.profile.enabled") is True
     assert dask.config.get("distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_") == 65536
