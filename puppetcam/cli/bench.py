@@ -168,9 +168,11 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Copies the bundled sessions (keyframes and walk in turn) into --takes takes in a temporary "
                     "folder and replays them as 'puppetcam batch' does: in this process, on --jobs local worker "
-                    "processes and on a Dask LocalCluster of --jobs workers, --rounds rounds interleaved (the first "
-                    "cold, reported apart). Prints each executor's time and its speed-up over sequential (the "
-                    "median of the rounds' ratios), Dask's per-task overhead, and a simulated scaling table for "
+                    "processes and on a Dask LocalCluster of --jobs workers. Each of the two has --rounds rounds of "
+                    "its own, each beside a sequential one (the first cold, reported apart), the processes first, "
+                    "then the cluster, up only for its rounds. Prints each executor's time and its speed-up over "
+                    "the sequential rounds beside it (the median of the rounds' ratios), Dask's per-task "
+                    "overhead, and a simulated scaling table for "
                     "1-64 workers from the measured take costs (list scheduling: docs/batch.md); then one take (the "
                     "walk sample) replayed with --workers 1 and --jobs threads, interleaved, with the check that "
                     "both give the same result to the last bit. See puppetcam/bench/batch.py.")
