@@ -4,7 +4,10 @@ Per row (2 cameras with one shot per pose, or 1 camera with 3 shots per pose, th
 20 or 30 frame-sets), ``puppets`` seeded synthetic sessions (:func:`puppetcam.synth.selfcal.selfcal_session`:
 random puppet, bones +-20 %, markers about a limb radius off-centre, 50-85 degree cameras, 0.5 px noise; with
 ``rendered``, the same sessions drawn as images and detected, so hidden markers are missing and the points carry
-the detector's errors: :func:`puppetcam.synth.selfcal.rendered_session`) are calibrated from the bundled mannequin and the 60 degree guess, with the true height as the scale. Reported:
+the detector's errors: :func:`puppetcam.synth.selfcal.rendered_session`, or with ``renderer="blender"`` drawn
+by Blender's path tracer, a renderer the detector was not developed beside:
+:func:`puppetcam.synth.blender_session.blender_rendered_session`) are calibrated from the bundled mannequin and
+the 60 degree guess, with the true height as the scale. Reported:
 
 * bone length error, % of the true height (median and max over every bone of every puppet), and marker offset
   error in mm at 30 cm scale, both in the measurement's convention (:mod:`puppetcam.selfcal.compare`);
@@ -43,6 +46,7 @@ from ..selfcal.layout import make_layout
 from ..synth.selfcal import held_poses, rendered_session, selfcal_session
 
 ROWS = ((2, 1, 10), (2, 1, 20), (2, 1, 30), (1, 3, 10), (1, 3, 20), (1, 3, 30))
+RENDERERS = ("drawn", "blender")
 REPLAY_FRAMES = 30
 
 
@@ -53,6 +57,11 @@ class SelfcalBenchConfig:
     noise_px: float = 0.5
     replay: bool = True
     rendered: bool = False  # the frame-sets drawn as images and detected instead of Gaussian noise on every marker
+    renderer: str = "drawn"  # with rendered: "drawn" (our rasteriser) or "blender" (Cycles, in a bpy subprocess)
+
+    def __post_init__(self):
+        if self.renderer not in RENDERERS:
+            raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {self.renderer!r}")
 
 
 def _points(puppet, R_local):
@@ -87,11 +96,15 @@ def _replay_error(truth, session, puppet, cameras, rig, rng, poses):
 
 
 def run_one(base: Puppet, seed, cameras, shots, frame_sets, *, noise_px=0.5, replay=True, rendered=False,
-            weigh=True):
+            weigh=True, renderer="drawn"):
     rng = np.random.default_rng(seed)
     s = selfcal_session(base, rng, frame_sets=frame_sets, cameras=cameras, shots=shots, noise_px=noise_px)
     if rendered:  # the same session, its points detected in drawn images (hidden markers missing)
-        s = rendered_session(s, np.random.default_rng([seed, 9]))
+        if renderer == "blender":
+            from ..synth.blender_session import blender_rendered_session as draw
+        else:
+            draw = rendered_session
+        s = draw(s, np.random.default_rng([seed, 9]))
     truth = s.truth
     guess = [default_intrinsics(c.width, c.height) for c in s.cameras]
     t0 = time.perf_counter()
@@ -143,7 +156,7 @@ def run(base: Puppet, config: SelfcalBenchConfig, *, progress=False, rows=ROWS):
             runs = []
             for k in range(config.puppets):
                 runs.append(run_one(base, config.seed + k, cameras, shots, frame_sets, noise_px=config.noise_px,
-                                    replay=config.replay, rendered=config.rendered))
+                                    replay=config.replay, rendered=config.rendered, renderer=config.renderer))
                 bar.update(1)
             ok = [r for r in runs if "failed" not in r]
             row = {"cameras": cameras, "shots": shots, "frame_sets": frame_sets, "runs": runs,
@@ -192,6 +205,7 @@ def format_table(report):
                  "markers, with the true puppet and cameras, the measured ones, the true puppet with the measured "
                  "cameras, and the template with the 60 degree guess")
     c = report["config"]
-    lines.append("points: drawn as images and detected (hidden markers missing)" if c.get("rendered") else
+    by = " by Blender's Cycles" if c.get("renderer") == "blender" else ""
+    lines.append(f"points: drawn as images{by} and detected (hidden markers missing)" if c.get("rendered") else
                  f"points: the exact projections with {c['noise_px']:g} px Gaussian noise, every marker seen")
     return "\n".join(lines)

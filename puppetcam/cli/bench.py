@@ -160,6 +160,13 @@ def register(sub):
     p.add_argument("--rendered", action="store_true",
                    help="draw every frame-set as images and detect the markers (hidden ones missing, the detector's "
                         "errors) instead of Gaussian noise on every marker; slower")
+    p.add_argument("--renderer", choices=("drawn", "blender"), default="drawn",
+                   help="who draws the images with --rendered (blender implies it): our rasteriser, or Blender's "
+                        "Cycles path tracer, which the detector was not developed beside (needs a Python with bpy: "
+                        ".venv-blender or $PUPPETCAM_BPY_PYTHON; 1-2 s an image)")
+    p.add_argument("--rows", metavar="C:S:N,...", type=_selfcal_rows, default=None,
+                   help="the rows to run, each cameras:shots:frame-sets (default: 2:1:10,2:1:20,2:1:30,1:3:10,"
+                        "1:3:20,1:3:30)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_selfcal)
 
@@ -289,15 +296,29 @@ def _shots(args):
     return show_report(bench, report, args.json)
 
 
+def _selfcal_rows(text):
+    """'2:1:20,1:3:20' as ((2, 1, 20), (1, 3, 20)); argparse reports the ValueError as a bad --rows."""
+    rows = []
+    for item in text.split(","):
+        try:
+            cameras, shots, sets = (int(v) for v in item.split(":"))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{item!r} is not cameras:shots:frame-sets, e.g. 2:1:20") from None
+        if cameras < 1 or shots < 1 or sets < 1:
+            raise argparse.ArgumentTypeError(f"{item!r}: cameras, shots and frame-sets must be at least 1")
+        rows.append((cameras, shots, sets))
+    return tuple(rows)
+
+
 def _selfcal(args):
     from ..bench import selfcal as bench
     from ..model.puppet import default_puppet
 
     if args.puppets < 1:
         raise ValueError(f"--puppets must be at least 1, got {args.puppets}")
-    report = bench.run(default_puppet(), bench.SelfcalBenchConfig(puppets=args.puppets, seed=args.seed,
-                                                                  replay=not args.no_replay, rendered=args.rendered),
-                       progress=not args.quiet)
+    config = bench.SelfcalBenchConfig(puppets=args.puppets, seed=args.seed, replay=not args.no_replay,
+                                      rendered=args.rendered or args.renderer == "blender", renderer=args.renderer)
+    report = bench.run(default_puppet(), config, progress=not args.quiet, rows=args.rows or bench.ROWS)
     return show_report(bench, report, args.json)
 
 
