@@ -146,7 +146,6 @@ def run(puppet=None, *, takes=8, jobs=2, rounds=3, dask=True, progress=True, wit
     return report
 
 
-
 def _measure(tmp, executor, kind, rounds, progress, *, after=None):
     """``rounds`` rounds of the batch in ``tmp``/sessions, each the sequential replay and then ``executor`` (a
     context manager, up from before the first round until after the last); returns the sequential timings, the

@@ -10,7 +10,6 @@ differs from :func:`puppetcam.synth.selfcal.rendered_session`: Blender's light t
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 import tempfile
@@ -27,29 +26,27 @@ MARKER_ROUGHNESS, WOOD_ROUGHNESS = 0.35, 0.6  # glossy painted beads, matt wood
 
 
 def scene_images(session, folder, *, look=None) -> tuple[list, list]:
-    """(images, index): the SCENE.json image entries of every shot of every frame-set in every camera of
-    ``session`` (a :class:`~puppetcam.synth.selfcal.SelfcalSession`), PNGs in ``folder``, and per image its
-    (frame-set, shot, camera)."""
-    from ..model.kinematics import pose_from_angles
+    """(images, index): the SCENE.json image entries of every picture of ``session`` (a
+    :class:`~puppetcam.synth.selfcal.SelfcalSession`, in :func:`~puppetcam.synth.selfcal.camera_views` order),
+    PNGs in ``folder``, and per image its (frame-set, shot, camera)."""
     from .render import Look, figure_primitives
+    from .selfcal import camera_views
 
     look = look or Look()
-    images, index = [], []
-    for f, (angles, R_roots, t_roots) in enumerate(zip(session.angles, session.R_root, session.t_root)):
-        spheres, capsules = figure_primitives(session.truth, pose_from_angles(session.truth, angles), look)
-        for s, (R_root, t_root) in enumerate(zip(R_roots, t_roots)):
-            for c, cam in enumerate(session.cameras):
-                R, t = session.R_rig[c] @ R_root, session.R_rig[c] @ t_root + session.t_rig[c]
-                images.append({
-                    "path": str(Path(folder) / f"f{f:03d}_s{s}_c{c}.png"), "width": int(cam.width),
-                    "height": int(cam.height), "f_px": float(cam.K[0, 0]), "cx": float(cam.K[0, 2]),
-                    "cy": float(cam.K[1, 2]),
-                    "spheres": [[(R @ centre + t).tolist(), float(radius), [float(v) for v in rgb],
-                                 MARKER_ROUGHNESS if pid >= 0 else WOOD_ROUGHNESS]
-                                for centre, radius, rgb, pid in spheres],
-                    "capsules": [[(R @ a + t).tolist(), (R @ b + t).tolist(), float(radius), [float(v) for v in rgb],
-                                  WOOD_ROUGHNESS] for a, b, radius, rgb, _ in capsules]})
-                index.append((f, s, c))
+    images, index, last = [], [], None
+    for f, s, c, pose, view in camera_views(session):
+        if f != last:  # one frame-set's figure, seen by each of its shots and cameras
+            spheres, capsules = figure_primitives(session.truth, pose, look)
+            last = f
+        R, t, cam = view.R_cam_from_root, view.t_cam_from_root, session.cameras[c]
+        images.append({
+            "path": str(Path(folder) / f"f{f:03d}_s{s}_c{c}.png"), "width": int(cam.width),
+            "height": int(cam.height), "f_px": float(cam.K[0, 0]), "cx": float(cam.K[0, 2]), "cy": float(cam.K[1, 2]),
+            "spheres": [[(R @ centre + t).tolist(), float(radius), [float(v) for v in rgb],
+                         MARKER_ROUGHNESS if pid >= 0 else WOOD_ROUGHNESS] for centre, radius, rgb, pid in spheres],
+            "capsules": [[(R @ a + t).tolist(), (R @ b + t).tolist(), float(radius), [float(v) for v in rgb],
+                          WOOD_ROUGHNESS] for a, b, radius, rgb, _ in capsules]})
+        index.append((f, s, c))
     return images, index
 
 
@@ -81,21 +78,16 @@ def render(images, *, python=None, samples=SAMPLES, folder=None):
 
 def blender_rendered_session(session, rng: np.random.Generator, *, look=None, python=None, samples=SAMPLES):
     """``session`` with its points found in Cycles renders, as :func:`~puppetcam.synth.selfcal.rendered_session`
-    finds them in our rasteriser's: each image through the webcam model, detected with the puppet's own colours;
-    a marker hidden or missed is NaN, and the rim coverage comes with the points. Slow: 1-2 s an image."""
+    finds them in our rasteriser's (:func:`~puppetcam.synth.selfcal.detected_session`: the webcam model, the
+    puppet's own colours; a marker hidden or missed is NaN, the rim coverage comes with the points). Slow: 1-2 s
+    an image."""
     import cv2
 
-    from ..markers.detector import MarkerDetector
-    from ..markers.profile import default_profile
-    from .disturb import Degradation, degrade
+    from .selfcal import detected_session
 
-    detector = MarkerDetector(default_profile(session.truth), session.truth.marker_names)
-    points = [np.full(p.shape, np.nan) for p in session.points]
-    coverage = [np.full(p.shape[:3], np.nan) for p in session.points]
     with tempfile.TemporaryDirectory(prefix="puppetcam-cycles-") as folder:
         images, index = scene_images(session, folder, look=look)
-        for (f, s, c), path in zip(index, render(images, python=python, samples=samples)):
-            rgb = cv2.imread(path, cv2.IMREAD_COLOR)[:, :, ::-1].astype(np.float64) / 255.0
-            detection = detector.detect(degrade(rgb, rng, Degradation()))
-            points[f][s, c], coverage[f][s, c] = detection.points_px, detection.coverage
-    return dataclasses.replace(session, points=tuple(points), coverage=tuple(coverage))
+        paths = render(images, python=python, samples=samples)
+        pictures = ((key, cv2.imread(path, cv2.IMREAD_COLOR)[:, :, ::-1].astype(np.float64) / 255.0)
+                    for key, path in zip(index, paths))
+        return detected_session(session, rng, pictures)

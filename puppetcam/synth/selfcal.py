@@ -137,6 +137,37 @@ def selfcal_session(base: Puppet, rng: np.random.Generator, *, frame_sets=20, ca
                           R_cam0_from_world=R_w[0], t_cam0_from_world=t_w[0])
 
 
+def camera_views(session: SelfcalSession):
+    """Every picture of ``session``, in order: (frame-set, shot, camera, the figure's Pose, the camera's View of its
+    root)."""
+    from ..model.kinematics import pose_from_angles
+    from ..model.views import View
+
+    for f, (angles, R_roots, t_roots) in enumerate(zip(session.angles, session.R_root, session.t_root)):
+        pose = pose_from_angles(session.truth, angles)
+        for s, (R_root, t_root) in enumerate(zip(R_roots, t_roots)):
+            for c in range(len(session.cameras)):
+                yield f, s, c, pose, View(session.R_rig[c] @ R_root, session.R_rig[c] @ t_root + session.t_rig[c])
+
+
+def detected_session(session: SelfcalSession, rng: np.random.Generator, pictures) -> SelfcalSession:
+    """``session`` with its points found in ``pictures``, ((frame-set, shot, camera), a clean render (H, W, 3) float
+    RGB 0..1) pairs: each through the webcam model (:func:`~puppetcam.synth.disturb.degrade`, drawing on ``rng``)
+    and detected with the puppet's own colours. A marker hidden or missed is NaN; the detections' rim coverage
+    comes with the points. Pictures it is not given leave their points NaN."""
+    from ..markers.detector import MarkerDetector
+    from ..markers.profile import default_profile
+    from .disturb import Degradation, degrade
+
+    detector = MarkerDetector(default_profile(session.truth), session.truth.marker_names)
+    points = [np.full(p.shape, np.nan) for p in session.points]
+    coverage = [np.full(p.shape[:3], np.nan) for p in session.points]
+    for (f, s, c), rgb in pictures:
+        detection = detector.detect(degrade(rgb, rng, Degradation()))
+        points[f][s, c], coverage[f][s, c] = detection.points_px, detection.coverage
+    return dataclasses.replace(session, points=tuple(points), coverage=tuple(coverage))
+
+
 def rendered_session(session: SelfcalSession, rng: np.random.Generator, *, look=None) -> SelfcalSession:
     """``session`` with its points found the way a recording's are: every shot of every frame-set drawn by each
     camera as a webcam image (the true puppet with its off-centre markers of their own radii, over a plain,
@@ -144,29 +175,16 @@ def rendered_session(session: SelfcalSession, rng: np.random.Generator, *, look=
     hides from a camera, or the detector misses, is NaN; the rest carry the detector's errors (a partly covered
     marker's centre, its rim) instead of Gaussian noise on every marker. Slow: a render and a detection per image.
     """
-    from ..markers.detector import MarkerDetector
-    from ..markers.profile import default_profile
-    from ..model.kinematics import pose_from_angles
-    from ..model.views import View
-    from .disturb import Degradation, clutter_background, degrade
+    from .disturb import clutter_background
     from .raster import Raster
     from .render import render_figure
 
-    truth = session.truth
-    detector = MarkerDetector(default_profile(truth), truth.marker_names)
-    points, coverage = [], []
-    for angles, R_roots, t_roots, old in zip(session.angles, session.R_root, session.t_root, session.points):
-        pose = pose_from_angles(truth, angles)
-        found = np.full(old.shape, np.nan)
-        seen = np.full(old.shape[:3], np.nan)
-        for s, (R_root, t_root) in enumerate(zip(R_roots, t_roots)):
-            for c, cam in enumerate(session.cameras):
-                view = View(session.R_rig[c] @ R_root, session.R_rig[c] @ t_root + session.t_rig[c])
-                raster = Raster(cam.K, cam.width, cam.height)
-                background = clutter_background(cam.width, cam.height, rng, clutter=False, texture=True)
-                render_figure(raster, truth, pose, view, cam, look=look, background_rgb=background)
-                detection = detector.detect(degrade(raster.colour, rng, Degradation()))
-                found[s, c], seen[s, c] = detection.points_px, detection.coverage
-        points.append(found)
-        coverage.append(seen)
-    return dataclasses.replace(session, points=tuple(points), coverage=tuple(coverage))
+    def pictures():
+        for f, s, c, pose, view in camera_views(session):
+            cam = session.cameras[c]
+            raster = Raster(cam.K, cam.width, cam.height)
+            background = clutter_background(cam.width, cam.height, rng, clutter=False, texture=True)
+            render_figure(raster, session.truth, pose, view, cam, look=look, background_rgb=background)
+            yield (f, s, c), raster.colour
+
+    return detected_session(session, rng, pictures())

@@ -8,24 +8,18 @@ import numpy as np
 
 from blender_helpers import BPY_PYTHON, needs_bpy
 from puppetcam.model import default_puppet
-from puppetcam.model.kinematics import pose_from_angles
 from puppetcam.synth.blender_session import blender_rendered_session
 from puppetcam.synth.render import Look, figure_primitives
-from puppetcam.synth.selfcal import selfcal_session
+from puppetcam.synth.selfcal import camera_views, selfcal_session
 
 
 def _projections(session):
     """Per frame-set (S, C, M, 2): where each marker's centre projects in each camera."""
-    out = []
-    for angles, R_roots, t_roots in zip(session.angles, session.R_root, session.t_root):
-        spheres, _ = figure_primitives(session.truth, pose_from_angles(session.truth, angles), Look())
+    out = [np.empty(p.shape) for p in session.points]
+    for f, s, c, pose, view in camera_views(session):
+        spheres, _ = figure_primitives(session.truth, pose, Look())
         centres = np.array([centre for centre, _, _, pid in spheres if pid >= 0])
-        px = np.empty((len(R_roots), len(session.cameras), len(centres), 2))
-        for s, (R_root, t_root) in enumerate(zip(R_roots, t_roots)):
-            for c, cam in enumerate(session.cameras):
-                R, t = session.R_rig[c] @ R_root, session.R_rig[c] @ t_root + session.t_rig[c]
-                px[s, c] = cam.project(centres @ R.T + t)
-        out.append(px)
+        out[f][s, c] = session.cameras[c].project(centres @ view.R_cam_from_root.T + view.t_cam_from_root)
     return out
 
 
