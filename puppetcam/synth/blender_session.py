@@ -50,7 +50,7 @@ def scene_images(session, folder, *, look=None) -> tuple[list, list]:
     return images, index
 
 
-def render(images, *, python=None, samples=SAMPLES, folder=None):
+def render(images, *, python=None, samples=SAMPLES):
     """Draw ``images`` (SCENE.json entries) with Cycles in a ``bpy`` subprocess; returns their paths. python :
     the interpreter with bpy (default :func:`puppetcam.stream.addon.bpy_python`). Raises RuntimeError naming
     what to install when there is none, or what Blender said when it failed."""
@@ -59,7 +59,7 @@ def render(images, *, python=None, samples=SAMPLES, folder=None):
     python = python or bpy_python()
     if python is None:
         raise RuntimeError(f"drawing with Blender needs a Python with bpy (Blender as a module): {HINT}")
-    with tempfile.TemporaryDirectory(prefix="puppetcam-blender-", dir=folder) as tmp:
+    with tempfile.TemporaryDirectory(prefix="puppetcam-blender-") as tmp:
         scene = Path(tmp) / "scene.json"
         scene.write_text(json.dumps({"images": list(images), "background": list(BACKGROUND_SRGB),
                                      "samples": int(samples)}))
